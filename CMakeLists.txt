@@ -1,0 +1,51 @@
+cmake_minimum_required(VERSION 3.16)
+project(flowclas_cpp VERSION 0.1.0 LANGUAGES CXX)
+
+# FlowCLAS in C++: a define-by-run graph (graph/), the flow and its heads (layers/), the hybrid
+# objective (losses/), AdamW (optim/), data and frozen encoders (data/), metrics (eval/), the
+# gflags binaries (apps/), GoogleTest suites (tests/) and Google Benchmark programs (bench/).
+# Every dependency comes from Debian 12 through find_package; nothing is downloaded.
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(FLOWCLAS_NATIVE "Compile for this machine's CPU (-march=native)" OFF)
+option(FLOWCLAS_BUILD_TESTS "Build the GoogleTest suites" ON)
+option(FLOWCLAS_BUILD_BENCH "Build the Google Benchmark programs" ON)
+
+add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+if(FLOWCLAS_NATIVE)
+  add_compile_options(-march=native)
+endif()
+
+find_package(Threads REQUIRED)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(gflags REQUIRED)
+find_package(glog REQUIRED)
+# Ceres is used header-only: ceres/jet.h gives the forward-mode dual numbers. No libceres link.
+find_path(CERES_JET_INCLUDE_DIR ceres/jet.h PATHS /usr/include REQUIRED)
+
+include(cmake/project_helpers.cmake)
+
+# Libraries, in dependency order (each folder's CMakeLists.txt defines flowclas_<folder>).
+foreach(dir graph layers losses optim data eval apps)
+  if(EXISTS ${PROJECT_SOURCE_DIR}/${dir}/CMakeLists.txt)
+    add_subdirectory(${dir})
+  endif()
+endforeach()
+
+if(FLOWCLAS_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  include(GoogleTest)
+  add_subdirectory(tests)
+endif()
+if(FLOWCLAS_BUILD_BENCH)
+  find_package(benchmark REQUIRED)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,91 @@
+#ifndef FLOWCLAS_GRAPH_TAPE_H_
+#define FLOWCLAS_GRAPH_TAPE_H_
+
+// The reverse-mode tape.
+//
+// Every taped op that has an input requiring a gradient appends one entry: its output node and a
+// backward closure g_y -> (accumulate g_x into each input). The order of creation is a topological
+// order, so Backward() walks the entries in reverse with no recursion and no graph search.
+//
+//   Var<float> w = Var<float>::Parameter(...);
+//   Var<float> loss = Mean(Square(Sub(MatMul(x, w), y)));
+//   Backward(loss);          // w.grad() now holds d loss / d w; the tape is cleared
+//
+// Inside a NoGradScope nothing is recorded and no output requires a gradient (inference keeps no
+// activations). There is one tape per scalar type and thread.
+//
+// Writing an op (see graph/ops/ for many): compute the value, then
+//   Var<T> y(std::move(value));
+//   if (NeedsGrad(a, b)) Record(y, [a, b](const Tensor<T>& g_y) { ... a.AccumulateGrad(..) ... });
+// Capture only what the backward needs (Var handles share storage; capturing one is cheap).
+
+#include <functional>
+#include <vector>
+
+#include "graph/variable.h"
+
+namespace flowclas {
+
+// While alive, ops record nothing on any tape of this thread.
+class NoGradScope {
+ public:
+  NoGradScope();
+  ~NoGradScope();
+  NoGradScope(const NoGradScope&) = delete;
+  NoGradScope& operator=(const NoGradScope&) = delete;
+  static bool Active();
+};
+
+template <typename T>
+class Tape {
+ public:
+  using BackwardFn = std::function<void(const Tensor<T>& g_y)>;
+
+  static Tape& Current();  // this thread's tape for scalar T
+
+  void Record(const Var<T>& y, BackwardFn backward);
+  size_t size() const { return entries_.size(); }
+  void Clear() { entries_.clear(); }
+
+  // Propagates `seed` (d root / d root, ones when undefined) from `root` back through every entry.
+  void Backward(const Var<T>& root, const Tensor<T>& seed, bool retain);
+
+ private:
+  struct Entry {
+    std::shared_ptr<VarNode<T>> y;
+    BackwardFn backward;
+  };
+  std::vector<Entry> entries_;
+};
+
+// True when recording is on and any of the inputs requires a gradient.
+template <typename... Vs>
+bool NeedsGrad(const Vs&... inputs) {
+  return !NoGradScope::Active() && (... || inputs.requires_grad());
+}
+
+// Marks y as an op result that requires a gradient and appends its backward to the tape.
+template <typename T>
+void Record(Var<T>& y, typename Tape<T>::BackwardFn backward) {
+  Tape<T>::Current().Record(y, std::move(backward));
+}
+
+struct BackwardOptions {
+  // Keep the tape so Backward can run again (after clearing gradients) over the same graph.
+  bool retain_tape = false;
+};
+
+// Reverse pass from `root`. A non-scalar root needs a seed of its shape (the vector in J^T g).
+// Gradients of intermediate values are reset first, so a retained tape gives the same result twice.
+template <typename T>
+void Backward(const Var<T>& root, const BackwardOptions& options = {}) {
+  Tape<T>::Current().Backward(root, Tensor<T>(), options.retain_tape);
+}
+template <typename T>
+void Backward(const Var<T>& root, const Tensor<T>& seed, const BackwardOptions& options = {}) {
+  Tape<T>::Current().Backward(root, seed, options.retain_tape);
+}
+
+}  // namespace flowclas
+
+#endif  // FLOWCLAS_GRAPH_TAPE_H_
