@@ -1,4 +1,7 @@
-# One test binary per unit of graph/ (each gradchecks its ops and compares float with double).
-add_project_test(tape_test DEPS flowclas_graph)
-add_project_test(elementwise_test DEPS flowclas_graph)
-add_project_test(pointwise_test DEPS flowclas_graph)
+# One test binary per unit of graph/ (<unit>_test.cc); each gradchecks its ops and compares float
+# with double.
+file(GLOB FLOWCLAS_GRAPH_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cc)
+foreach(test_source ${FLOWCLAS_GRAPH_TESTS})
+  get_filename_component(test_name ${test_source} NAME_WE)
+  add_project_test(${test_name} DEPS flowclas_graph)
+endforeach()

@@ -1,0 +1,6 @@
+# Google Benchmark programs (bench/<name>.cc) and the PyTorch peer comparison scripts.
+file(GLOB FLOWCLAS_BENCHES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_bench.cc)
+foreach(bench_source ${FLOWCLAS_BENCHES})
+  get_filename_component(bench_name ${bench_source} NAME_WE)
+  add_project_bench(${bench_name} DEPS flowclas_graph)
+endforeach()
