@@ -1,0 +1,76 @@
+#ifndef FLOWCLAS_OPTIM_ADAMW_H_
+#define FLOWCLAS_OPTIM_ADAMW_H_
+
+// AdamW (Loshchilov & Hutter): Adam with weight decay decoupled from the gradient, exactly as
+// torch.optim.AdamW computes it. Per parameter p with gradient g at step t (1-based):
+//
+//   p <- p (1 - lr wd)                       decoupled decay (0 for flow parameters, norms, biases)
+//   m <- b1 m + (1 - b1) g                   v <- b2 v + (1 - b2) g^2
+//   p <- p - lr / (1 - b1^t) * m / (sqrt(v) / sqrt(1 - b2^t) + eps)
+//
+// Parameters come in groups, each with its own weight decay (FlowCLAS decays only the heads and
+// the base's mu, log sigma). The schedule (optim/schedule.h) sets lr and b1 before each Step().
+//
+//   AdamW<float> opt({{decay_params, 1e-5}, {other_params, 0.0}}, {.lr = 1e-6});
+//   ... Backward(loss); opt.Step(); opt.ZeroGrad();
+//
+// Step() first checks every gradient; a NaN or Inf anywhere throws NonFiniteError naming the
+// parameter, and no parameter or moment is touched.
+
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "graph/archive.h"
+#include "graph/variable.h"
+
+namespace flowclas {
+
+class NonFiniteError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+struct AdamWOptions {
+  double lr = 1e-3;      // overwritten per step by a schedule
+  double beta1 = 0.9;    // overwritten per step when the schedule cycles momentum
+  double beta2 = 0.999;
+  double eps = 1e-8;
+};
+
+template <typename T>
+struct ParamGroup {
+  std::vector<Var<T>> params;
+  double weight_decay = 0;
+};
+
+template <typename T>
+class AdamW {
+ public:
+  AdamW(std::vector<ParamGroup<T>> groups, AdamWOptions options = {});
+
+  void set_lr(double lr) { options_.lr = lr; }
+  void set_beta1(double beta1) { options_.beta1 = beta1; }
+  double lr() const { return options_.lr; }
+  double beta1() const { return options_.beta1; }
+  int64_t step() const { return step_; }
+
+  // One update of every parameter that has a gradient (parameters without one are skipped, as
+  // torch does for p.grad is None).
+  void Step();
+  void ZeroGrad();
+
+  // Moments, step count, lr and betas. Load checks that the parameter shapes still match.
+  Archive State() const;
+  void LoadState(const Archive& state);
+
+ private:
+  std::vector<ParamGroup<T>> groups_;
+  AdamWOptions options_;
+  std::vector<std::vector<Tensor<T>>> m_, v_;
+  int64_t step_ = 0;
+};
+
+}  // namespace flowclas
+
+#endif  // FLOWCLAS_OPTIM_ADAMW_H_

@@ -1,0 +1,124 @@
+// AdamW + the official schedule against a PyTorch trajectory (tests/reference/make_optim_fixtures.py),
+// parameter groups, non-finite gradients, state save/load.
+#include "optim/adamw.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+#include <limits>
+#include <nlohmann/json.hpp>
+
+#include "optim/schedule.h"
+#include "tests/test_data.h"
+
+namespace flowclas {
+namespace {
+
+template <typename T>
+Tensor<T> FromJson(const nlohmann::json& j, const Shape& shape) {
+  std::vector<T> v;
+  for (double x : j) v.push_back(static_cast<T>(x));
+  return Tensor<T>(shape, v);
+}
+
+// g = 2 (p - target) + 0.1 sin(3 p), as the fixture script.
+template <typename T>
+void SetGrad(const Var<T>& p, const Tensor<T>& target) {
+  p.ZeroGrad();
+  Tensor<T>& g = p.GradBuffer();
+  for (int64_t i = 0; i < g.numel(); ++i)
+    g[i] = 2 * (p.value()[i] - target[i]) + static_cast<T>(0.1) * std::sin(3 * p.value()[i]);
+}
+
+template <typename T>
+void FollowTrajectory(double tol) {
+  std::ifstream in(testing::FixtureDir() + "/adamw_schedule.json");
+  ASSERT_TRUE(in) << "missing fixture adamw_schedule.json";
+  const nlohmann::json fx = nlohmann::json::parse(in);
+  const Shape sd{2, 3}, sp{4};
+  Var<T> decay = Var<T>::Parameter(FromJson<T>(fx["init"]["decay"], sd), "decay");
+  Var<T> plain = Var<T>::Parameter(FromJson<T>(fx["init"]["plain"], sp), "plain");
+  const Tensor<T> td = FromJson<T>(fx["init"]["target_decay"], sd);
+  const Tensor<T> tp = FromJson<T>(fx["init"]["target_plain"], sp);
+  AdamW<T> opt({{{decay}, fx["weight_decay"].get<double>()}, {{plain}, 0.0}}, {.beta2 = 0.999, .eps = 1e-8});
+  ScheduleOptions so;
+  so.max_lr = fx["max_lr"];
+  so.total_steps = fx["total_steps"];
+  const Schedule schedule(so);
+  int k = 0;
+  for (const auto& step : fx["steps"]) {
+    EXPECT_NEAR(schedule.LearningRate(k), step["lr"].get<double>(), 1e-15 + 1e-12 * so.max_lr) << k;
+    EXPECT_NEAR(schedule.Beta1(k), step["beta1"].get<double>(), 1e-12) << k;
+    opt.set_lr(schedule.LearningRate(k));
+    opt.set_beta1(schedule.Beta1(k));
+    SetGrad(decay, td);
+    SetGrad(plain, tp);
+    opt.Step();
+    for (int i = 0; i < 6; ++i) EXPECT_NEAR(decay.value()[i], step["decay"][i].get<double>(), tol) << k;
+    for (int i = 0; i < 4; ++i) EXPECT_NEAR(plain.value()[i], step["plain"][i].get<double>(), tol) << k;
+    ++k;
+  }
+  EXPECT_EQ(k, 20);
+}
+
+TEST(AdamW, MatchesPyTorchTrajectoryInDouble) { FollowTrajectory<double>(1e-10); }
+TEST(AdamW, MatchesPyTorchTrajectoryInFloat) { FollowTrajectory<float>(2e-5); }
+
+TEST(AdamW, WeightDecayOnlyInItsGroup) {
+  // With a zero gradient, Adam's step is 0, so only the decoupled decay moves a parameter.
+  Var<double> a = Var<double>::Parameter(Tensor<double>(Shape{3}, 1.0), "a");
+  Var<double> b = Var<double>::Parameter(Tensor<double>(Shape{3}, 1.0), "b");
+  AdamW<double> opt({{{a}, 0.5}, {{b}, 0.0}}, {.lr = 0.1});
+  a.GradBuffer();
+  b.GradBuffer();
+  opt.Step();
+  EXPECT_DOUBLE_EQ(a.value()[0], 1.0 - 0.1 * 0.5);
+  EXPECT_DOUBLE_EQ(b.value()[0], 1.0);
+}
+
+TEST(AdamW, NonFiniteGradientLeavesParametersUntouched) {
+  Var<double> a = Var<double>::Parameter(Tensor<double>(Shape{2}, 1.0), "flow.0.actnorm.log_s");
+  Var<double> b = Var<double>::Parameter(Tensor<double>(Shape{2}, 2.0), "mu");
+  AdamW<double> opt({{{a, b}, 0.1}}, {.lr = 0.1});
+  a.GradBuffer().Fill(1.0);
+  b.GradBuffer()[1] = std::numeric_limits<double>::quiet_NaN();
+  try {
+    opt.Step();
+    FAIL() << "expected NonFiniteError";
+  } catch (const NonFiniteError& e) {
+    EXPECT_NE(std::string(e.what()).find("'mu'"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(a.value()[0], 1.0);
+  EXPECT_EQ(b.value()[0], 2.0);
+  EXPECT_EQ(opt.step(), 0);
+}
+
+TEST(AdamW, StateRoundTripContinuesIdentically) {
+  auto make = [](double v) { return Var<double>::Parameter(Tensor<double>(Shape{3}, v), "p"); };
+  Var<double> p1 = make(1.0), p2 = make(1.0);
+  AdamW<double> o1({{{p1}, 0.01}}, {.lr = 0.05}), o2({{{p2}, 0.01}}, {.lr = 0.05});
+  for (int k = 0; k < 3; ++k) {
+    p1.GradBuffer().Fill(0.3 * (k + 1));
+    o1.Step();
+  }
+  const std::string path = ::testing::TempDir() + "/adamw_state.bin";
+  o1.State().Save(path);
+  p2.mutable_value() = p1.value().Clone();
+  o2.LoadState(Archive::Load(path));
+  EXPECT_EQ(o2.step(), 3);
+  for (Var<double>* p : {&p1, &p2}) p->GradBuffer().Fill(-0.7);
+  o1.Step();
+  o2.Step();
+  for (int i = 0; i < 3; ++i) EXPECT_EQ(p1.value()[i], p2.value()[i]);
+}
+
+TEST(AdamW, LoadStateRejectsOtherShapes) {
+  Var<double> p = Var<double>::Parameter(Tensor<double>(Shape{3}), "p");
+  Var<double> q = Var<double>::Parameter(Tensor<double>(Shape{4}), "q");
+  AdamW<double> o1({{{p}, 0.0}}), o2({{{q}, 0.0}});
+  EXPECT_THROW(o2.LoadState(o1.State()), ArchiveError);
+}
+
+}  // namespace
+}  // namespace flowclas
