@@ -1,0 +1,78 @@
+#ifndef FLOWCLAS_LAYERS_AFFINE_COUPLING_H_
+#define FLOWCLAS_LAYERS_AFFINE_COUPLING_H_
+
+// Affine couplings. The shared base owns the split, the soft clamp, the merge and the log-det;
+// a coupling supplies only its coefficients a = (s_raw, t) from the conditioning half.
+//
+//   x1 = x[:, :C1], x2 = x[:, C1:]      C1 = C - floor(C/2) (= round(C/2)), C2 = floor(C/2)
+//   a  = Coefficients(x1)               2 C2 channels: s_raw = a[:, :C2], t = a[:, C2:]
+//   s  = clamp tanh(s_raw)              [official, kTanh]   or  clamp tanh(s_raw / clamp)  [kTanhScaled]
+//   y  = [x1, x2 exp(s) + t]            logdet per pixel = sum_c s
+//   inverse: x2 = (y2 - t) exp(-s), logdet = -sum_c s
+//
+// The Jacobian is block triangular (y1 = x1), so log|det J| = sum of s exactly, even when the
+// subnet mixes pixels (GroupNorm): s at one pixel depends on x1 only.
+//
+// AffineCoupling is FrEIA's AffineCouplingOneSided: Coefficients = subnet(x1), the subnet from a
+// SubnetFactory (layers/subnets.h).
+
+#include <memory>
+
+#include "layers/flow_layer.h"
+#include "layers/subnets.h"
+
+namespace flowclas {
+
+enum class SoftClampKind {
+  kTanh,        // s = c tanh(s_raw): the official FlowCLAS code
+  kTanhScaled,  // s = c tanh(s_raw / c): current FrEIA
+};
+
+struct CouplingOptions {
+  double clamp = 2.0;
+  SoftClampKind clamp_kind = SoftClampKind::kTanh;
+};
+
+template <typename Derived, typename T>
+class AffineCouplingBase : public FlowLayerBase<Derived, T> {
+ public:
+  AffineCouplingBase(int64_t channels, CouplingOptions options)
+      : c1_(channels - channels / 2), c2_(channels / 2), options_(options) {}
+
+  int64_t c1() const { return c1_; }
+  int64_t c2() const { return c2_; }
+
+  template <typename X>
+  FlowResult<X> ApplyForward(const X& x, const ParamList<X>& p) const;
+  template <typename X>
+  FlowResult<X> ApplyInverse(const X& y, const ParamList<X>& p) const;
+
+ private:
+  // (s, t) from x1.
+  template <typename X>
+  std::pair<X, X> ScaleAndShift(const X& x1, const ParamList<X>& p) const;
+
+  int64_t c1_, c2_;
+  CouplingOptions options_;
+};
+
+template <typename T>
+class AffineCoupling : public AffineCouplingBase<AffineCoupling<T>, T> {
+ public:
+  AffineCoupling(int64_t channels, const SubnetFactory<T>& subnet, int block,
+                 CouplingOptions options = {});
+
+  std::string Name() const override { return "AffineCoupling"; }
+
+  template <typename X>
+  X Coefficients(const X& x1, const ParamList<X>& p) const {
+    return subnet_->Forward(x1, this->ChildParams(p, 0));
+  }
+
+ private:
+  Layer<T>* subnet_;
+};
+
+}  // namespace flowclas
+
+#endif  // FLOWCLAS_LAYERS_AFFINE_COUPLING_H_

@@ -1,0 +1,88 @@
+#ifndef FLOWCLAS_LAYERS_FLOW_LAYER_H_
+#define FLOWCLAS_LAYERS_FLOW_LAYER_H_
+
+// FlowLayer<T>: the extension point. An invertible map of B x C x H x W feature maps with a
+// per-pixel log-determinant.
+//
+//   Forward(x) -> {y, logdet}     logdet[b, 0, h, w] = the pixel's share of log|det dy/dx|
+//   Inverse(y) -> {x, logdet}     logdet = exactly the negative of Forward's at that x
+//
+// Summing logdet over the pixels of image b gives log|det J_b| for that image (for layers whose
+// Jacobian couples pixels, such as a coupling with a GroupNorm subnet, the map is the natural
+// split of an exact total: the flow contract test checks the total against the full Jacobian).
+//
+// A new flow layer derives from FlowLayerBase<Derived, T> and writes
+//   template <typename X> FlowResult<X> ApplyForward(const X& x, const ParamList<X>& p) const;
+//   template <typename X> FlowResult<X> ApplyInverse(const X& y, const ParamList<X>& p) const;
+// plus Name(); then it adds one line to tests/layers/flow_contract_test.cc. See
+// layers/actnorm.h for a small example and layers/affine_coupling.h for a coupling.
+
+#include <vector>
+
+#include "layers/module.h"
+
+namespace flowclas {
+
+template <typename X>
+struct FlowResult {
+  X y;
+  X logdet;  // B x 1 x H x W
+};
+
+template <typename T>
+class FlowLayer : public Module<T> {
+ public:
+#define FLOWCLAS_FLOW_LAYER_VIRTUALS(X)                                               \
+  virtual FlowResult<X> Forward(const X& x, const ParamList<X>& p) const = 0;         \
+  virtual FlowResult<X> Inverse(const X& y, const ParamList<X>& p) const = 0;
+  FLOWCLAS_FLOW_LAYER_VIRTUALS(Var<T>)
+  FLOWCLAS_FLOW_LAYER_VIRTUALS(Tensor<T>)
+  FLOWCLAS_FLOW_LAYER_VIRTUALS(Tensor<JetD1>)
+  FLOWCLAS_FLOW_LAYER_VIRTUALS(Tensor<JetD8>)
+#undef FLOWCLAS_FLOW_LAYER_VIRTUALS
+
+  // Channels out for channels in (every layer here keeps the shape).
+  virtual Shape OutputShape(const Shape& in) const { return in; }
+
+  // Data-dependent initialisation from a batch of this layer's inputs (Actnorm); a no-op for
+  // layers without one. Called once, before training, by Flow::InitializeFromData.
+  virtual void InitializeFromData(const Tensor<T>& x) {}
+
+  // With the layer's own parameters.
+  template <typename X>
+  FlowResult<X> Forward(const X& x) const {
+    const std::vector<X> p = ParamsAs<X>(this->Parameters());
+    return Forward(x, ParamList<X>(p));
+  }
+  template <typename X>
+  FlowResult<X> Inverse(const X& y) const {
+    const std::vector<X> p = ParamsAs<X>(this->Parameters());
+    return Inverse(y, ParamList<X>(p));
+  }
+};
+
+template <typename Derived, typename T>
+class FlowLayerBase : public FlowLayer<T> {
+ public:
+  using FlowLayer<T>::Forward;
+  using FlowLayer<T>::Inverse;
+#define FLOWCLAS_FLOW_LAYER_FORWARDS(X)                                                     \
+  FlowResult<X> Forward(const X& x, const ParamList<X>& p) const final {                    \
+    return Self().ApplyForward(x, p);                                                       \
+  }                                                                                         \
+  FlowResult<X> Inverse(const X& y, const ParamList<X>& p) const final {                    \
+    return Self().ApplyInverse(y, p);                                                       \
+  }
+  FLOWCLAS_FLOW_LAYER_FORWARDS(Var<T>)
+  FLOWCLAS_FLOW_LAYER_FORWARDS(Tensor<T>)
+  FLOWCLAS_FLOW_LAYER_FORWARDS(Tensor<JetD1>)
+  FLOWCLAS_FLOW_LAYER_FORWARDS(Tensor<JetD8>)
+#undef FLOWCLAS_FLOW_LAYER_FORWARDS
+
+ private:
+  const Derived& Self() const { return static_cast<const Derived&>(*this); }
+};
+
+}  // namespace flowclas
+
+#endif  // FLOWCLAS_LAYERS_FLOW_LAYER_H_
