@@ -89,7 +89,6 @@ void Actnorm<T>::LoadExtraState(const Archive& archive, const std::string& prefi
   if (commit) initialised_ = flag[0] != 0;
 }
 
-template class Actnorm<float>;
-template class Actnorm<double>;
+FLOWCLAS_INSTANTIATE_FLOW_LAYER(Actnorm)
 
 }  // namespace flowclas

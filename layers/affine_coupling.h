@@ -18,6 +18,10 @@
 
 #include <memory>
 
+#include "graph/ops/channels.h"
+#include "graph/ops/elementwise.h"
+#include "graph/ops/pointwise.h"
+#include "graph/ops/reduce.h"
 #include "layers/flow_layer.h"
 #include "layers/subnets.h"
 
@@ -55,6 +59,48 @@ class AffineCouplingBase : public FlowLayerBase<Derived, T> {
   int64_t c1_, c2_;
   CouplingOptions options_;
 };
+
+// The shared mechanics, defined here so that a coupling in any file can use them.
+template <typename Derived, typename T>
+template <typename X>
+std::pair<X, X> AffineCouplingBase<Derived, T>::ScaleAndShift(const X& x1,
+                                                              const ParamList<X>& p) const {
+  const X a = static_cast<const Derived&>(*this).Coefficients(x1, p);
+  if (a.shape()[1] != 2 * c2_)
+    ThrowShapeError("AffineCoupling", "coefficients need 2*C2 = " + std::to_string(2 * c2_) +
+                    " channels", a.shape());
+  const X s_raw = Slice(a, 1, 0, c2_);
+  const X t = Slice(a, 1, c2_, 2 * c2_);
+  const X s = options_.clamp_kind == SoftClampKind::kTanh ? SoftClamp(s_raw, options_.clamp)
+                                                          : SoftClampScaled(s_raw, options_.clamp);
+  return {s, t};
+}
+
+template <typename Derived, typename T>
+template <typename X>
+FlowResult<X> AffineCouplingBase<Derived, T>::ApplyForward(const X& x, const ParamList<X>& p) const {
+  if (x.shape().rank() != 4 || x.shape()[1] != c1_ + c2_)
+    ThrowShapeError("AffineCoupling", "expects B x " + std::to_string(c1_ + c2_) + " x H x W",
+                    x.shape());
+  const X x1 = Slice(x, 1, 0, c1_);
+  const X x2 = Slice(x, 1, c1_, c1_ + c2_);
+  const auto [s, t] = ScaleAndShift(x1, p);
+  const X y2 = Add(Mul(x2, Exp(s)), t);
+  return {Concat({x1, y2}, 1), Sum(s, {1}, /*keepdim=*/true)};
+}
+
+template <typename Derived, typename T>
+template <typename X>
+FlowResult<X> AffineCouplingBase<Derived, T>::ApplyInverse(const X& y, const ParamList<X>& p) const {
+  if (y.shape().rank() != 4 || y.shape()[1] != c1_ + c2_)
+    ThrowShapeError("AffineCoupling::Inverse", "expects B x " + std::to_string(c1_ + c2_) +
+                    " x H x W", y.shape());
+  const X y1 = Slice(y, 1, 0, c1_);
+  const X y2 = Slice(y, 1, c1_, c1_ + c2_);
+  const auto [s, t] = ScaleAndShift(y1, p);
+  const X x2 = Mul(Sub(y2, t), Exp(MulScalar(s, -1.0)));
+  return {Concat({y1, x2}, 1), MulScalar(Sum(s, {1}, /*keepdim=*/true), -1.0)};
+}
 
 template <typename T>
 class AffineCoupling : public AffineCouplingBase<AffineCoupling<T>, T> {

@@ -42,7 +42,6 @@ X Conv2dLayer<T>::Apply(const X& x, const ParamList<X>& p) const {
   return options_.bias ? Conv2d(x, p[0], p[1]) : Conv2d(x, p[0]);
 }
 
-template class Conv2dLayer<float>;
-template class Conv2dLayer<double>;
+FLOWCLAS_INSTANTIATE_LAYER(Conv2dLayer)
 
 }  // namespace flowclas

@@ -61,7 +61,6 @@ FlowResult<X> Flow<T>::ApplyInverse(const X& y, const ParamList<X>& p) const {
   return r;
 }
 
-template class Flow<float>;
-template class Flow<double>;
+FLOWCLAS_INSTANTIATE_FLOW_LAYER(Flow)
 
 }  // namespace flowclas

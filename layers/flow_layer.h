@@ -85,4 +85,24 @@ class FlowLayerBase : public FlowLayer<T> {
 
 }  // namespace flowclas
 
+// In a flow layer's .cc, after the member definitions: instantiates the layer, its FlowLayerBase
+// and its ApplyForward / ApplyInverse for float and double and all four kinds of value.
+#define FLOWCLAS_INSTANTIATE_FLOW_APPLY(Class, T, X)                                            \
+  template ::flowclas::FlowResult<X> Class<T>::ApplyForward<X>(const X&,                        \
+                                                                const ::flowclas::ParamList<X>&) \
+      const;                                                                                    \
+  template ::flowclas::FlowResult<X> Class<T>::ApplyInverse<X>(const X&,                        \
+                                                                const ::flowclas::ParamList<X>&) \
+      const;
+#define FLOWCLAS_INSTANTIATE_FLOW_LAYER_FOR(Class, T)                                 \
+  template class ::flowclas::FlowLayerBase<Class<T>, T>;                             \
+  template class Class<T>;                                                            \
+  FLOWCLAS_INSTANTIATE_FLOW_APPLY(Class, T, ::flowclas::Var<T>)                       \
+  FLOWCLAS_INSTANTIATE_FLOW_APPLY(Class, T, ::flowclas::Tensor<T>)                    \
+  FLOWCLAS_INSTANTIATE_FLOW_APPLY(Class, T, ::flowclas::Tensor<::flowclas::JetD1>)    \
+  FLOWCLAS_INSTANTIATE_FLOW_APPLY(Class, T, ::flowclas::Tensor<::flowclas::JetD8>)
+#define FLOWCLAS_INSTANTIATE_FLOW_LAYER(Class)      \
+  FLOWCLAS_INSTANTIATE_FLOW_LAYER_FOR(Class, float) \
+  FLOWCLAS_INSTANTIATE_FLOW_LAYER_FOR(Class, double)
+
 #endif  // FLOWCLAS_LAYERS_FLOW_LAYER_H_

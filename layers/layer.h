@@ -53,4 +53,20 @@ class LayerBase : public Layer<T> {
 
 }  // namespace flowclas
 
+// In a layer's .cc, after the member definitions: instantiates the layer, its LayerBase and its
+// member template Apply for float and double and all four kinds of value, so that callers holding
+// the concrete type (whose final Forwards inline into Apply) link.
+#define FLOWCLAS_INSTANTIATE_LAYER_APPLY(Class, T, X) \
+  template X Class<T>::Apply<X>(const X&, const ::flowclas::ParamList<X>&) const;
+#define FLOWCLAS_INSTANTIATE_LAYER_FOR(Class, T)                                 \
+  template class ::flowclas::LayerBase<Class<T>, T>;                            \
+  template class Class<T>;                                                       \
+  FLOWCLAS_INSTANTIATE_LAYER_APPLY(Class, T, ::flowclas::Var<T>)                 \
+  FLOWCLAS_INSTANTIATE_LAYER_APPLY(Class, T, ::flowclas::Tensor<T>)              \
+  FLOWCLAS_INSTANTIATE_LAYER_APPLY(Class, T, ::flowclas::Tensor<::flowclas::JetD1>) \
+  FLOWCLAS_INSTANTIATE_LAYER_APPLY(Class, T, ::flowclas::Tensor<::flowclas::JetD8>)
+#define FLOWCLAS_INSTANTIATE_LAYER(Class)  \
+  FLOWCLAS_INSTANTIATE_LAYER_FOR(Class, float) \
+  FLOWCLAS_INSTANTIATE_LAYER_FOR(Class, double)
+
 #endif  // FLOWCLAS_LAYERS_LAYER_H_

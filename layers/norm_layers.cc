@@ -78,11 +78,8 @@ void BatchNormLayer<T>::LoadExtraState(const Archive& archive, const std::string
   }
 }
 
-template class ChannelLayerNormLayer<float>;
-template class ChannelLayerNormLayer<double>;
-template class GroupNormLayer<float>;
-template class GroupNormLayer<double>;
-template class BatchNormLayer<float>;
-template class BatchNormLayer<double>;
+FLOWCLAS_INSTANTIATE_LAYER(ChannelLayerNormLayer)
+FLOWCLAS_INSTANTIATE_LAYER(GroupNormLayer)
+FLOWCLAS_INSTANTIATE_LAYER(BatchNormLayer)
 
 }  // namespace flowclas

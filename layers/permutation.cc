@@ -68,7 +68,6 @@ void Permutation<T>::LoadExtraState(const Archive& archive, const std::string& p
   if (commit) SetPermutation(perm);
 }
 
-template class Permutation<float>;
-template class Permutation<double>;
+FLOWCLAS_INSTANTIATE_FLOW_LAYER(Permutation)
 
 }  // namespace flowclas

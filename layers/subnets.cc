@@ -70,10 +70,8 @@ SubnetFactory<T> MakeSubnetFactory(const std::string& kind, std::mt19937_64* rng
   throw std::invalid_argument("unknown subnet '" + kind + "' (expected 'residual' or 'simple')");
 }
 
-template class ResidualSubnet<float>;
-template class ResidualSubnet<double>;
-template class SimpleSubnet<float>;
-template class SimpleSubnet<double>;
+FLOWCLAS_INSTANTIATE_LAYER(ResidualSubnet)
+FLOWCLAS_INSTANTIATE_LAYER(SimpleSubnet)
 template SubnetFactory<float> MakeSubnetFactory(const std::string&, std::mt19937_64*);
 template SubnetFactory<double> MakeSubnetFactory(const std::string&, std::mt19937_64*);
 

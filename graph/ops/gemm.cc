@@ -1,0 +1,129 @@
+#include "graph/ops/gemm.h"
+
+#include <Eigen/Core>
+#include <algorithm>
+#include <atomic>
+#include <mutex>
+#include <stdexcept>
+#include <type_traits>
+
+#include "graph/parallel.h"
+#include "graph/scalar.h"
+
+#ifdef FLOWCLAS_HAVE_OPENBLAS
+#include <cblas.h>
+#endif
+
+namespace flowclas {
+namespace {
+
+#ifdef FLOWCLAS_HAVE_OPENBLAS
+constexpr bool kHaveBlas = true;
+#else
+constexpr bool kHaveBlas = false;
+#endif
+std::atomic<GemmBackend> active_backend{kHaveBlas ? GemmBackend::kBlas : GemmBackend::kEigen};
+
+template <typename S>
+void EigenGemm(bool trans_a, bool trans_b, int64_t m, int64_t n, int64_t k, const S* a,
+               int64_t lda, const S* b, int64_t ldb, bool accumulate, S* c, int64_t ldc) {
+  using Mat = Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+  using ConstMap = Eigen::Map<const Mat, 0, Eigen::OuterStride<>>;
+  const ConstMap A(a, trans_a ? k : m, trans_a ? m : k, Eigen::OuterStride<>(lda));
+  const ConstMap B(b, trans_b ? n : k, trans_b ? k : n, Eigen::OuterStride<>(ldb));
+  Eigen::Map<Mat, 0, Eigen::OuterStride<>> C(c, m, n, Eigen::OuterStride<>(ldc));
+  if (!accumulate) C.setZero();
+  if (trans_a && trans_b) C.noalias() += A.transpose() * B.transpose();
+  else if (trans_a) C.noalias() += A.transpose() * B;
+  else if (trans_b) C.noalias() += A * B.transpose();
+  else C.noalias() += A * B;
+}
+
+#ifdef FLOWCLAS_HAVE_OPENBLAS
+// OpenBLAS's own threads would fight ParallelFor's for the same cores.
+void SingleThreadedBlas() {
+  static std::once_flag once;
+  std::call_once(once, [] { openblas_set_num_threads(1); });
+}
+
+void BlasGemm(bool ta, bool tb, int64_t m, int64_t n, int64_t k, const float* a, int64_t lda,
+              const float* b, int64_t ldb, bool accumulate, float* c, int64_t ldc) {
+  SingleThreadedBlas();
+  cblas_sgemm(CblasRowMajor, ta ? CblasTrans : CblasNoTrans, tb ? CblasTrans : CblasNoTrans, m, n,
+              k, 1.f, a, lda, b, ldb, accumulate ? 1.f : 0.f, c, ldc);
+}
+void BlasGemm(bool ta, bool tb, int64_t m, int64_t n, int64_t k, const double* a, int64_t lda,
+              const double* b, int64_t ldb, bool accumulate, double* c, int64_t ldc) {
+  SingleThreadedBlas();
+  cblas_dgemm(CblasRowMajor, ta ? CblasTrans : CblasNoTrans, tb ? CblasTrans : CblasNoTrans, m, n,
+              k, 1.0, a, lda, b, ldb, accumulate ? 1.0 : 0.0, c, ldc);
+}
+#endif
+
+}  // namespace
+
+bool BlasAvailable() { return kHaveBlas; }
+
+GemmBackend ActiveGemmBackend() { return active_backend.load(); }
+
+void SetGemmBackend(GemmBackend backend) {
+  if (backend == GemmBackend::kBlas && !BlasAvailable())
+    throw std::invalid_argument("SetGemmBackend: this build has no BLAS (OpenBLAS not found)");
+  active_backend.store(backend);
+}
+
+const char* GemmBackendName(GemmBackend backend) {
+  return backend == GemmBackend::kBlas ? "openblas" : "eigen";
+}
+
+template <typename S>
+void Gemm(bool trans_a, bool trans_b, int64_t m, int64_t n, int64_t k, const S* a, int64_t lda,
+          const S* b, int64_t ldb, bool accumulate, S* c, int64_t ldc) {
+  if (m <= 0 || n <= 0) return;
+  if (k <= 0) {  // an empty sum (BLAS would reject lda = 0)
+    if (!accumulate)
+      for (int64_t i = 0; i < m; ++i) std::fill(c + i * ldc, c + i * ldc + n, S(0));
+    return;
+  }
+#ifdef FLOWCLAS_HAVE_OPENBLAS
+  if constexpr (std::is_same_v<S, float> || std::is_same_v<S, double>) {
+    if (active_backend.load(std::memory_order_relaxed) == GemmBackend::kBlas) {
+      BlasGemm(trans_a, trans_b, m, n, k, a, lda, b, ldb, accumulate, c, ldc);
+      return;
+    }
+  }
+#endif
+  EigenGemm(trans_a, trans_b, m, n, k, a, lda, b, ldb, accumulate, c, ldc);
+}
+
+template <typename S>
+void ParallelGemm(bool trans_a, bool trans_b, int64_t m, int64_t n, int64_t k, const S* a,
+                  int64_t lda, const S* b, int64_t ldb, bool accumulate, S* c, int64_t ldc) {
+  // Below ~1 MFLOP the hand-off costs more than it saves.
+  constexpr int64_t kMinParallelWork = int64_t{1} << 19;
+  if (NumThreads() == 1 || m * n * k < kMinParallelWork) {
+    Gemm(trans_a, trans_b, m, n, k, a, lda, b, ldb, accumulate, c, ldc);
+    return;
+  }
+  // Rows i0..i1 of op(A) start at row i0 of A, or at column i0 when A is stored transposed.
+  if (m >= n) {
+    ParallelFor(m, [&](int64_t i0, int64_t i1) {
+      Gemm(trans_a, trans_b, i1 - i0, n, k, a + (trans_a ? i0 : i0 * lda), lda, b, ldb,
+           accumulate, c + i0 * ldc, ldc);
+    }, 8);
+  } else {
+    ParallelFor(n, [&](int64_t j0, int64_t j1) {
+      Gemm(trans_a, trans_b, m, j1 - j0, k, a, lda, b + (trans_b ? j0 * ldb : j0), ldb,
+           accumulate, c + j0, ldc);
+    }, 8);
+  }
+}
+
+#define FLOWCLAS_INSTANTIATE_GEMM(S)                                                            \
+  template void Gemm(bool, bool, int64_t, int64_t, int64_t, const S*, int64_t, const S*,        \
+                     int64_t, bool, S*, int64_t);                                               \
+  template void ParallelGemm(bool, bool, int64_t, int64_t, int64_t, const S*, int64_t, const S*, \
+                             int64_t, bool, S*, int64_t);
+FLOWCLAS_FOR_EACH_SCALAR(FLOWCLAS_INSTANTIATE_GEMM)
+
+}  // namespace flowclas

@@ -1,0 +1,65 @@
+#ifndef FLOWCLAS_GRAPH_OPS_GEMM_H_
+#define FLOWCLAS_GRAPH_OPS_GEMM_H_
+
+// Gemm: the one dense matrix product under MatMul and Conv2d, on raw row-major buffers.
+//
+//   C = op(A) op(B)          (accumulate = false)      op(X) = X or X^T
+//   C = C + op(A) op(B)      (accumulate = true)
+//
+// C is m x n, op(A) is m x k, op(B) is k x n. Each matrix is row-major with a leading dimension
+// (the distance between rows in elements), so a block of a larger matrix — a column slice of a
+// feature map, say — is passed as a pointer and its parent's row stride, without a copy. A is stored
+// m x k (lda >= k) or, transposed, k x m (lda >= m); likewise B.
+//
+// Two backends compute the same thing:
+//   kEigen  Eigen's blocked GEMM. Every scalar (float, double, jets) goes here; it is the
+//           reference the tests compare the fast path against.
+//   kBlas   OpenBLAS sgemm/dgemm, for float and double only, when the library was built with it
+//           (graph/CMakeLists.txt finds it with pkg-config). It selects its kernels at run time
+//           (AVX2 / AVX-512), which a portable build of Eigen (SSE2 only) cannot.
+// OpenBLAS is kept single-threaded: parallelism comes from ParallelFor (graph/parallel.h), which
+// hands each thread whole blocks of C, so results do not depend on timing.
+
+#include <cstdint>
+
+namespace flowclas {
+
+enum class GemmBackend { kEigen, kBlas };
+
+// True when the library was built against a BLAS.
+bool BlasAvailable();
+// The backend float and double products use: kBlas by default when available, else kEigen.
+GemmBackend ActiveGemmBackend();
+// Throws std::invalid_argument when asked for kBlas without one. Not thread-safe against running
+// products: set it at start-up (or in a test, around a computation).
+void SetGemmBackend(GemmBackend backend);
+const char* GemmBackendName(GemmBackend backend);  // "eigen" or "openblas"
+
+template <typename S>
+void Gemm(bool trans_a, bool trans_b, int64_t m, int64_t n, int64_t k, const S* a, int64_t lda,
+          const S* b, int64_t ldb, bool accumulate, S* c, int64_t ldc);
+
+// Gemm split over ParallelFor threads in contiguous blocks of rows of C (or of columns when C is
+// wide and short); each element of C is one product over the full k by one thread, so the result
+// never depends on timing. Small products run on the calling thread.
+template <typename S>
+void ParallelGemm(bool trans_a, bool trans_b, int64_t m, int64_t n, int64_t k, const S* a,
+                  int64_t lda, const S* b, int64_t ldb, bool accumulate, S* c, int64_t ldc);
+
+// Switches the backend for its lifetime (tests use it to run the Eigen reference path).
+class ScopedGemmBackend {
+ public:
+  explicit ScopedGemmBackend(GemmBackend backend) : saved_(ActiveGemmBackend()) {
+    SetGemmBackend(backend);
+  }
+  ~ScopedGemmBackend() { SetGemmBackend(saved_); }
+  ScopedGemmBackend(const ScopedGemmBackend&) = delete;
+  ScopedGemmBackend& operator=(const ScopedGemmBackend&) = delete;
+
+ private:
+  GemmBackend saved_;
+};
+
+}  // namespace flowclas
+
+#endif  // FLOWCLAS_GRAPH_OPS_GEMM_H_

@@ -1,0 +1,90 @@
+#ifndef FLOWCLAS_LAYERS_FLOWCLAS_MODEL_H_
+#define FLOWCLAS_LAYERS_FLOWCLAS_MODEL_H_
+
+// FlowClasModel: the trainable part of FlowCLAS, on frozen encoder features f (B x C x H x W).
+//
+//   h      = LayerNorm_c(f)                 learnable, per token [official]; not in the NLL
+//   z, ld  = Flow(h)                        L blocks Actnorm -> Permutation -> AffineCoupling
+//   log pz = GaussianBase(z)                per pixel (B x 1 x H x W)
+//   e      = ProjectionHead(z)              C' = 128, L2-normalised (contrastive term)
+//   logits = SegmentationHead(z)            K classes (auxiliary segmentation)
+//
+// Anomaly score (section 6 of the method page), at the resolution asked for:
+//   kOfficial: p = exp(mean_c(-u^2/2 - log sigma)), bilinearly upsampled, score = 1 - p
+//   kPaper:    m = mean_c log N(z; mu, sigma) (with the 2 pi constant), upsampled in log space,
+//              score = 1 - exp(m)
+//
+// Weight decay applies only to the heads' weights and the base's mu and log sigma
+// (DecayedParameters); every flow parameter, norm and bias is in UndecayedParameters.
+
+#include <memory>
+#include <random>
+#include <vector>
+
+#include "layers/flow.h"
+#include "layers/gaussian_base.h"
+#include "layers/heads.h"
+
+namespace flowclas {
+
+enum class ScoreFormula { kOfficial, kPaper };
+
+struct FlowClasModelOptions {
+  int64_t channels = 768;           // C, the encoder's feature channels
+  int blocks = 16;                  // L
+  std::string subnet = "residual";  // or "simple"
+  CouplingOptions coupling;         // clamp 2, s = 2 tanh(s_raw)
+  int64_t projection_channels = 128;  // C'; 0 = no projection head
+  int64_t num_classes = 19;           // K; 0 = no segmentation head
+  uint64_t seed = 0;
+};
+
+template <typename X>
+struct ModelOutput {
+  X z;       // B x C x H x W
+  X logdet;  // B x 1 x H x W, the flow's per-pixel log-det (the LayerNorm's is not included)
+  X log_pz;  // B x 1 x H x W
+};
+
+template <typename T>
+class FlowClasModel : public Module<T> {
+ public:
+  explicit FlowClasModel(const FlowClasModelOptions& options);
+  std::string Name() const override { return "FlowClasModel"; }
+  const FlowClasModelOptions& options() const { return options_; }
+
+  // Actnorm's data-dependent init from the first training batch (mix + outlier features).
+  void InitializeFromData(const Tensor<T>& features);
+  bool initialised() const;
+
+  ModelOutput<Var<T>> Forward(const Var<T>& features) const;
+  Var<T> Project(const Var<T>& z) const;
+  Var<T> Segment(const Var<T>& z) const;
+  void set_training(bool training);
+
+  // Per-pixel anomaly scores of B x 1 x height x width (no tape). See the formulas above.
+  Tensor<T> AnomalyScore(const Tensor<T>& features, int64_t height, int64_t width,
+                         ScoreFormula formula = ScoreFormula::kOfficial) const;
+  // log p_Z(z) per feature cell, B x 1 x H x W (no tape).
+  Tensor<T> LogLikelihood(const Tensor<T>& features) const;
+
+  std::vector<Var<T>> DecayedParameters() const;
+  std::vector<Var<T>> UndecayedParameters() const;
+
+  const Flow<T>& flow() const { return *flow_; }
+  const GaussianBase<T>& base() const { return *base_; }
+  bool has_projection_head() const { return projection_ != nullptr; }
+  bool has_segmentation_head() const { return segmentation_ != nullptr; }
+
+ private:
+  FlowClasModelOptions options_;
+  ChannelLayerNormLayer<T>* norm_;
+  Flow<T>* flow_;
+  GaussianBase<T>* base_;
+  ProjectionHead<T>* projection_ = nullptr;
+  SegmentationHead<T>* segmentation_ = nullptr;
+};
+
+}  // namespace flowclas
+
+#endif  // FLOWCLAS_LAYERS_FLOWCLAS_MODEL_H_

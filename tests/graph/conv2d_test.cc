@@ -1,0 +1,180 @@
+// Conv2d: gradchecks (k = 1, 3, 5, with and without bias), float vs double, a hand-written direct
+// convolution, the OpenBLAS fast path against the Eigen reference, determinism, shape errors.
+#include "graph/ops/conv2d.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <string>
+
+#include "graph/ops/gemm.h"
+#include "graph/parallel.h"
+#include "tests/gradcheck.h"
+
+namespace flowclas {
+namespace {
+
+using testing::FloatMatchesDouble;
+using testing::GradCheck;
+using testing::RandomNormal;
+
+// y[b, o, h, w] = bias[o] + sum_{c,i,j} w[o, c, i, j] x[b, c, h + i - p, w + j - p], as loops.
+Tensor<double> NaiveConv(const Tensor<double>& x, const Tensor<double>& w,
+                         const Tensor<double>& bias) {
+  const int64_t B = x.dim(0), C = x.dim(1), H = x.dim(2), W = x.dim(3), O = w.dim(0);
+  const int64_t k = w.dim(2), p = k / 2;
+  Tensor<double> y(Shape{B, O, H, W});
+  for (int64_t b = 0; b < B; ++b)
+    for (int64_t o = 0; o < O; ++o)
+      for (int64_t h = 0; h < H; ++h)
+        for (int64_t v = 0; v < W; ++v) {
+          double s = bias.defined() ? bias[o] : 0.0;
+          for (int64_t c = 0; c < C; ++c)
+            for (int64_t i = 0; i < k; ++i)
+              for (int64_t j = 0; j < k; ++j) {
+                const int64_t hs = h + i - p, vs = v + j - p;
+                if (hs >= 0 && hs < H && vs >= 0 && vs < W) s += w.at(o, c, i, j) * x.at(b, c, hs, vs);
+              }
+          y.at(b, o, h, v) = s;
+        }
+  return y;
+}
+
+double MaxAbsDiff(const Tensor<double>& a, const Tensor<double>& b) {
+  double d = 0;
+  for (int64_t i = 0; i < a.numel(); ++i) d = std::max(d, std::abs(a[i] - b[i]));
+  return d;
+}
+double MaxAbs(const Tensor<double>& a) {
+  double d = 0;
+  for (int64_t i = 0; i < a.numel(); ++i) d = std::max(d, std::abs(a[i]));
+  return d;
+}
+
+class Conv2dKernel : public ::testing::TestWithParam<int> {};
+
+TEST_P(Conv2dKernel, PassesGradcheckWithBias) {
+  const int k = GetParam();
+  const Tensor<double> x = RandomNormal(Shape{2, 3, 5, 6}, 1), w = RandomNormal(Shape{4, 3, k, k}, 2),
+                       bias = RandomNormal(Shape{4}, 3);
+  EXPECT_TRUE(GradCheck([](const auto& in) { return Conv2d(in[0], in[1], in[2]); }, {x, w, bias}));
+}
+
+TEST_P(Conv2dKernel, PassesGradcheckWithoutBias) {
+  const int k = GetParam();
+  const Tensor<double> x = RandomNormal(Shape{2, 3, 5, 6}, 4), w = RandomNormal(Shape{4, 3, k, k}, 5);
+  EXPECT_TRUE(GradCheck([](const auto& in) { return Conv2d(in[0], in[1]); }, {x, w}));
+}
+
+TEST_P(Conv2dKernel, FloatMatchesDouble) {
+  const int k = GetParam();
+  const Tensor<double> x = RandomNormal(Shape{2, 5, 6, 7}, 6), w = RandomNormal(Shape{3, 5, k, k}, 7),
+                       bias = RandomNormal(Shape{3}, 8);
+  EXPECT_TRUE(FloatMatchesDouble([](const auto& in) { return Conv2d(in[0], in[1], in[2]); },
+                                 {x, w, bias}));
+}
+
+TEST_P(Conv2dKernel, MatchesDirectConvolutionOnBothBackends) {
+  const int k = GetParam();
+  const Tensor<double> x = RandomNormal(Shape{3, 5, 9, 11}, 9), w = RandomNormal(Shape{7, 5, k, k}, 10),
+                       bias = RandomNormal(Shape{7}, 11);
+  const Tensor<double> expected = NaiveConv(x, w, bias);
+  std::vector<GemmBackend> backends{GemmBackend::kEigen};
+  if (BlasAvailable()) backends.push_back(GemmBackend::kBlas);
+  for (GemmBackend backend : backends) {
+    ScopedGemmBackend scoped(backend);
+    EXPECT_LT(MaxAbsDiff(Conv2d(x, w, bias), expected), 1e-12 * (1 + MaxAbs(expected)))
+        << GemmBackendName(backend);
+    const Tensor<double> yf = Cast<double>(Conv2d(Cast<float>(x), Cast<float>(w), Cast<float>(bias)));
+    EXPECT_LT(MaxAbsDiff(yf, expected), 1e-5 * (1 + MaxAbs(expected))) << GemmBackendName(backend);
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(KernelSizes, Conv2dKernel, ::testing::Values(1, 3, 5));
+
+TEST(Conv2d, FullJacobianOnATinyInput) {
+  // Small enough (60 inputs, 24 outputs) for GradCheck's full-Jacobian comparison to run.
+  const Tensor<double> x = RandomNormal(Shape{1, 2, 3, 4}, 12), w = RandomNormal(Shape{2, 2, 3, 3}, 13);
+  EXPECT_TRUE(GradCheck([](const auto& in) { return Conv2d(in[0], in[1]); }, {x, w}));
+}
+
+TEST(Conv2d, GradcheckOnlyTheInput) {
+  const Tensor<double> x = RandomNormal(Shape{2, 3, 4, 5}, 14), w = RandomNormal(Shape{2, 3, 3, 3}, 15);
+  testing::GradCheckOptions options;
+  options.differentiable = {true, false};
+  EXPECT_TRUE(GradCheck([](const auto& in) { return Conv2d(in[0], in[1]); }, {x, w}, options));
+}
+
+// The OpenBLAS path (float) against the Eigen reference, forward and all three gradients, on
+// shapes where images are split into row bands (odd batch) and GEMM blocks are not multiples of
+// any kernel width.
+TEST(Conv2d, BlasFastPathMatchesEigenReference) {
+  if (!BlasAvailable()) GTEST_SKIP() << "built without OpenBLAS";
+  for (int k : {1, 3}) {
+    const Tensor<float> x = Cast<float>(RandomNormal(Shape{3, 19, 13, 17}, 16));
+    const Tensor<float> w = Cast<float>(RandomNormal(Shape{23, 19, k, k}, 17, 0, 0.2));
+    const Tensor<float> bias = Cast<float>(RandomNormal(Shape{23}, 18));
+    const Tensor<float> g = Cast<float>(RandomNormal(Shape{3, 23, 13, 17}, 19));
+    auto run = [&](GemmBackend backend) {
+      ScopedGemmBackend scoped(backend);
+      return std::vector<Tensor<double>>{
+          Cast<double>(Conv2d(x, w, bias)), Cast<double>(Conv2dInputGrad(g, w)),
+          Cast<double>(Conv2dWeightGrad(x, g, k)), Cast<double>(Conv2dBiasGrad(g))};
+    };
+    const std::vector<Tensor<double>> fast = run(GemmBackend::kBlas), ref = run(GemmBackend::kEigen);
+    for (size_t i = 0; i < fast.size(); ++i)
+      EXPECT_LT(MaxAbsDiff(fast[i], ref[i]), 2e-6 * MaxAbs(ref[i])) << "k " << k << " result " << i;
+  }
+}
+
+TEST(Conv2d, RepeatedRunsAreBitIdenticalAndThreadCountOnlyRounds) {
+  const Tensor<float> x = Cast<float>(RandomNormal(Shape{3, 8, 10, 12}, 20));
+  const Tensor<float> w = Cast<float>(RandomNormal(Shape{6, 8, 3, 3}, 21));
+  const Tensor<float> g = Cast<float>(RandomNormal(Shape{3, 6, 10, 12}, 22));
+  const int saved = NumThreads();
+  SetNumThreads(2);  // B = 3 on two threads: six half-image tasks
+  const Tensor<float> gw1 = Conv2dWeightGrad(x, g, 3), gw2 = Conv2dWeightGrad(x, g, 3);
+  const Tensor<float> y1 = Conv2d(x, w), y2 = Conv2d(x, w);
+  for (int64_t i = 0; i < gw1.numel(); ++i) ASSERT_EQ(gw1[i], gw2[i]) << i;
+  for (int64_t i = 0; i < y1.numel(); ++i) ASSERT_EQ(y1[i], y2[i]) << i;
+  SetNumThreads(1);
+  const Tensor<double> gw_serial = Cast<double>(Conv2dWeightGrad(x, g, 3));
+  SetNumThreads(saved);
+  EXPECT_LT(MaxAbsDiff(Cast<double>(gw1), gw_serial), 1e-5 * MaxAbs(gw_serial));
+}
+
+TEST(Conv2d, InputGradIsTheAdjointOfTheForward) {
+  // <g, conv(x, w)> = <conv_input_grad(g, w), x> on a shape large enough for the threaded path.
+  const Tensor<double> x = RandomNormal(Shape{2, 6, 7, 9}, 23), w = RandomNormal(Shape{5, 6, 3, 3}, 24);
+  const Tensor<double> g = RandomNormal(Shape{2, 5, 7, 9}, 25);
+  const Tensor<double> y = Conv2d(x, w), g_x = Conv2dInputGrad(g, w);
+  double lhs = 0, rhs = 0;
+  for (int64_t i = 0; i < y.numel(); ++i) lhs += g[i] * y[i];
+  for (int64_t i = 0; i < x.numel(); ++i) rhs += g_x[i] * x[i];
+  EXPECT_NEAR(lhs, rhs, 1e-10 * std::abs(lhs));
+}
+
+TEST(Conv2d, ShapeErrorsNameOpAndBothShapes) {
+  Var<float> x(Tensor<float>(Shape{2, 3, 4, 4}));
+  auto expect_error = [](auto&& f, const std::string& a, const std::string& b) {
+    try {
+      f();
+      FAIL() << "expected a shape error";
+    } catch (const std::invalid_argument& e) {
+      const std::string msg = e.what();
+      EXPECT_NE(msg.find("Conv2d"), std::string::npos) << msg;
+      EXPECT_NE(msg.find(a), std::string::npos) << msg;
+      EXPECT_NE(msg.find(b), std::string::npos) << msg;
+    }
+  };
+  expect_error([&] { Conv2d(x, Var<float>(Tensor<float>(Shape{5, 4, 3, 3}))); }, "[2, 3, 4, 4]",
+               "[5, 4, 3, 3]");
+  expect_error([&] { Conv2d(x, Var<float>(Tensor<float>(Shape{5, 3, 2, 2}))); }, "[2, 3, 4, 4]",
+               "[5, 3, 2, 2]");
+  expect_error([&] {
+    Conv2d(x, Var<float>(Tensor<float>(Shape{5, 3, 1, 1})), Var<float>(Tensor<float>(Shape{4})));
+  }, "[5, 3, 1, 1]", "[4]");
+}
+
+}  // namespace
+}  // namespace flowclas
