@@ -1,0 +1,102 @@
+// The composed model: the paper configuration's parameter count, weight-decay groups, the
+// identity start of the flow, anomaly scores and a save/load round trip.
+#include "layers/flowclas_model.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "tests/gradcheck.h"
+
+namespace flowclas {
+namespace {
+
+using testing::RandomNormal;
+
+TEST(FlowClasModel, PaperConfigurationParameterCount) {
+  // C = 768, L = 16, residual subnet, C' = 128, K = 19: the PyTorch peer counts 49,606,656 for the
+  // flow and 52,370,835 with LayerNorm, base and both heads. The paper reports 49.8M for the flow.
+  const FlowClasModel<float> model({.channels = 768, .blocks = 16, .num_classes = 19});
+  EXPECT_EQ(model.flow().NumParameters(), 49606656);
+  EXPECT_EQ(model.NumParameters(), 52370835);
+  std::cout << "[ params   ] flow " << model.flow().NumParameters() << ", whole model "
+            << model.NumParameters() << " (C = 768, L = 16, K = 19)\n";
+}
+
+TEST(FlowClasModel, WeightDecayOnlyOnHeadWeightsAndTheBase) {
+  const FlowClasModel<float> model({.channels = 8, .blocks = 2, .projection_channels = 4,
+                                    .num_classes = 3});
+  const std::vector<Var<float>> decayed = model.DecayedParameters();
+  // mu, log_sigma, proj conv weight, seg conv1 weight, seg conv2 weight
+  ASSERT_EQ(decayed.size(), 5u);
+  EXPECT_EQ(decayed[0].name(), "mu");
+  EXPECT_EQ(decayed[1].name(), "log_sigma");
+  for (size_t i = 2; i < 5; ++i) EXPECT_EQ(decayed[i].name(), "weight");
+  EXPECT_EQ(decayed.size() + model.UndecayedParameters().size(), model.Parameters().size());
+}
+
+TEST(FlowClasModel, FlowStartsAsTheIdentityAfterLayerNormAndActnorm) {
+  FlowClasModel<double> model({.channels = 6, .blocks = 3, .projection_channels = 0,
+                               .num_classes = 0});
+  const Tensor<double> f = RandomNormal(Shape{2, 6, 4, 5}, 5, 0.5, 3.0);
+  model.InitializeFromData(f);
+  EXPECT_TRUE(model.initialised());
+  const ModelOutput<Var<double>> out = model.Forward(Var<double>(f));
+  // Zero-initialised couplings: the flow is Actnorm + permutations, logdet = -sum log_s of each.
+  double expected = 0;
+  const std::vector<std::string> names = model.ParameterNames();
+  const std::vector<Var<double>> params = model.Parameters();
+  for (size_t k = 0; k < names.size(); ++k)
+    if (names[k].size() > 6 && names[k].compare(names[k].size() - 6, 6, ".log_s") == 0)
+      for (int64_t c = 0; c < params[k].numel(); ++c) expected -= params[k].value()[c];
+  for (int64_t i = 0; i < out.logdet.numel(); ++i)
+    EXPECT_NEAR(out.logdet.value()[i], expected, 1e-10);
+}
+
+TEST(FlowClasModel, AnomalyScoreFormulas) {
+  FlowClasModel<double> model({.channels = 4, .blocks = 1, .projection_channels = 0,
+                               .num_classes = 0});
+  const Tensor<double> f = RandomNormal(Shape{1, 4, 3, 3}, 6);
+  model.InitializeFromData(f);
+  const Tensor<double> official = model.AnomalyScore(f, 3, 3, ScoreFormula::kOfficial);
+  const Tensor<double> paper = model.AnomalyScore(f, 3, 3, ScoreFormula::kPaper);
+  const Tensor<double> ll = model.LogLikelihood(f);
+  ASSERT_EQ(official.shape(), (Shape{1, 1, 3, 3}));
+  for (int64_t i = 0; i < 9; ++i) {
+    // Same resolution: no interpolation. Paper: 1 - exp(log p / C). Official drops the 2 pi term.
+    EXPECT_NEAR(paper[i], 1 - std::exp(ll[i] / 4), 1e-12);
+    EXPECT_NEAR(official[i], 1 - std::exp(ll[i] / 4 + 0.5 * std::log(2 * M_PI)), 1e-12);
+    EXPECT_LT(official[i], paper[i]);
+  }
+  const Tensor<double> up = model.AnomalyScore(f, 24, 24);
+  EXPECT_EQ(up.shape(), (Shape{1, 1, 24, 24}));
+}
+
+TEST(FlowClasModel, SaveLoadRoundTripAndWrongConfigurationRefused) {
+  FlowClasModel<float> a({.channels = 6, .blocks = 2, .projection_channels = 4, .num_classes = 3,
+                          .seed = 1});
+  a.InitializeFromData(Cast<float>(RandomNormal(Shape{2, 6, 4, 4}, 7)));
+  Archive archive;
+  a.Save(&archive);
+  FlowClasModel<float> b({.channels = 6, .blocks = 2, .projection_channels = 4, .num_classes = 3,
+                          .seed = 2});
+  b.Load(archive);
+  const Tensor<float> f = Cast<float>(RandomNormal(Shape{1, 6, 4, 4}, 8));
+  const Tensor<float> sa = a.AnomalyScore(f, 4, 4), sb = b.AnomalyScore(f, 4, 4);
+  for (int64_t i = 0; i < sa.numel(); ++i) EXPECT_EQ(sa[i], sb[i]);
+  FlowClasModel<float> other({.channels = 6, .blocks = 3, .projection_channels = 4, .num_classes = 3});
+  EXPECT_THROW(other.Load(archive), ArchiveError);
+}
+
+TEST(FlowClasModel, WrongFeatureShapeIsAClearError) {
+  const FlowClasModel<float> model({.channels = 8, .blocks = 1});
+  try {
+    model.Forward(Var<float>(Tensor<float>(Shape{1, 6, 4, 4})));
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("B x 8 x H x W"), std::string::npos) << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace flowclas
