@@ -31,7 +31,7 @@ std::vector<std::vector<cv::Mat>> Rows(const Dataset& in, const OutlierBank& out
     const int64_t o = UniformInt(rng, 0, out.size() - 1);
     MixResult r = mixer.Mix(in.Get(k % in.size()), out.Get(o), rng);
     rows.push_back({r.mix_image, ColorizeSemantic(r.mix_labels), r.out_image,
-                    ColorizeSemantic(r.out_labels)});
+                    ColorizeAnomaly(r.out_labels)});  // 0 gray, 254 cyan, 255 black
     results->push_back(std::move(r));
   }
   return rows;
