@@ -12,7 +12,7 @@ function(add_project_test name)
   cmake_parse_arguments(ARG "" "" "DEPS" ${ARGN})
   add_executable(${name} ${name}.cc)
   target_link_libraries(${name} PRIVATE flowclas_testing ${ARG_DEPS} GTest::gtest GTest::gtest_main)
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_PREFIX "${name}."
                        PROPERTIES ENVIRONMENT "FLOWCLAS_SHARED_DIR=${PROJECT_SOURCE_DIR}/../shared")
 endfunction()
 

@@ -1,0 +1,188 @@
+#include "data/dataset_spec.h"
+
+#include <filesystem>
+#include <stdexcept>
+
+#include "data/anomaly_benchmarks.h"
+#include "data/camvid.h"
+#include "data/cityscapes.h"
+#include "data/coco_outlier_bank.h"
+#include "data/folder_dataset.h"
+#include "data/synthetic_dataset.h"
+
+namespace flowclas::data {
+
+namespace fs = std::filesystem;
+
+ParsedSpec ParseSpec(const std::string& spec) {
+  ParsedSpec p;
+  const size_t colon = spec.find(':');
+  const std::string head = spec.substr(0, colon);
+  if (colon != std::string::npos) p.path = spec.substr(colon + 1);
+  size_t at = 0;
+  bool first = true;
+  while (at <= head.size()) {
+    const size_t comma = head.find(',', at);
+    const std::string part = head.substr(at, comma == std::string::npos ? std::string::npos : comma - at);
+    if (first) {
+      p.kind = part;
+      first = false;
+    } else {
+      const size_t eq = part.find('=');
+      if (eq == std::string::npos || eq == 0)
+        throw std::runtime_error("spec \"" + spec + "\": option \"" + part + "\" is not key=value");
+      p.options[part.substr(0, eq)] = part.substr(eq + 1);
+    }
+    if (comma == std::string::npos) break;
+    at = comma + 1;
+  }
+  if (p.kind.empty()) throw std::runtime_error("spec \"" + spec + "\": no kind before ':'");
+  return p;
+}
+
+namespace {
+
+// Reads options by name and complains about leftovers, so a typo is never silently ignored.
+class Options {
+ public:
+  Options(const ParsedSpec& p, const std::string& spec) : left_(p.options), spec_(spec) {}
+  std::string Str(const std::string& key, const std::string& def) {
+    auto it = left_.find(key);
+    if (it == left_.end()) return def;
+    std::string v = it->second;
+    left_.erase(it);
+    return v;
+  }
+  int64_t Int(const std::string& key, int64_t def) {
+    const std::string v = Str(key, "");
+    if (v.empty()) return def;
+    try {
+      size_t used = 0;
+      const int64_t x = std::stoll(v, &used);
+      if (used == v.size()) return x;
+    } catch (const std::exception&) {
+    }
+    Fail("option " + key + "=" + v + " is not an integer");
+  }
+  double Real(const std::string& key, double def) {
+    const std::string v = Str(key, "");
+    if (v.empty()) return def;
+    try {
+      size_t used = 0;
+      const double x = std::stod(v, &used);
+      if (used == v.size()) return x;
+    } catch (const std::exception&) {
+    }
+    Fail("option " + key + "=" + v + " is not a number");
+  }
+  void Done() {
+    if (!left_.empty()) Fail("unknown option \"" + left_.begin()->first + "\"");
+  }
+  [[noreturn]] void Fail(const std::string& what) const {
+    throw std::runtime_error("spec \"" + spec_ + "\": " + what);
+  }
+
+ private:
+  std::map<std::string, std::string> left_;
+  std::string spec_;
+};
+
+void NeedPath(const ParsedSpec& p, const Options& o) {
+  if (p.path.empty()) o.Fail("needs a path: " + p.kind + ":DIR");
+}
+
+}  // namespace
+
+std::unique_ptr<Dataset> OpenDataset(const std::string& spec) {
+  const ParsedSpec p = ParseSpec(spec);
+  Options o(p, spec);
+  std::unique_ptr<Dataset> ds;
+  if (p.kind == "cityscapes") {
+    NeedPath(p, o);
+    CityscapesOptions c;
+    c.split = o.Str("split", "train");
+    const std::string labels = o.Str("labels", "auto");
+    if (labels == "auto") c.labels = CityscapesOptions::Labels::kAuto;
+    else if (labels == "trainids") c.labels = CityscapesOptions::Labels::kTrainIds;
+    else if (labels == "labelids") c.labels = CityscapesOptions::Labels::kLabelIds;
+    else o.Fail("labels must be auto, trainids or labelids");
+    o.Done();
+    ds = OpenCityscapes(p.path, c);
+  } else if (p.kind == "camvid") {
+    NeedPath(p, o);
+    CamVidOptions c;
+    c.split = o.Str("split", "train");
+    const std::string map = o.Str("map", "");
+    if (map == "cityscapes") c.to_cityscapes = true;
+    else if (!map.empty()) o.Fail("map must be cityscapes");
+    o.Done();
+    ds = OpenCamVid(p.path, c);
+  } else if (p.kind == "folder") {
+    NeedPath(p, o);
+    o.Done();
+    ds = OpenFolderDataset(p.path);
+  } else if (p.kind == "fishyscapes_laf" || p.kind == "fishyscapes_static") {
+    NeedPath(p, o);
+    o.Done();
+    ds = OpenFishyscapes(p.path, p.kind == "fishyscapes_static" ? FishyscapesVariant::kStatic
+                                                                : FishyscapesVariant::kLostAndFound);
+  } else if (p.kind == "road_anomaly") {
+    NeedPath(p, o);
+    o.Done();
+    ds = OpenRoadAnomaly(p.path);
+  } else if (p.kind == "smiyc_anomaly" || p.kind == "smiyc_obstacle") {
+    NeedPath(p, o);
+    o.Done();
+    ds = OpenSmiyc(p.path, p.kind == "smiyc_anomaly" ? SmiycTrack::kAnomaly : SmiycTrack::kObstacle);
+  } else if (p.kind == "synthetic") {
+    SyntheticDatasetOptions s;
+    const std::string split = p.path.empty() ? "train" : p.path;
+    if (split == "train") s.split = SyntheticSplit::kTrain;
+    else if (split == "val") s.split = SyntheticSplit::kVal;
+    else if (split == "test") s.split = SyntheticSplit::kTest;
+    else o.Fail("synthetic split must be train, val or test");
+    s.size = o.Int("size", -1);
+    s.seed = static_cast<uint64_t>(o.Int("seed", 0));
+    s.scene.height = static_cast<int>(o.Int("height", s.scene.height));
+    s.scene.width = static_cast<int>(o.Int("width", s.scene.width));
+    o.Done();
+    ds = std::make_unique<SyntheticDataset>(s);
+  } else {
+    o.Fail("unknown dataset kind \"" + p.kind +
+           "\" (cityscapes, camvid, folder, fishyscapes_laf, fishyscapes_static, road_anomaly, "
+           "smiyc_anomaly, smiyc_obstacle, synthetic)");
+  }
+  return ds;
+}
+
+std::unique_ptr<OutlierBank> OpenOutlierBank(const std::string& spec) {
+  const ParsedSpec p = ParseSpec(spec);
+  Options o(p, spec);
+  if (p.kind == "coco") {
+    NeedPath(p, o);
+    const std::string split = o.Str("split", "train");
+    CocoOutlierOptions c;
+    c.annotation_file = o.Str(
+        "ann", (fs::path(p.path) / "annotations" / ("instances_" + split + "2017.json")).string());
+    c.image_dir = o.Str("images", (fs::path(p.path) / (split + "2017")).string());
+    c.min_instance_area = o.Real("min_area", c.min_instance_area);
+    const std::string excl = o.Str("exclusion", "image");
+    if (excl == "image") c.exclusion = CocoOutlierOptions::Exclusion::kImage;
+    else if (excl == "instance") c.exclusion = CocoOutlierOptions::Exclusion::kInstance;
+    else o.Fail("exclusion must be image or instance");
+    o.Done();
+    return std::make_unique<CocoOutlierBank>(c);
+  }
+  if (p.kind == "synthetic") {
+    SyntheticOutlierOptions s;
+    s.size = o.Int("size", s.size);
+    s.seed = static_cast<uint64_t>(o.Int("seed", 0));
+    s.height = static_cast<int>(o.Int("height", s.height));
+    s.width = static_cast<int>(o.Int("width", s.width));
+    o.Done();
+    return std::make_unique<SyntheticOutlierBank>(s);
+  }
+  o.Fail("unknown outlier bank kind \"" + p.kind + "\" (coco, synthetic)");
+}
+
+}  // namespace flowclas::data

@@ -1,0 +1,57 @@
+#ifndef FLOWCLAS_DATA_IMAGE_IO_H_
+#define FLOWCLAS_DATA_IMAGE_IO_H_
+
+// Reading images and label maps by their *content*, never by their file name.
+//
+// Benchmarks lie about their formats: the SMIYC AnomalyTrack files are JPEG bytes named .png,
+// ObstacleTrack ships WebP. So a file is read into memory, its format is recognised from its
+// first bytes (PNG, JPEG, WebP; anything else OpenCV can decode is accepted too), checked for
+// truncation (a PNG must end with its IEND chunk, a JPEG with an EOI marker, a WebP must be as
+// long as its RIFF header says) and decoded with cv::imdecode.
+//
+//   cv::Mat rgb = ReadImage("smiyc/images/0.png");          // CV_8UC3, RGB order, JPEG inside
+//   cv::Mat y = ReadLabel("smiyc/labels_masks/0.png");       // CV_8UC1
+//   CheckSameSize(rgb, y, "smiyc/labels_masks/0.png");       // throws if they differ
+//
+// Conventions of the whole data library: images are 8-bit RGB (CV_8UC3, R first: OpenCV's own
+// BGR is converted once here); label maps are 8-bit single channel (CV_8UC1). Every error is a
+// std::runtime_error whose message starts with the file's path.
+
+#include <opencv2/core.hpp>
+#include <string>
+#include <vector>
+
+namespace flowclas::data {
+
+enum class ImageFormat { kUnknown, kPng, kJpeg, kWebp };
+
+// The format recognised from the leading bytes ("magic numbers").
+ImageFormat SniffFormat(const std::vector<unsigned char>& bytes);
+const char* FormatName(ImageFormat format);
+
+// The whole file; throws naming the path when it is missing, unreadable or empty.
+std::vector<unsigned char> ReadFileBytes(const std::string& path);
+
+// Throws naming `name` when the bytes of a recognised format are cut short.
+void CheckComplete(const std::vector<unsigned char>& bytes, ImageFormat format,
+                   const std::string& name);
+
+// Decodes an image to CV_8UC3 RGB (gray is expanded, alpha dropped, 16-bit scaled down).
+cv::Mat DecodeImage(const std::vector<unsigned char>& bytes, const std::string& name);
+cv::Mat ReadImage(const std::string& path);
+
+// Decodes a label map to CV_8UC1. A 3- or 4-channel file is accepted only when its colour
+// channels are equal everywhere (a gray map saved as RGB); a colour-coded map is an error, as is
+// a 16-bit one (label values must fit 0..255).
+cv::Mat DecodeLabel(const std::vector<unsigned char>& bytes, const std::string& name);
+cv::Mat ReadLabel(const std::string& path);
+
+// Throws "<label_name>: label map is WxH but its image is WxH" when sizes differ.
+void CheckSameSize(const cv::Mat& image, const cv::Mat& label, const std::string& label_name);
+
+// Writes an RGB (CV_8UC3) or gray (CV_8UC1) image as PNG; throws naming the path on failure.
+void WritePng(const std::string& path, const cv::Mat& image);
+
+}  // namespace flowclas::data
+
+#endif  // FLOWCLAS_DATA_IMAGE_IO_H_

@@ -1,0 +1,58 @@
+#include "data/dataset_spec.h"
+
+#include <gtest/gtest.h>
+
+#include "tests/test_data.h"
+
+namespace flowclas::data {
+namespace {
+
+TEST(DatasetSpec, ParsesKindOptionsAndPath) {
+  const ParsedSpec p = ParseSpec("camvid,split=val,map=cityscapes:/data/cam:vid");
+  EXPECT_EQ(p.kind, "camvid");
+  EXPECT_EQ(p.options.at("split"), "val");
+  EXPECT_EQ(p.options.at("map"), "cityscapes");
+  EXPECT_EQ(p.path, "/data/cam:vid");
+  EXPECT_EQ(ParseSpec("synthetic").kind, "synthetic");
+  EXPECT_THROW(ParseSpec(":x"), std::runtime_error);
+  EXPECT_THROW(ParseSpec("a,novalue:x"), std::runtime_error);
+}
+
+TEST(DatasetSpec, OpensSyntheticSetsAndBank) {
+  auto train = OpenDataset("synthetic,size=3,height=64,width=128:train");
+  EXPECT_EQ(train->size(), 3);
+  EXPECT_EQ(train->kind(), LabelKind::kSemantic);
+  EXPECT_EQ(train->Get(0).image.size(), cv::Size(128, 64));
+  auto test = OpenDataset("synthetic,size=2,height=64,width=128:test");
+  EXPECT_EQ(test->kind(), LabelKind::kAnomaly);
+  auto bank = OpenOutlierBank("synthetic,size=5");
+  EXPECT_EQ(bank->size(), 5);
+}
+
+TEST(DatasetSpec, ErrorsQuoteTheSpec) {
+  for (const std::string spec : {"nosuchkind:/x", "synthetic,colour=red:train", "synthetic:tset",
+                                 "cityscapes", "synthetic,size=abc:train"}) {
+    try {
+      OpenDataset(spec);
+      FAIL() << spec;
+    } catch (const std::runtime_error& e) {
+      EXPECT_NE(std::string(e.what()).find(spec), std::string::npos) << e.what();
+    }
+  }
+  EXPECT_THROW(OpenOutlierBank("flickr:/x"), std::runtime_error);
+  EXPECT_THROW(OpenDataset("cityscapes:/nonexistent"), std::runtime_error);
+}
+
+TEST(DatasetSpec, OpensRealSets) {
+  REQUIRE_SHARED_DATA(cs, "cityscapes");
+  REQUIRE_SHARED_DATA(cam, "camvid");
+  REQUIRE_SHARED_DATA(fs, "fishyscapes_static");
+  REQUIRE_SHARED_DATA(coco, "coco_tiny");
+  EXPECT_EQ(OpenDataset("cityscapes:" + cs)->size(), 8);
+  EXPECT_EQ(OpenDataset("camvid,split=val,map=cityscapes:" + cam)->num_classes(), 19);
+  EXPECT_EQ(OpenDataset("fishyscapes_static:" + fs)->size(), 30);
+  EXPECT_GT(OpenOutlierBank("coco,split=val:" + coco)->size(), 0);
+}
+
+}  // namespace
+}  // namespace flowclas::data
