@@ -21,6 +21,8 @@ TrainLoader::TrainLoader(std::shared_ptr<const Dataset> inliers,
     throw std::invalid_argument("TrainLoader: empty inlier set or outlier bank");
   if (options.batch_size <= 0 || options.num_threads < 0 || options.prefetch < 1)
     throw std::invalid_argument("TrainLoader: batch_size > 0, num_threads >= 0, prefetch >= 1");
+  if (options.start_step < 0) throw std::invalid_argument("TrainLoader: start_step must be >= 0");
+  next_to_make_ = next_to_give_ = options.start_step;
   for (int i = 0; i < options.num_threads; ++i) workers_.emplace_back([this] { Work(); });
 }
 

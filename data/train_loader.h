@@ -51,6 +51,7 @@ struct TrainLoaderOptions {
   int prefetch = 2;     // batches made ahead of the consumer
   bool shuffle = true;  // false: inlier k % N in order
   bool keep_images = false;  // also return the RGB crops (for pictures)
+  int64_t start_step = 0;    // the first batch Next() returns (resuming a run at that step)
   CopyPasteOptions mix;      // training size, scale factors, flips, ALLO options
 };
 

@@ -7,18 +7,26 @@ target_include_directories(flowclas_graph PUBLIC ${CERES_JET_INCLUDE_DIR})
 
 # Float/double GEMM (graph/ops/gemm.cc) goes to OpenBLAS when Debian's libopenblas-dev is there: it
 # picks AVX2/AVX-512 kernels at run time, which the portable Eigen build cannot. Eigen stays the
-# reference path (and the only one for jets).
+# reference path (and the only one for jets). gemm.cc dlopen()s the library on first use, so that it
+# can choose OpenBLAS's AVX-512 kernels on CPUs this OpenBLAS (0.3.21) does not recognise (Zen 4/5),
+# which an environment variable read by OpenBLAS's load-time constructor decides.
 option(FLOWCLAS_USE_OPENBLAS "Back float/double GEMM with OpenBLAS when it is installed" ON)
 if(FLOWCLAS_USE_OPENBLAS)
   find_package(PkgConfig QUIET)
   if(PkgConfig_FOUND)
-    pkg_check_modules(OPENBLAS QUIET IMPORTED_TARGET openblas)
+    pkg_check_modules(OPENBLAS QUIET openblas)
   endif()
-  if(OPENBLAS_FOUND)
-    target_link_libraries(flowclas_graph PRIVATE PkgConfig::OPENBLAS)
+  find_library(FLOWCLAS_OPENBLAS_LIBRARY NAMES openblas HINTS ${OPENBLAS_LIBRARY_DIRS})
+  find_path(FLOWCLAS_CBLAS_INCLUDE_DIR cblas.h HINTS ${OPENBLAS_INCLUDE_DIRS})
+  if(FLOWCLAS_OPENBLAS_LIBRARY AND FLOWCLAS_CBLAS_INCLUDE_DIR)
+    # The real file behind the libopenblas.so symlink (e.g. libopenblas.so.0), for dlopen().
+    get_filename_component(openblas_file ${FLOWCLAS_OPENBLAS_LIBRARY} REALPATH)
     set_property(SOURCE ${CMAKE_CURRENT_SOURCE_DIR}/ops/gemm.cc APPEND PROPERTY COMPILE_DEFINITIONS
-                 FLOWCLAS_HAVE_OPENBLAS)
-    message(STATUS "flowclas_graph: GEMM backed by OpenBLAS ${OPENBLAS_VERSION}")
+                 FLOWCLAS_OPENBLAS_PATH="${openblas_file}")
+    set_property(SOURCE ${CMAKE_CURRENT_SOURCE_DIR}/ops/gemm.cc APPEND PROPERTY INCLUDE_DIRECTORIES
+                 ${FLOWCLAS_CBLAS_INCLUDE_DIR})
+    target_link_libraries(flowclas_graph PRIVATE ${CMAKE_DL_LIBS})
+    message(STATUS "flowclas_graph: GEMM backed by OpenBLAS (${openblas_file})")
   else()
     message(STATUS "flowclas_graph: OpenBLAS not found, GEMM uses Eigen")
   endif()

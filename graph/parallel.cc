@@ -34,8 +34,7 @@ class ThreadPool {
   int num_threads() const { return num_threads_; }
 
   // Returns false (and does nothing) when another thread is using the pool.
-  bool TryRun(int64_t n, int num_chunks,
-              const std::function<void(int64_t, int64_t)>& f) {
+  bool TryRun(int64_t n, int num_chunks, const std::function<void(int64_t, int64_t)>& f) {
     std::unique_lock<std::mutex> submit(submit_mutex_, std::try_to_lock);
     if (!submit.owns_lock()) return false;
     {

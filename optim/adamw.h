@@ -22,14 +22,10 @@
 #include <vector>
 
 #include "graph/archive.h"
+#include "graph/non_finite_error.h"  // NonFiniteError (shared with losses/)
 #include "graph/variable.h"
 
 namespace flowclas {
-
-class NonFiniteError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
 
 struct AdamWOptions {
   double lr = 1e-3;      // overwritten per step by a schedule

@@ -32,8 +32,10 @@ Tasks MakeTasks(int64_t batch, int64_t height) {
 }
 
 // A per-thread scratch buffer that keeps its capacity between calls: a fresh multi-megabyte
-// allocation per task would cost a page fault per 4 KiB.
-template <typename S>
+// allocation per call costs a page fault per 4 KiB, which on a VM is slower than the im2col itself.
+// `Slot` tells apart buffers one thread needs at the same time.
+enum ScratchSlot { kColumns, kPartials };
+template <typename S, ScratchSlot Slot>
 S* Scratch(int64_t size) {
   thread_local std::vector<S, Eigen::aligned_allocator<S>> buffer;
   if (static_cast<int64_t>(buffer.size()) < size) buffer.resize(size);
@@ -101,7 +103,7 @@ Tensor<S> Forward(const Tensor<S>& x, const Tensor<S>& w, const Tensor<S>& bias)
         Gemm(false, false, c_out, n, c_in, pw, c_in, x_img + h0 * width, hw, bias.defined(), y_blk,
              hw);
       } else {
-        S* cols = Scratch<S>(depth * n);
+        S* cols = Scratch<S, kColumns>(depth * n);
         Im2col(x_img, c_in, height, width, k, h0, h1, cols);
         Gemm(false, false, c_out, n, depth, pw, depth, cols, n, bias.defined(), y_blk, hw);
       }
@@ -146,7 +148,7 @@ Tensor<S> Conv2dWeightGrad(const Tensor<S>& x, const Tensor<S>& g, int k) {
   const Tasks tasks = MakeTasks(x.dim(0), height);
   // One partial sum per task, added in task order afterwards (task 0 writes the result itself).
   Tensor<S> g_w(Shape{c_out, c_in, k, k});
-  std::vector<S, Eigen::aligned_allocator<S>> partials((tasks.count() - 1) * size);
+  S* partials = Scratch<S, kPartials>((tasks.count() - 1) * size);
   const S* px = x.data();
   const S* pg = g.data();
   ParallelFor(tasks.count(), [&](int64_t t0, int64_t t1) {
@@ -154,13 +156,13 @@ Tensor<S> Conv2dWeightGrad(const Tensor<S>& x, const Tensor<S>& g, int k) {
       int64_t b, h0, h1;
       tasks.Get(t, &b, &h0, &h1);
       const int64_t n = (h1 - h0) * width;
-      S* out = t == 0 ? g_w.data() : partials.data() + (t - 1) * size;
+      S* out = t == 0 ? g_w.data() : partials + (t - 1) * size;
       const S* g_blk = pg + b * c_out * hw + h0 * width;  // Cout x n, row stride hw
       const S* x_img = px + b * c_in * hw;
       if (k == 1) {
         Gemm(false, true, c_out, c_in, n, g_blk, hw, x_img + h0 * width, hw, false, out, c_in);
       } else {
-        S* cols = Scratch<S>(depth * n);
+        S* cols = Scratch<S, kColumns>(depth * n);
         Im2col(x_img, c_in, height, width, k, h0, h1, cols);
         Gemm(false, true, c_out, depth, n, g_blk, hw, cols, n, false, out, depth);
       }
@@ -168,7 +170,7 @@ Tensor<S> Conv2dWeightGrad(const Tensor<S>& x, const Tensor<S>& g, int k) {
   });
   S* pw = g_w.data();
   for (int64_t t = 1; t < tasks.count(); ++t) {
-    const S* part = partials.data() + (t - 1) * size;
+    const S* part = partials + (t - 1) * size;
     for (int64_t e = 0; e < size; ++e) pw[e] += part[e];
   }
   return g_w;
@@ -204,10 +206,10 @@ Var<T> Conv2d(const Var<T>& x, const Var<T>& w, const Var<T>& bias) {
   return y;
 }
 
-#define FLOWCLAS_INSTANTIATE_KERNELS(S)                                                  \
-  template Tensor<S> Conv2d(const Tensor<S>&, const Tensor<S>&, const Tensor<S>&);       \
-  template Tensor<S> Conv2dInputGrad(const Tensor<S>&, const Tensor<S>&);                \
-  template Tensor<S> Conv2dWeightGrad(const Tensor<S>&, const Tensor<S>&, int);          \
+#define FLOWCLAS_INSTANTIATE_KERNELS(S)                                            \
+  template Tensor<S> Conv2d(const Tensor<S>&, const Tensor<S>&, const Tensor<S>&); \
+  template Tensor<S> Conv2dInputGrad(const Tensor<S>&, const Tensor<S>&);          \
+  template Tensor<S> Conv2dWeightGrad(const Tensor<S>&, const Tensor<S>&, int);    \
   template Tensor<S> Conv2dBiasGrad(const Tensor<S>&);
 FLOWCLAS_FOR_EACH_SCALAR(FLOWCLAS_INSTANTIATE_KERNELS)
 #define FLOWCLAS_INSTANTIATE_OPS(T) \

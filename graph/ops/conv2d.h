@@ -6,7 +6,8 @@
 //
 //   y[b, o, h, w] = bias[o] + sum_{c, i, j} w[o, c, i, j] x[b, c, h + i - p, w + j - p]
 //
-//   x: B x Cin x H x W      w: Cout x Cin x k x k      bias: Cout (optional)     y: B x Cout x H x W
+//   x: B x Cin x H x W      w: Cout x Cin x k x k      bias: Cout (optional)     y: B x Cout x H x
+//   W
 //
 //   g_x    = Conv2d(g, w~)   with w~[c, o, i, j] = w[o, c, k-1-i, k-1-j] (the 'same' conv of g
 //                            with the kernel flipped and its channel axes swapped)

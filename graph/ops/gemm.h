@@ -8,15 +8,16 @@
 //
 // C is m x n, op(A) is m x k, op(B) is k x n. Each matrix is row-major with a leading dimension
 // (the distance between rows in elements), so a block of a larger matrix — a column slice of a
-// feature map, say — is passed as a pointer and its parent's row stride, without a copy. A is stored
-// m x k (lda >= k) or, transposed, k x m (lda >= m); likewise B.
+// feature map, say — is passed as a pointer and its parent's row stride, without a copy. A is
+// stored m x k (lda >= k) or, transposed, k x m (lda >= m); likewise B.
 //
 // Two backends compute the same thing:
 //   kEigen  Eigen's blocked GEMM. Every scalar (float, double, jets) goes here; it is the
 //           reference the tests compare the fast path against.
-//   kBlas   OpenBLAS sgemm/dgemm, for float and double only, when the library was built with it
-//           (graph/CMakeLists.txt finds it with pkg-config). It selects its kernels at run time
-//           (AVX2 / AVX-512), which a portable build of Eigen (SSE2 only) cannot.
+//   kBlas   OpenBLAS sgemm/dgemm, for float and double only, when graph/CMakeLists.txt found it;
+//           it is loaded on first use (dlopen), after asking for its AVX-512 kernels on CPUs that
+//           have them (unless $OPENBLAS_CORETYPE is set). It selects its kernels at run time, which
+//           a portable build of Eigen (SSE2 only) cannot: 2.8x (AVX2) to 4.5x (AVX-512) faster.
 // OpenBLAS is kept single-threaded: parallelism comes from ParallelFor (graph/parallel.h), which
 // hands each thread whole blocks of C, so results do not depend on timing.
 
@@ -26,7 +27,7 @@ namespace flowclas {
 
 enum class GemmBackend { kEigen, kBlas };
 
-// True when the library was built against a BLAS.
+// True when OpenBLAS was found at build time and loads.
 bool BlasAvailable();
 // The backend float and double products use: kBlas by default when available, else kEigen.
 GemmBackend ActiveGemmBackend();

@@ -27,7 +27,8 @@ Tensor<S> MatMul(const Tensor<S>& a, const Tensor<S>& b, bool transpose_a, bool 
   const int64_t k_b = transpose_b ? b.dim(1) : b.dim(0);
   if (k_a != k_b)
     ThrowShapeError("MatMul",
-                    std::string("inner dimensions differ") + (transpose_a ? " (a transposed)" : "") +
+                    std::string("inner dimensions differ") +
+                        (transpose_a ? " (a transposed)" : "") +
                         (transpose_b ? " (b transposed)" : ""),
                     a.shape(), b.shape());
   return Product(a, transpose_a, b, transpose_b);
@@ -39,10 +40,10 @@ Var<T> MatMul(const Var<T>& a, const Var<T>& b, bool transpose_a, bool transpose
   if (NeedsGrad(a, b)) {
     Record(y, [a, b, transpose_a, transpose_b](const Tensor<T>& g) {
       if (a.requires_grad())
-        a.AccumulateGrad(transpose_a ? Product(b.value(), transpose_b, g, true)     // op(b) g^T
+        a.AccumulateGrad(transpose_a ? Product(b.value(), transpose_b, g, true)      // op(b) g^T
                                      : Product(g, false, b.value(), !transpose_b));  // g op(b)^T
       if (b.requires_grad())
-        b.AccumulateGrad(transpose_b ? Product(g, true, a.value(), transpose_a)     // g^T op(a)
+        b.AccumulateGrad(transpose_b ? Product(g, true, a.value(), transpose_a)      // g^T op(a)
                                      : Product(a.value(), !transpose_a, g, false));  // op(a)^T g
     });
   }

@@ -22,8 +22,7 @@ template <typename S>
 Tensor<S> MatMul(const Tensor<S>& a, const Tensor<S>& b, bool transpose_a = false,
                  bool transpose_b = false);
 template <typename T>
-Var<T> MatMul(const Var<T>& a, const Var<T>& b, bool transpose_a = false,
-              bool transpose_b = false);
+Var<T> MatMul(const Var<T>& a, const Var<T>& b, bool transpose_a = false, bool transpose_b = false);
 
 }  // namespace flowclas
 

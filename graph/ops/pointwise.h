@@ -58,7 +58,8 @@ struct SoftplusFn {
 };
 struct ReluFn {
   static constexpr const char* kName = "Relu";
-  template <typename S> S operator()(const S& x) const { return RealPart(x) > 0 ? x : S(0); }
+  // NaN passes through (as torch.relu): only a value known to be <= 0 becomes 0.
+  template <typename S> S operator()(const S& x) const { return RealPart(x) <= 0 ? S(0) : x; }
 };
 struct SquareFn {
   static constexpr const char* kName = "Square";

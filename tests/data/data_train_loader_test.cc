@@ -82,6 +82,16 @@ TEST(TrainLoader, ReproducibleWhateverTheThreadCount) {
   EXPECT_GT(diff, 0) << "another seed gave the same batch";
 }
 
+TEST(TrainLoader, StartStepResumesTheSameSequence) {
+  Parts p = MakeParts();
+  TrainLoader full(p.inliers, p.outliers, p.encoder, Options(1, 4));
+  TrainLoaderOptions resumed_options = Options(2, 4);
+  resumed_options.start_step = 3;
+  TrainLoader resumed(p.inliers, p.outliers, p.encoder, resumed_options);
+  for (int s = 0; s < 3; ++s) full.Next();
+  for (int s = 0; s < 2; ++s) ExpectSame(full.Next(), resumed.Next());
+}
+
 TEST(TrainLoader, EpochsVisitEveryInlierOnce) {
   Parts p = MakeParts();
   TrainLoader loader(p.inliers, p.outliers, p.encoder, Options(0, 4));

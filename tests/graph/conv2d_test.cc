@@ -33,7 +33,8 @@ Tensor<double> NaiveConv(const Tensor<double>& x, const Tensor<double>& w,
             for (int64_t i = 0; i < k; ++i)
               for (int64_t j = 0; j < k; ++j) {
                 const int64_t hs = h + i - p, vs = v + j - p;
-                if (hs >= 0 && hs < H && vs >= 0 && vs < W) s += w.at(o, c, i, j) * x.at(b, c, hs, vs);
+                if (hs >= 0 && hs < H && vs >= 0 && vs < W)
+                  s += w.at(o, c, i, j) * x.at(b, c, hs, vs);
               }
           y.at(b, o, h, v) = s;
         }
@@ -55,29 +56,30 @@ class Conv2dKernel : public ::testing::TestWithParam<int> {};
 
 TEST_P(Conv2dKernel, PassesGradcheckWithBias) {
   const int k = GetParam();
-  const Tensor<double> x = RandomNormal(Shape{2, 3, 5, 6}, 1), w = RandomNormal(Shape{4, 3, k, k}, 2),
-                       bias = RandomNormal(Shape{4}, 3);
+  const Tensor<double> x = RandomNormal(Shape{2, 3, 5, 6}, 1),
+                       w = RandomNormal(Shape{4, 3, k, k}, 2), bias = RandomNormal(Shape{4}, 3);
   EXPECT_TRUE(GradCheck([](const auto& in) { return Conv2d(in[0], in[1], in[2]); }, {x, w, bias}));
 }
 
 TEST_P(Conv2dKernel, PassesGradcheckWithoutBias) {
   const int k = GetParam();
-  const Tensor<double> x = RandomNormal(Shape{2, 3, 5, 6}, 4), w = RandomNormal(Shape{4, 3, k, k}, 5);
+  const Tensor<double> x = RandomNormal(Shape{2, 3, 5, 6}, 4),
+                       w = RandomNormal(Shape{4, 3, k, k}, 5);
   EXPECT_TRUE(GradCheck([](const auto& in) { return Conv2d(in[0], in[1]); }, {x, w}));
 }
 
 TEST_P(Conv2dKernel, FloatMatchesDouble) {
   const int k = GetParam();
-  const Tensor<double> x = RandomNormal(Shape{2, 5, 6, 7}, 6), w = RandomNormal(Shape{3, 5, k, k}, 7),
-                       bias = RandomNormal(Shape{3}, 8);
-  EXPECT_TRUE(FloatMatchesDouble([](const auto& in) { return Conv2d(in[0], in[1], in[2]); },
-                                 {x, w, bias}));
+  const Tensor<double> x = RandomNormal(Shape{2, 5, 6, 7}, 6),
+                       w = RandomNormal(Shape{3, 5, k, k}, 7), bias = RandomNormal(Shape{3}, 8);
+  EXPECT_TRUE(
+      FloatMatchesDouble([](const auto& in) { return Conv2d(in[0], in[1], in[2]); }, {x, w, bias}));
 }
 
 TEST_P(Conv2dKernel, MatchesDirectConvolutionOnBothBackends) {
   const int k = GetParam();
-  const Tensor<double> x = RandomNormal(Shape{3, 5, 9, 11}, 9), w = RandomNormal(Shape{7, 5, k, k}, 10),
-                       bias = RandomNormal(Shape{7}, 11);
+  const Tensor<double> x = RandomNormal(Shape{3, 5, 9, 11}, 9),
+                       w = RandomNormal(Shape{7, 5, k, k}, 10), bias = RandomNormal(Shape{7}, 11);
   const Tensor<double> expected = NaiveConv(x, w, bias);
   std::vector<GemmBackend> backends{GemmBackend::kEigen};
   if (BlasAvailable()) backends.push_back(GemmBackend::kBlas);
@@ -85,7 +87,8 @@ TEST_P(Conv2dKernel, MatchesDirectConvolutionOnBothBackends) {
     ScopedGemmBackend scoped(backend);
     EXPECT_LT(MaxAbsDiff(Conv2d(x, w, bias), expected), 1e-12 * (1 + MaxAbs(expected)))
         << GemmBackendName(backend);
-    const Tensor<double> yf = Cast<double>(Conv2d(Cast<float>(x), Cast<float>(w), Cast<float>(bias)));
+    const Tensor<double> yf =
+        Cast<double>(Conv2d(Cast<float>(x), Cast<float>(w), Cast<float>(bias)));
     EXPECT_LT(MaxAbsDiff(yf, expected), 1e-5 * (1 + MaxAbs(expected))) << GemmBackendName(backend);
   }
 }
@@ -94,12 +97,14 @@ INSTANTIATE_TEST_SUITE_P(KernelSizes, Conv2dKernel, ::testing::Values(1, 3, 5));
 
 TEST(Conv2d, FullJacobianOnATinyInput) {
   // Small enough (60 inputs, 24 outputs) for GradCheck's full-Jacobian comparison to run.
-  const Tensor<double> x = RandomNormal(Shape{1, 2, 3, 4}, 12), w = RandomNormal(Shape{2, 2, 3, 3}, 13);
+  const Tensor<double> x = RandomNormal(Shape{1, 2, 3, 4}, 12),
+                       w = RandomNormal(Shape{2, 2, 3, 3}, 13);
   EXPECT_TRUE(GradCheck([](const auto& in) { return Conv2d(in[0], in[1]); }, {x, w}));
 }
 
 TEST(Conv2d, GradcheckOnlyTheInput) {
-  const Tensor<double> x = RandomNormal(Shape{2, 3, 4, 5}, 14), w = RandomNormal(Shape{2, 3, 3, 3}, 15);
+  const Tensor<double> x = RandomNormal(Shape{2, 3, 4, 5}, 14),
+                       w = RandomNormal(Shape{2, 3, 3, 3}, 15);
   testing::GradCheckOptions options;
   options.differentiable = {true, false};
   EXPECT_TRUE(GradCheck([](const auto& in) { return Conv2d(in[0], in[1]); }, {x, w}, options));
@@ -121,7 +126,8 @@ TEST(Conv2d, BlasFastPathMatchesEigenReference) {
           Cast<double>(Conv2d(x, w, bias)), Cast<double>(Conv2dInputGrad(g, w)),
           Cast<double>(Conv2dWeightGrad(x, g, k)), Cast<double>(Conv2dBiasGrad(g))};
     };
-    const std::vector<Tensor<double>> fast = run(GemmBackend::kBlas), ref = run(GemmBackend::kEigen);
+    const std::vector<Tensor<double>> fast = run(GemmBackend::kBlas),
+                                      ref = run(GemmBackend::kEigen);
     for (size_t i = 0; i < fast.size(); ++i)
       EXPECT_LT(MaxAbsDiff(fast[i], ref[i]), 2e-6 * MaxAbs(ref[i])) << "k " << k << " result " << i;
   }
@@ -145,7 +151,8 @@ TEST(Conv2d, RepeatedRunsAreBitIdenticalAndThreadCountOnlyRounds) {
 
 TEST(Conv2d, InputGradIsTheAdjointOfTheForward) {
   // <g, conv(x, w)> = <conv_input_grad(g, w), x> on a shape large enough for the threaded path.
-  const Tensor<double> x = RandomNormal(Shape{2, 6, 7, 9}, 23), w = RandomNormal(Shape{5, 6, 3, 3}, 24);
+  const Tensor<double> x = RandomNormal(Shape{2, 6, 7, 9}, 23),
+                       w = RandomNormal(Shape{5, 6, 3, 3}, 24);
   const Tensor<double> g = RandomNormal(Shape{2, 5, 7, 9}, 25);
   const Tensor<double> y = Conv2d(x, w), g_x = Conv2dInputGrad(g, w);
   double lhs = 0, rhs = 0;
@@ -167,13 +174,22 @@ TEST(Conv2d, ShapeErrorsNameOpAndBothShapes) {
       EXPECT_NE(msg.find(b), std::string::npos) << msg;
     }
   };
-  expect_error([&] { Conv2d(x, Var<float>(Tensor<float>(Shape{5, 4, 3, 3}))); }, "[2, 3, 4, 4]",
-               "[5, 4, 3, 3]");
-  expect_error([&] { Conv2d(x, Var<float>(Tensor<float>(Shape{5, 3, 2, 2}))); }, "[2, 3, 4, 4]",
-               "[5, 3, 2, 2]");
-  expect_error([&] {
-    Conv2d(x, Var<float>(Tensor<float>(Shape{5, 3, 1, 1})), Var<float>(Tensor<float>(Shape{4})));
-  }, "[5, 3, 1, 1]", "[4]");
+  expect_error(
+      [&] {
+        Conv2d(x, Var<float>(Tensor<float>(Shape{5, 4, 3, 3})));
+      },
+      "[2, 3, 4, 4]", "[5, 4, 3, 3]");
+  expect_error(
+      [&] {
+        Conv2d(x, Var<float>(Tensor<float>(Shape{5, 3, 2, 2})));
+      },
+      "[2, 3, 4, 4]", "[5, 3, 2, 2]");
+  expect_error(
+      [&] {
+        Conv2d(x, Var<float>(Tensor<float>(Shape{5, 3, 1, 1})),
+               Var<float>(Tensor<float>(Shape{4})));
+      },
+      "[5, 3, 1, 1]", "[4]");
 }
 
 }  // namespace

@@ -20,7 +20,8 @@ using testing::RandomNormal;
 
 // op(a) op(b) by the definition, for M x K and K x N operands stored as the flags say.
 Tensor<double> NaiveMatMul(const Tensor<double>& a, const Tensor<double>& b, bool ta, bool tb) {
-  const int64_t m = ta ? a.dim(1) : a.dim(0), k = ta ? a.dim(0) : a.dim(1), n = tb ? b.dim(0) : b.dim(1);
+  const int64_t m = ta ? a.dim(1) : a.dim(0), k = ta ? a.dim(0) : a.dim(1),
+                n = tb ? b.dim(0) : b.dim(1);
   Tensor<double> c(Shape{m, n});
   for (int64_t i = 0; i < m; ++i)
     for (int64_t j = 0; j < n; ++j) {
@@ -46,7 +47,8 @@ TEST_P(MatMulTranspose, PassesGradcheckAndFloatMatchesDouble) {
 TEST_P(MatMulTranspose, ThreadedBlasAndEigenMatchTheDefinition) {
   const auto [ta, tb] = GetParam();
   // Tall (split by rows) and wide (split by columns) results, both above the threading threshold.
-  for (const auto& [m, k, n] : {std::tuple<int64_t, int64_t, int64_t>{301, 67, 45}, {37, 129, 263}}) {
+  for (const auto& [m, k, n] :
+       {std::tuple<int64_t, int64_t, int64_t>{301, 67, 45}, {37, 129, 263}}) {
     const Tensor<double> a = RandomNormal(ta ? Shape{k, m} : Shape{m, k}, 3);
     const Tensor<double> b = RandomNormal(tb ? Shape{n, k} : Shape{k, n}, 4);
     const Tensor<double> expected = NaiveMatMul(a, b, ta, tb);

@@ -38,7 +38,8 @@ TEST_F(Parallel, ForVisitsEveryIndexExactlyOnceInContiguousChunks) {
 TEST_F(Parallel, ForMinChunkKeepsSmallRangesSerial) {
   SetNumThreads(2);
   std::atomic<int> chunks{0};
-  ParallelFor(10, [&](int64_t, int64_t) { ++chunks; }, 8);
+  ParallelFor(
+      10, [&](int64_t, int64_t) { ++chunks; }, 8);
   EXPECT_EQ(chunks.load(), 1);
 }
 
@@ -56,9 +57,10 @@ TEST_F(Parallel, ForNestedCallsRunSeriallyAndComplete) {
 
 TEST_F(Parallel, ForRethrowsAChunksException) {
   SetNumThreads(2);
-  EXPECT_THROW(ParallelFor(2, [](int64_t begin, int64_t) {
-                 if (begin == 1) throw std::runtime_error("chunk 1 failed");
-               }),
+  EXPECT_THROW(ParallelFor(2,
+                           [](int64_t begin, int64_t) {
+                             if (begin == 1) throw std::runtime_error("chunk 1 failed");
+                           }),
                std::runtime_error);
   // The pool is still usable afterwards.
   std::atomic<int> sum{0};
