@@ -1,12 +1,17 @@
 # The flowclas_* binaries and the support they share (run folders, progress, the trainer).
 find_package(nlohmann_json REQUIRED)
 add_project_library(flowclas_app_support
-  SOURCES run_folder.cc progress.cc trainer.cc
-  DEPS flowclas_losses flowclas_optim flowclas_data nlohmann_json::nlohmann_json)
+  SOURCES run_folder.cc progress.cc trainer.cc scoring.cc image_inputs.cc
+  DEPS flowclas_losses flowclas_optim flowclas_data flowclas_eval nlohmann_json::nlohmann_json)
 
+# Targets are app_<name> (flowclas_eval is also the eval library's target); the binaries keep
+# their names: build/apps/flowclas_train, ...
 function(add_flowclas_app name source)
-  add_executable(${name} ${source})
-  target_link_libraries(${name} PRIVATE flowclas_app_support gflags glog::glog)
+  add_executable(app_${name} ${source})
+  set_target_properties(app_${name} PROPERTIES OUTPUT_NAME ${name})
+  target_link_libraries(app_${name} PRIVATE flowclas_app_support gflags glog::glog)
 endfunction()
 
 add_flowclas_app(flowclas_train train_main.cc)
+add_flowclas_app(flowclas_infer infer_main.cc)
+add_flowclas_app(flowclas_eval eval_main.cc)

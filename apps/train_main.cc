@@ -222,7 +222,11 @@ int Run() {
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
   Progress progress(trainer.step(), t.schedule.total_steps, FLAGS_log_every);
-  auto save = [&] { trainer.Checkpoint().Save(checkpoint_path); };
+  auto save = [&] {
+    Archive checkpoint = trainer.Checkpoint();
+    checkpoint.PutString("config.encoder", FLAGS_encoder);  // what flowclas_infer / _eval encode with
+    checkpoint.Save(checkpoint_path);
+  };
   while (trainer.step() < t.schedule.total_steps) {
     const data::TrainBatch batch = loader.Next();
     const StepReport r = trainer.Step(batch);

@@ -131,13 +131,12 @@ void Trainer::Restore(const Archive& checkpoint) {
   rng_ = rng;
 }
 
-std::unique_ptr<FlowClasModel<float>> LoadModelFromCheckpoint(const std::string& path) {
-  const Archive checkpoint = Archive::Load(path);
+std::unique_ptr<FlowClasModel<float>> ModelFromCheckpoint(const Archive& checkpoint) {
   FlowClasModelOptions options;
   try {
     options = ModelFromJson(nlohmann::json::parse(checkpoint.GetString("config.model")));
   } catch (const nlohmann::json::exception& e) {
-    throw ArchiveError(path + ": unreadable model configuration: " + e.what());
+    throw ArchiveError(checkpoint.source() + ": unreadable model configuration: " + e.what());
   }
   auto model = std::make_unique<FlowClasModel<float>>(options);
   model->Load(checkpoint.Sub("model"));

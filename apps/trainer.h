@@ -70,8 +70,9 @@ class Trainer {
   int64_t skipped_contrastive_steps_ = 0;
 };
 
-// Builds the model a checkpoint describes (for inference) and loads it. Throws ArchiveError.
-std::unique_ptr<FlowClasModel<float>> LoadModelFromCheckpoint(const std::string& path);
+// Builds the model a checkpoint describes (for inference, in evaluation mode) and loads it.
+// Throws ArchiveError naming the file.
+std::unique_ptr<FlowClasModel<float>> ModelFromCheckpoint(const Archive& checkpoint);
 
 }  // namespace flowclas::apps
 

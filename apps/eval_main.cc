@@ -1,0 +1,197 @@
+// flowclas_eval: the benchmark numbers of a trained checkpoint.
+//
+//   flowclas_eval --checkpoint=runs/latest \
+//       --benchmarks=fs_static=fishyscapes_static:../shared/data/fishyscapes_static
+//
+// Per benchmark (section 9 of the method page): AUPRC (trapezoidal, as the paper reports it), AP
+// (step-wise, as SMIYC / Fishyscapes / scikit-learn), FPR95 and AUROC over all valid pixels at each
+// image's native resolution (padded to the encoder's multiple, void excluded), exact (every score
+// sorted) or binned (5000 thresholds, O(bins) memory). Writes into --out:
+//   metrics.json, metrics.md          every metric and pixel count, per benchmark
+//   pr_curves.png                     the PR curves of all benchmarks
+//   <benchmark>_histogram.png         inlier / anomaly score distributions
+//   examples/<benchmark>_<name>.png   heatmaps of the first --examples frames
+//   threshold.json                    the F1-optimal threshold (or --threshold), per benchmark
+//   masks/<benchmark>/<name>.png      binary anomaly masks at that threshold (--write_masks)
+// and, on request, score maps in the SegmentMeIfYouCan (HDF5) and Fishyscapes (.npy) layouts.
+
+#include <gflags/gflags.h>
+#include <malloc.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <memory>
+#include <sstream>
+
+#include "apps/image_inputs.h"
+#include "apps/progress.h"
+#include "apps/run_folder.h"
+#include "apps/scoring.h"
+#include "apps/trainer.h"
+#include "data/encoder_factory.h"
+#include "eval/benchmark_export.h"
+#include "eval/binned_metrics.h"
+#include "eval/exact_metrics.h"
+#include "eval/graph_segmenter.h"
+#include "eval/heatmap.h"
+#include "eval/metrics_report.h"
+#include "eval/pr_curve_plot.h"
+#include "eval/rgb_png.h"
+#include "eval/score_histogram.h"
+#include "graph/parallel.h"
+
+DEFINE_string(checkpoint, "", "run folder or checkpoint.bin from flowclas_train (required)");
+DEFINE_string(benchmarks, "synthetic:test",
+              "comma-separated benchmark specs, each [NAME=]SPEC (e.g. "
+              "fs_static=fishyscapes_static:DIR, smiyc_anomaly:DIR, road_anomaly:DIR)");
+DEFINE_string(mode, "exact", "exact: every score sorted [Cityscapes benchmarks] | binned: 5000 thresholds [ALLO]");
+DEFINE_string(out, "", "output folder; empty: <run folder>/eval");
+DEFINE_string(encoder, "", "encoder spec; empty: the one the checkpoint was trained with");
+DEFINE_string(formula, "official", "score formula: official | paper");
+DEFINE_bool(smooth, false, "mask-based score smoothing (section 7) before the metrics");
+DEFINE_string(masks, "", "with --smooth: <masks>/<benchmark>/<name>[.png]; empty: built-in segmenter");
+DEFINE_int32(examples, 4, "heatmap examples written per benchmark");
+DEFINE_string(threshold, "f1", "binary-mask threshold: f1 (F1-optimal per benchmark) or a number");
+DEFINE_bool(write_masks, false, "write binary anomaly masks at --threshold");
+DEFINE_string(export_smiyc, "", "also write SegmentMeIfYouCan score files (HDF5) under this root");
+DEFINE_string(export_fishyscapes, "", "also write Fishyscapes <name>_anomaly.npy files here");
+DEFINE_int32(threads, 0, "compute threads (0: all cores)");
+
+namespace flowclas::apps {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct Benchmark {
+  std::string name, spec;
+};
+
+std::vector<Benchmark> ParseBenchmarks(const std::string& list) {
+  std::vector<Benchmark> out;
+  std::stringstream ss(list);
+  for (std::string item; std::getline(ss, item, ',');) {
+    if (item.empty()) continue;
+    const size_t eq = item.find('=');
+    const std::string spec = eq == std::string::npos ? item : item.substr(eq + 1);
+    std::string name = eq == std::string::npos ? spec.substr(0, spec.find(':')) : item.substr(0, eq);
+    for (const Benchmark& b : out)
+      if (b.name == name) name += "_" + std::to_string(out.size());
+    out.push_back({name, spec});
+  }
+  if (out.empty()) throw std::invalid_argument("--benchmarks: no benchmark given");
+  return out;
+}
+
+int Run() {
+  if (FLAGS_threads > 0) SetNumThreads(FLAGS_threads);
+  if (FLAGS_mode != "exact" && FLAGS_mode != "binned")
+    throw std::invalid_argument("--mode: unknown value '" + FLAGS_mode + "' (expected exact or binned)");
+  if (FLAGS_formula != "official" && FLAGS_formula != "paper")
+    throw std::invalid_argument("--formula: unknown value '" + FLAGS_formula + "' (expected official or paper)");
+  double fixed_threshold = -1;
+  if (FLAGS_threshold != "f1") {
+    try {
+      fixed_threshold = std::stod(FLAGS_threshold);
+    } catch (const std::exception&) {
+      throw std::invalid_argument("--threshold: expected f1 or a number, got '" + FLAGS_threshold + "'");
+    }
+  }
+  const std::vector<Benchmark> benchmarks = ParseBenchmarks(FLAGS_benchmarks);
+  const std::string checkpoint_path = CheckpointPath(FLAGS_checkpoint);
+  const Archive checkpoint = Archive::Load(checkpoint_path);
+  const std::unique_ptr<FlowClasModel<float>> model = ModelFromCheckpoint(checkpoint);
+  const std::unique_ptr<data::Encoder> encoder =
+      data::OpenEncoder(CheckpointEncoder(checkpoint, FLAGS_encoder));
+  const Scorer scorer(*model, *encoder,
+                      FLAGS_formula == "paper" ? ScoreFormula::kPaper : ScoreFormula::kOfficial);
+  // Open every benchmark before the long work, so a bad spec fails at once.
+  std::vector<std::unique_ptr<ImageInputs>> inputs;
+  for (const Benchmark& b : benchmarks) {
+    inputs.push_back(std::make_unique<ImageInputs>(b.spec));
+    if (inputs.back()->Get(0).labels.empty())
+      throw std::invalid_argument(b.spec + ": not a benchmark with pixel labels");
+  }
+  const std::string out = FLAGS_out.empty()
+      ? (fs::path(checkpoint_path).parent_path() / "eval").string() : FLAGS_out;
+  fs::create_directories(fs::path(out) / "examples");
+
+  std::vector<eval::DatasetMetrics> rows;
+  std::vector<eval::PrSeries> curves;
+  nlohmann::json thresholds;
+  for (size_t d = 0; d < benchmarks.size(); ++d) {
+    const Benchmark& bench = benchmarks[d];
+    eval::ExactMetrics exact;
+    eval::BinnedMetrics binned;
+    eval::ScoreHistogram histogram;
+    std::vector<std::pair<std::string, cv::Mat>> kept;  // scores, for the binary masks
+    std::cerr << "flowclas_eval: " << bench.name << " (" << inputs[d]->size() << " frames)\n";
+    Progress progress(0, inputs[d]->size(), 5);
+    for (int64_t i = 0; i < inputs[d]->size(); ++i) {
+      const data::Sample s = inputs[d]->Get(i);
+      ScoredImage scored = scorer.Score(s.image);
+      if (FLAGS_smooth)
+        eval::SmoothScoresFromMasksOrSegments(
+            MaskPathFor(FLAGS_masks.empty() ? "" : (fs::path(FLAGS_masks) / bench.name).string(), s.name),
+            s.image, &scored.scores);
+      const std::string frame = bench.name + "/" + s.name;
+      if (FLAGS_mode == "exact")
+        exact.Add(scored.scores, s.labels, frame);
+      else
+        binned.Add(scored.scores, s.labels, frame);
+      histogram.Add(scored.scores, s.labels, frame);
+      if (i < FLAGS_examples)
+        eval::WriteRgbPng((fs::path(out) / "examples" / (bench.name + "_" + s.name + ".png")).string(),
+                          eval::RenderHeatmapOverlay(s.image, scored.scores, s.labels));
+      if (!FLAGS_export_smiyc.empty())
+        eval::WriteSmiycFrame(FLAGS_export_smiyc, "flowclas", bench.name, s.name, scored.scores);
+      if (!FLAGS_export_fishyscapes.empty())
+        eval::WriteFishyscapesFrame((fs::path(FLAGS_export_fishyscapes) / bench.name).string(), s.name,
+                                    scored.scores);
+      if (FLAGS_write_masks) kept.emplace_back(s.name, scored.scores);
+      progress.Update(i, {});
+    }
+    progress.Finish();
+    const eval::PixelMetrics m = FLAGS_mode == "exact" ? exact.Compute() : binned.Compute();
+    if (!m.defined()) std::cerr << "flowclas_eval: " << bench.name << ": " << m.problem << "\n";
+    rows.push_back({bench.name, m});
+    if (m.defined()) curves.push_back({bench.name, m});
+    eval::WriteRgbPng((fs::path(out) / (bench.name + "_histogram.png")).string(),
+                      eval::RenderScoreHistogram(histogram, {.title = bench.name + ": anomaly scores"}));
+    const double threshold = fixed_threshold >= 0 ? fixed_threshold : m.f1_threshold;
+    thresholds[bench.name] = {{"threshold", threshold},
+                              {"rule", fixed_threshold >= 0 ? "given" : "f1-optimal"},
+                              {"f1", m.best_f1}};
+    if (FLAGS_write_masks) {
+      const fs::path dir = fs::path(out) / "masks" / bench.name;
+      fs::create_directories(dir);
+      for (const auto& [name, scores] : kept) {
+        cv::Mat mask;
+        cv::compare(scores, threshold, mask, cv::CMP_GE);  // 255 = anomaly
+        eval::WriteRgbPng((dir / (name + ".png")).string(), mask);
+      }
+    }
+  }
+  eval::WriteMetricsReport(out + "/metrics.md", out + "/metrics.json", rows);
+  if (!curves.empty()) eval::WriteRgbPng(out + "/pr_curves.png", eval::RenderPrCurves(curves));
+  WriteJsonFile(out + "/threshold.json", thresholds);
+  std::cout << eval::MetricsMarkdown(rows);
+  std::cerr << "flowclas_eval: metrics, PR curves, histograms and examples in " << out << "\n";
+  return 0;
+}
+
+}  // namespace
+}  // namespace flowclas::apps
+
+int main(int argc, char** argv) {
+  mallopt(M_MMAP_THRESHOLD, 1 << 30);
+  mallopt(M_TRIM_THRESHOLD, 1 << 30);
+  gflags::SetUsageMessage("benchmark metrics of a FlowCLAS checkpoint; see --help");
+  gflags::ParseCommandLineFlags(&argc, &argv, true);
+  try {
+    return flowclas::apps::Run();
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "flowclas_eval: error: %s\n", e.what());
+    return 1;
+  }
+}

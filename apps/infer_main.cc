@@ -1,0 +1,92 @@
+// flowclas_infer: per-pixel anomaly scores for images, from a trained checkpoint.
+//
+//   flowclas_infer --checkpoint=runs/latest --images=frames/ --out=scores/
+//
+// Per image <name>: <name>_score.npy (float32 anomaly scores at the image's resolution),
+// <name>_loglik.npy (log p_Z per feature cell), <name>_heatmap.png (scores over the image).
+// With --smooth, scores are smoothed over class-agnostic masks (section 7 of the method page):
+// --masks gives a mask folder / instance PNGs per image, else the built-in segmenter is used.
+
+#include <gflags/gflags.h>
+#include <malloc.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+
+#include "apps/image_inputs.h"
+#include "apps/progress.h"
+#include "apps/scoring.h"
+#include "apps/trainer.h"
+#include "data/encoder_factory.h"
+#include "eval/graph_segmenter.h"
+#include "eval/heatmap.h"
+#include "eval/npy_io.h"
+#include "eval/rgb_png.h"
+#include "graph/parallel.h"
+
+DEFINE_string(checkpoint, "", "run folder or checkpoint.bin from flowclas_train (required)");
+DEFINE_string(images, "", "image files (comma-separated), a folder, or a dataset spec (required)");
+DEFINE_string(out, "", "output folder; empty: <run folder>/infer");
+DEFINE_string(encoder, "", "encoder spec; empty: the one the checkpoint was trained with");
+DEFINE_string(formula, "official", "score: official 1 - exp(mean(-u^2/2 - log sigma)) | paper");
+DEFINE_bool(smooth, false, "mask-based score smoothing (section 7)");
+DEFINE_string(masks, "", "with --smooth: folder of per-image mask folders / instance PNGs "
+              "(<masks>/<name>[.png]); empty: the built-in class-agnostic segmenter");
+DEFINE_bool(heatmaps, true, "write <name>_heatmap.png overlays");
+DEFINE_int32(threads, 0, "compute threads (0: all cores)");
+
+namespace flowclas::apps {
+namespace {
+
+int Run() {
+  if (FLAGS_threads > 0) SetNumThreads(FLAGS_threads);
+  if (FLAGS_formula != "official" && FLAGS_formula != "paper")
+    throw std::invalid_argument("--formula: unknown value '" + FLAGS_formula + "' (expected official or paper)");
+  const std::string checkpoint_path = CheckpointPath(FLAGS_checkpoint);
+  const Archive checkpoint = Archive::Load(checkpoint_path);
+  const std::unique_ptr<FlowClasModel<float>> model = ModelFromCheckpoint(checkpoint);
+  const std::unique_ptr<data::Encoder> encoder =
+      data::OpenEncoder(CheckpointEncoder(checkpoint, FLAGS_encoder));
+  const Scorer scorer(*model, *encoder,
+                      FLAGS_formula == "paper" ? ScoreFormula::kPaper : ScoreFormula::kOfficial);
+  const ImageInputs inputs(FLAGS_images);
+  const std::string out = FLAGS_out.empty()
+      ? (std::filesystem::path(checkpoint_path).parent_path() / "infer").string() : FLAGS_out;
+  std::filesystem::create_directories(out);
+
+  Progress progress(0, inputs.size(), 1);
+  for (int64_t i = 0; i < inputs.size(); ++i) {
+    const data::Sample s = inputs.Get(i);
+    ScoredImage scored = scorer.Score(s.image);
+    if (FLAGS_smooth)
+      eval::SmoothScoresFromMasksOrSegments(MaskPathFor(FLAGS_masks, s.name), s.image, &scored.scores);
+    const std::string stem = (std::filesystem::path(out) / s.name).string();
+    eval::WriteNpy(stem + "_score.npy", scored.scores);
+    eval::WriteNpy(stem + "_loglik.npy", scored.log_likelihood);
+    if (FLAGS_heatmaps)
+      eval::WriteRgbPng(stem + "_heatmap.png",
+                        eval::RenderHeatmapOverlay(s.image, scored.scores, s.labels));
+    progress.Update(i, {});
+  }
+  progress.Finish();
+  std::cerr << "flowclas_infer: " << inputs.size() << " images scored into " << out << "\n";
+  std::cout << out << "\n";
+  return 0;
+}
+
+}  // namespace
+}  // namespace flowclas::apps
+
+int main(int argc, char** argv) {
+  mallopt(M_MMAP_THRESHOLD, 1 << 30);
+  mallopt(M_TRIM_THRESHOLD, 1 << 30);
+  gflags::SetUsageMessage("anomaly score maps from a FlowCLAS checkpoint; see --help");
+  gflags::ParseCommandLineFlags(&argc, &argv, true);
+  try {
+    return flowclas::apps::Run();
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "flowclas_infer: error: %s\n", e.what());
+    return 1;
+  }
+}

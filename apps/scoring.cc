@@ -1,0 +1,58 @@
+#include "apps/scoring.h"
+
+#include <filesystem>
+#include <stdexcept>
+
+
+namespace flowclas::apps {
+
+Scorer::Scorer(const FlowClasModel<float>& model, const data::Encoder& encoder, ScoreFormula formula)
+    : model_(model), encoder_(encoder), formula_(formula) {
+  if (encoder.channels() != model.options().channels)
+    throw std::invalid_argument("encoder " + encoder.name() + " gives " +
+                                std::to_string(encoder.channels()) +
+                                " channels, the model was trained on " +
+                                std::to_string(model.options().channels));
+}
+
+ScoredImage Scorer::Score(const cv::Mat& rgb) const {
+  const data::Padding pad = data::PaddingToMultiple(rgb.size(), encoder_.input_multiple());
+  const cv::Mat padded = data::PadImage(rgb, pad);
+  const Tensor<float> features = encoder_.Encode({padded});
+  const Tensor<float> score = model_.AnomalyScore(features, padded.rows, padded.cols, formula_);
+  const Tensor<float> ll = model_.LogLikelihood(features);
+  ScoredImage out;
+  const cv::Mat full(padded.rows, padded.cols, CV_32FC1, const_cast<float*>(score.data()));
+  out.scores = full(pad.ContentRect(rgb.size())).clone();
+  out.log_likelihood =
+      cv::Mat(static_cast<int>(ll.dim(2)), static_cast<int>(ll.dim(3)), CV_32FC1,
+              const_cast<float*>(ll.data()))
+          .clone();
+  return out;
+}
+
+std::string MaskPathFor(const std::string& root, const std::string& name) {
+  if (root.empty()) return "";
+  const std::filesystem::path dir = std::filesystem::path(root) / name;
+  if (std::filesystem::is_directory(dir)) return dir.string();
+  const std::string png = dir.string() + ".png";
+  if (std::filesystem::is_regular_file(png)) return png;
+  throw std::invalid_argument(root + ": no masks for image '" + name + "' (expected " +
+                              dir.string() + "/ or " + png + ")");
+}
+
+std::string CheckpointPath(const std::string& run_or_file) {
+  if (run_or_file.empty()) throw std::invalid_argument("--checkpoint is required (a run folder or checkpoint.bin)");
+  return std::filesystem::is_directory(run_or_file)
+             ? (std::filesystem::path(run_or_file) / "checkpoint.bin").string()
+             : run_or_file;
+}
+
+std::string CheckpointEncoder(const Archive& checkpoint, const std::string& override_spec) {
+  if (!override_spec.empty()) return override_spec;
+  if (!checkpoint.Has("config.encoder"))
+    throw ArchiveError(checkpoint.source() + ": names no encoder; pass --encoder");
+  return checkpoint.GetString("config.encoder");
+}
+
+}  // namespace flowclas::apps

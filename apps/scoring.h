@@ -1,0 +1,50 @@
+#ifndef FLOWCLAS_APPS_SCORING_H_
+#define FLOWCLAS_APPS_SCORING_H_
+
+// Scoring one image at its native resolution, as evaluation does (section 6 of the method page):
+// pad the image to the encoder's input multiple, encode, compute the per-pixel anomaly score at the
+// padded size (bilinear upsampling of the per-token score), crop the padding away.
+//
+//   Scorer scorer(model, encoder);
+//   ScoredImage s = scorer.Score(rgb);   // s.scores CV_32FC1, rgb's size; s.log_likelihood per token
+
+#include <memory>
+#include <opencv2/core.hpp>
+#include <string>
+
+#include "data/encoder.h"
+#include "graph/archive.h"
+#include "layers/flowclas_model.h"
+
+namespace flowclas::apps {
+
+struct ScoredImage {
+  cv::Mat scores;          // CV_32FC1 at the image's size; higher = more anomalous
+  cv::Mat log_likelihood;  // CV_32FC1, log p_Z per feature cell (the padded grid)
+};
+
+class Scorer {
+ public:
+  // Checks that the encoder's channels are what the model was trained on.
+  Scorer(const FlowClasModel<float>& model, const data::Encoder& encoder,
+         ScoreFormula formula = ScoreFormula::kOfficial);
+  ScoredImage Score(const cv::Mat& rgb) const;
+
+ private:
+  const FlowClasModel<float>& model_;
+  const data::Encoder& encoder_;
+  ScoreFormula formula_;
+};
+
+// The masks of image `name` under `root`: the folder <root>/<name> or the instance map
+// <root>/<name>.png; "" when root is empty (use the built-in segmenter). Throws when neither exists.
+std::string MaskPathFor(const std::string& root, const std::string& name);
+
+// A checkpoint path from a run folder or a file path.
+std::string CheckpointPath(const std::string& run_or_file);
+// The encoder spec stored in a checkpoint by flowclas_train (or `override_spec` when non-empty).
+std::string CheckpointEncoder(const Archive& checkpoint, const std::string& override_spec);
+
+}  // namespace flowclas::apps
+
+#endif  // FLOWCLAS_APPS_SCORING_H_

@@ -1,0 +1,192 @@
+// End-to-end training on synthetic feature maps, and bit-for-bit resume from a checkpoint.
+//
+// Features are drawn per pixel from Gaussian mixtures: K = 3 inlier classes, an outlier mixture
+// (the pasted objects and x_out's objects), and a background mixture (x_out's background). A few
+// hundred steps must drive the objective down and separate held-out outliers from inliers by the
+// anomaly score; the likelihood-only baseline is trained and reported beside it.
+#include "apps/trainer.h"
+
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "eval/exact_metrics.h"
+
+namespace flowclas::apps {
+namespace {
+
+constexpr int64_t kC = 8, kH = 8, kW = 16, kB = 4, kK = 3;
+
+struct Mixtures {
+  std::vector<std::vector<double>> inlier, outlier, background;
+  Mixtures() {
+    std::mt19937_64 rng(123);
+    std::normal_distribution<double> n(0.0, 1.5);
+    auto draw = [&](int count) {
+      std::vector<std::vector<double>> means(count, std::vector<double>(kC));
+      for (auto& m : means)
+        for (double& v : m) v = n(rng);
+      return means;
+    };
+    inlier = draw(kK);
+    outlier = draw(2);
+    background = draw(2);
+  }
+};
+
+void FillPixel(const std::vector<double>& mean, std::mt19937_64* rng, Tensor<float>* f, int64_t b,
+               int64_t y, int64_t x) {
+  std::normal_distribution<double> noise(0.0, 0.5);
+  for (int64_t c = 0; c < kC; ++c) f->at(b, c, y, x) = static_cast<float>(mean[c] + noise(*rng));
+}
+
+// A batch: mix images = inlier class stripes with a pasted outlier rectangle (254) and a void
+// strip; x_out = an outlier object (254) on background (0).
+data::TrainBatch MakeBatch(const Mixtures& m, int64_t step) {
+  std::mt19937_64 rng(1000 + step);
+  data::TrainBatch batch;
+  batch.step = step;
+  batch.features_mix = Tensor<float>(Shape{kB, kC, kH, kW});
+  batch.features_out = Tensor<float>(Shape{kB, kC, kH, kW});
+  batch.labels_mix = Tensor<uint8_t>(Shape{kB, kH, kW});
+  batch.labels_out = Tensor<uint8_t>(Shape{kB, kH, kW});
+  std::uniform_int_distribution<int64_t> oy(0, kH - 3), ox(0, kW - 4), comp(0, 1);
+  for (int64_t b = 0; b < kB; ++b) {
+    const int64_t y0 = oy(rng), x0 = ox(rng), y1 = oy(rng), x1 = ox(rng);
+    for (int64_t y = 0; y < kH; ++y)
+      for (int64_t x = 0; x < kW; ++x) {
+        const bool pasted = y >= y0 && y < y0 + 3 && x >= x0 && x < x0 + 4;
+        const int64_t cls = (x / 3 + y / 4 + b) % kK;
+        uint8_t& label = batch.labels_mix[(b * kH + y) * kW + x];
+        if (pasted) {
+          label = 254;
+          FillPixel(m.outlier[comp(rng)], &rng, &batch.features_mix, b, y, x);
+        } else {
+          label = y == kH - 1 ? 255 : static_cast<uint8_t>(cls);  // bottom row void
+          FillPixel(m.inlier[cls], &rng, &batch.features_mix, b, y, x);
+        }
+        const bool object = y >= y1 && y < y1 + 3 && x >= x1 && x < x1 + 4;
+        batch.labels_out[(b * kH + y) * kW + x] = object ? 254 : 0;
+        FillPixel(object ? m.outlier[comp(rng)] : m.background[comp(rng)], &rng,
+                  &batch.features_out, b, y, x);
+      }
+  }
+  return batch;
+}
+
+TrainerOptions SmallRun(ObjectiveMode mode, int64_t steps) {
+  TrainerOptions t;
+  t.model = {.channels = kC, .blocks = 2, .projection_channels = 8, .num_classes = kK, .seed = 3};
+  if (mode != ObjectiveMode::kFull) t.model.projection_channels = 0;
+  if (mode == ObjectiveMode::kBaseline) t.model.num_classes = 0;
+  t.objective.mode = mode;
+  // alpha scales a sum over C x H x W dimensions: the official 1e-6 is for 768 x 37 x 74.
+  t.objective.alpha = 1e-3;
+  t.objective.contrastive.tau = 0.1;
+  t.schedule = {.max_lr = 1e-2, .total_steps = steps};
+  t.seed = 5;
+  return t;
+}
+
+// Held-out frames: inlier stripes with one anomaly rectangle each (label 1).
+double HeldOutAuprc(const Trainer& trainer, const Mixtures& m, double* anomaly_fraction) {
+  eval::ExactMetrics metrics;
+  for (int64_t frame = 0; frame < 6; ++frame) {
+    data::TrainBatch b = MakeBatch(m, 50000 + frame);
+    const Tensor<float> scores = trainer.model().AnomalyScore(b.features_mix, kH, kW);
+    std::vector<uint8_t> labels(b.labels_mix.data(), b.labels_mix.data() + b.labels_mix.numel());
+    for (uint8_t& y : labels) y = y == 254 ? 1 : (y == 255 ? 255 : 0);
+    metrics.Add(scores.data(), labels.data(), scores.numel(), "held-out " + std::to_string(frame));
+  }
+  const eval::PixelMetrics r = metrics.Compute();
+  EXPECT_TRUE(r.defined()) << r.problem;
+  *anomaly_fraction = double(r.counts.anomaly) / double(r.counts.anomaly + r.counts.inlier);
+  return r.auprc;
+}
+
+double TrainAndScore(ObjectiveMode mode, double* first_loss, double* last_loss, double* fraction) {
+  const Mixtures m;
+  const int64_t steps = 240;
+  Trainer trainer(SmallRun(mode, steps));
+  double first = 0, last = 0;
+  for (int64_t s = 0; s < steps; ++s) {
+    const double loss = trainer.Step(MakeBatch(m, s)).terms.total;
+    if (s < 20) first += loss / 20;
+    if (s >= steps - 20) last += loss / 20;
+  }
+  *first_loss = first;
+  *last_loss = last;
+  return HeldOutAuprc(trainer, m, fraction);
+}
+
+TEST(Trainer, FullObjectiveLearnsToSeparateOutliers) {
+  double first, last, fraction;
+  const double auprc = TrainAndScore(ObjectiveMode::kFull, &first, &last, &fraction);
+  double bfirst, blast, bfraction;
+  const double baseline = TrainAndScore(ObjectiveMode::kBaseline, &bfirst, &blast, &bfraction);
+  std::cout << "[ e2e      ] full: loss " << first << " -> " << last << ", held-out AUPRC "
+            << auprc << " (anomaly fraction " << fraction << ")\n"
+            << "[ e2e      ] ML-only baseline: loss " << bfirst << " -> " << blast
+            << ", held-out AUPRC " << baseline << "\n";
+  EXPECT_LT(last, first);
+  EXPECT_GT(auprc, 4 * fraction);
+  EXPECT_GT(auprc, 0.6);
+  EXPECT_LT(blast, bfirst);
+}
+
+TEST(Trainer, ResumeFromCheckpointIsBitForBit) {
+  const Mixtures m;
+  const TrainerOptions options = SmallRun(ObjectiveMode::kFull, 8);
+  Trainer straight(options);
+  for (int64_t s = 0; s < 8; ++s) straight.Step(MakeBatch(m, s));
+
+  Trainer first_half(options);
+  for (int64_t s = 0; s < 4; ++s) first_half.Step(MakeBatch(m, s));
+  const std::string path = ::testing::TempDir() + "/trainer_resume.bin";
+  first_half.Checkpoint().Save(path);
+  Trainer resumed(options);
+  resumed.Restore(Archive::Load(path));
+  EXPECT_EQ(resumed.step(), 4);
+  for (int64_t s = 4; s < 8; ++s) resumed.Step(MakeBatch(m, s));
+
+  const std::vector<Var<float>> a = straight.model().Parameters(), b = resumed.model().Parameters();
+  ASSERT_EQ(a.size(), b.size());
+  for (size_t i = 0; i < a.size(); ++i)
+    for (int64_t j = 0; j < a[i].numel(); ++j)
+      ASSERT_EQ(a[i].value()[j], b[i].value()[j]) << straight.model().ParameterNames()[i];
+}
+
+TEST(Trainer, CheckpointFromAnotherConfigurationIsRefused) {
+  const Mixtures m;
+  Trainer small(SmallRun(ObjectiveMode::kFull, 4));
+  small.Step(MakeBatch(m, 0));
+  TrainerOptions other = SmallRun(ObjectiveMode::kFull, 4);
+  other.model.blocks = 3;
+  Trainer deeper(other);
+  try {
+    deeper.Restore(small.Checkpoint());
+    FAIL() << "expected ArchiveError";
+  } catch (const ArchiveError& e) {
+    EXPECT_NE(std::string(e.what()).find("another configuration"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(deeper.step(), 0);
+}
+
+TEST(Trainer, NonFiniteFeaturesStopTheStepWithoutTouchingParameters) {
+  const Mixtures m;
+  Trainer trainer(SmallRun(ObjectiveMode::kFull, 4));
+  trainer.Step(MakeBatch(m, 0));
+  const std::vector<Var<float>> params = trainer.model().Parameters();
+  std::vector<Tensor<float>> before;
+  for (const auto& p : params) before.push_back(p.value().Clone());
+  data::TrainBatch bad = MakeBatch(m, 1);
+  bad.features_mix[5] = std::numeric_limits<float>::quiet_NaN();
+  EXPECT_THROW(trainer.Step(bad), NonFiniteError);
+  EXPECT_EQ(trainer.step(), 1);
+  for (size_t i = 0; i < params.size(); ++i)
+    for (int64_t j = 0; j < params[i].numel(); ++j)
+      ASSERT_EQ(params[i].value()[j], before[i][j]);
+}
+
+}  // namespace
+}  // namespace flowclas::apps

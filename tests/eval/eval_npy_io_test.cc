@@ -1,0 +1,85 @@
+#include "eval/npy_io.h"
+
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <iterator>
+#include <stdexcept>
+
+#include "tests/eval/eval_test_util.h"
+
+namespace flowclas::eval {
+namespace {
+
+std::string ReadAll(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+TEST(NpyIo, RoundTripAndNumpyHeader) {
+  const std::string dir = testing::FreshDir("npy");
+  cv::Mat map(3, 5, CV_32FC1);
+  for (int i = 0; i < 15; ++i) map.at<float>(i / 5, i % 5) = 0.1f * i - 0.7f;
+  WriteNpy(dir + "/m.npy", map);
+  const std::string bytes = ReadAll(dir + "/m.npy");
+  ASSERT_GE(bytes.size(), 10u);
+  EXPECT_EQ(bytes.substr(0, 6), "\x93NUMPY");
+  EXPECT_EQ(bytes[6], '\x01');
+  const size_t header_len =
+      static_cast<unsigned char>(bytes[8]) | (static_cast<unsigned char>(bytes[9]) << 8);
+  EXPECT_EQ((10 + header_len) % 64, 0u);  // data aligned as NumPy writes it
+  const std::string header = bytes.substr(10, header_len);
+  EXPECT_NE(header.find("'descr': '<f4'"), std::string::npos) << header;
+  EXPECT_NE(header.find("'fortran_order': False"), std::string::npos);
+  EXPECT_NE(header.find("'shape': (3, 5)"), std::string::npos);
+  EXPECT_EQ(header.back(), '\n');
+  EXPECT_EQ(bytes.size(), 10 + header_len + 15 * 4);
+  const cv::Mat back = ReadNpy(dir + "/m.npy");
+  EXPECT_EQ(cv::norm(back, map, cv::NORM_INF), 0.0);
+}
+
+// A minimal .npy written by hand, as NumPy would for np.float64 of shape (2,).
+TEST(NpyIo, ReadsFloat64AndOneDimensional) {
+  const std::string dir = testing::FreshDir("npy");
+  std::string header = "{'descr': '<f8', 'fortran_order': False, 'shape': (2,), }";
+  header.append(128 - 10 - header.size() - 1, ' ');
+  header += '\n';
+  std::string bytes = std::string("\x93NUMPY\x01\x00", 8);
+  bytes += static_cast<char>(header.size());
+  bytes += '\0';
+  bytes += header;
+  const double v[2] = {0.25, -3.5};
+  bytes.append(reinterpret_cast<const char*>(v), sizeof(v));
+  std::ofstream(dir + "/v.npy", std::ios::binary) << bytes;
+  const cv::Mat m = ReadNpy(dir + "/v.npy");
+  ASSERT_EQ(m.size(), cv::Size(2, 1));
+  EXPECT_EQ(m.at<float>(0, 0), 0.25f);
+  EXPECT_EQ(m.at<float>(0, 1), -3.5f);
+}
+
+TEST(NpyIo, BadFilesNameThePath) {
+  const std::string dir = testing::FreshDir("npy");
+  std::ofstream(dir + "/junk.npy") << "hello";
+  try {
+    ReadNpy(dir + "/junk.npy");
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("junk.npy: not a .npy file"), std::string::npos);
+  }
+  // Truncated data.
+  WriteNpy(dir + "/t.npy", cv::Mat(4, 4, CV_32FC1, cv::Scalar(1)));
+  const std::string bytes = ReadAll(dir + "/t.npy");
+  std::ofstream(dir + "/t.npy", std::ios::binary | std::ios::trunc)
+      << bytes.substr(0, bytes.size() - 4);
+  try {
+    ReadNpy(dir + "/t.npy");
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("truncated"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(ReadNpy(dir + "/absent.npy"), std::runtime_error);
+  EXPECT_THROW(WriteNpy(dir + "/x.npy", cv::Mat(2, 2, CV_64FC1)), std::runtime_error);
+}
+
+}  // namespace
+}  // namespace flowclas::eval

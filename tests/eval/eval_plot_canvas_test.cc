@@ -1,0 +1,40 @@
+#include "eval/plot_canvas.h"
+
+#include <gtest/gtest.h>
+
+#include <stdexcept>
+
+namespace flowclas::eval {
+namespace {
+
+TEST(PlotCanvas, TickLabelsUseTheDecimalsTheSpacingNeeds) {
+  EXPECT_EQ(TickLabel(0.4, 0.2), "0.4");
+  EXPECT_EQ(TickLabel(1.0, 0.2), "1.0");
+  EXPECT_EQ(TickLabel(10, 5), "10");
+  EXPECT_EQ(TickLabel(0.05, 0.025), "0.050");
+  EXPECT_EQ(TickLabel(-1e-17, 0.2), "0.0");
+}
+
+TEST(PlotCanvas, DataCoordinatesMapIntoThePlotArea) {
+  PlotFrame frame;
+  frame.title = "t";
+  PlotCanvas canvas(frame);
+  const cv::Point2d lo = canvas.ToPixel(0, 0);
+  const cv::Point2d hi = canvas.ToPixel(1, 1);
+  EXPECT_LT(lo.x, hi.x);
+  EXPECT_GT(lo.y, hi.y);  // y grows upwards
+  EXPECT_GT(lo.x, 0);
+  EXPECT_LT(hi.x, frame.width);
+  // A thick line across the middle shows up in its colour; nothing is drawn outside the area.
+  canvas.Polyline({{-1, 0.5}, {2, 0.5}}, kPlotRed, 3);
+  const cv::Point mid(static_cast<int>(canvas.ToPixel(0.5, 0.5).x),
+                      static_cast<int>(canvas.ToPixel(0.5, 0.5).y));
+  EXPECT_EQ(canvas.image().at<cv::Vec3b>(mid), cv::Vec3b(214, 39, 40));
+  EXPECT_EQ(canvas.image().at<cv::Vec3b>(mid.y, 2), cv::Vec3b(255, 255, 255));
+  PlotFrame tiny;
+  tiny.width = 100;
+  EXPECT_THROW(PlotCanvas{tiny}, std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace flowclas::eval

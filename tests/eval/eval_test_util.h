@@ -1,0 +1,37 @@
+#ifndef FLOWCLAS_TESTS_EVAL_EVAL_TEST_UTIL_H_
+#define FLOWCLAS_TESTS_EVAL_EVAL_TEST_UTIL_H_
+
+// Small helpers shared by the eval tests: reading a committed JSON fixture and a fresh temp dir.
+
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "tests/test_data.h"
+
+namespace flowclas::eval::testing {
+
+inline nlohmann::json LoadFixture(const std::string& name) {
+  const std::string path = ::flowclas::testing::FixtureDir() + "/" + name;
+  std::ifstream in(path);
+  EXPECT_TRUE(in.good()) << "missing fixture " << path;
+  return nlohmann::json::parse(in);
+}
+
+// An empty directory under the GoogleTest temp dir, unique to the running test.
+inline std::string FreshDir(const std::string& tag) {
+  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+  const std::filesystem::path dir =
+      std::filesystem::path(::testing::TempDir()) /
+      ("flowclas_eval_" + tag + "_" + info->test_suite_name() + "_" + info->name());
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  return dir.string();
+}
+
+}  // namespace flowclas::eval::testing
+
+#endif  // FLOWCLAS_TESTS_EVAL_EVAL_TEST_UTIL_H_
