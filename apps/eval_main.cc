@@ -1,7 +1,7 @@
 // flowclas_eval: the benchmark numbers of a trained checkpoint.
 //
 //   flowclas_eval --checkpoint=runs/latest \
-//       --benchmarks=fs_static=fishyscapes_static:../shared/data/fishyscapes_static
+//       --benchmarks="fs_static=fishyscapes_static:../shared/data/fishyscapes_static;smiyc_anomaly:DIR"
 //
 // Per benchmark (section 9 of the method page): AUPRC (trapezoidal, as the paper reports it), AP
 // (step-wise, as SMIYC / Fishyscapes / scikit-learn), FPR95 and AUROC over all valid pixels at each
@@ -43,8 +43,8 @@
 
 DEFINE_string(checkpoint, "", "run folder or checkpoint.bin from flowclas_train (required)");
 DEFINE_string(benchmarks, "synthetic:test",
-              "comma-separated benchmark specs, each [NAME=]SPEC (e.g. "
-              "fs_static=fishyscapes_static:DIR, smiyc_anomaly:DIR, road_anomaly:DIR)");
+              "benchmark specs separated by ';', each [NAME=]SPEC (e.g. "
+              "\"fs_static=fishyscapes_static:DIR;smiyc_anomaly:DIR\")");
 DEFINE_string(mode, "exact", "exact: every score sorted [Cityscapes benchmarks] | binned: 5000 thresholds [ALLO]");
 DEFINE_string(out, "", "output folder; empty: <run folder>/eval");
 DEFINE_string(encoder, "", "encoder spec; empty: the one the checkpoint was trained with");
@@ -70,9 +70,11 @@ struct Benchmark {
 std::vector<Benchmark> ParseBenchmarks(const std::string& list) {
   std::vector<Benchmark> out;
   std::stringstream ss(list);
-  for (std::string item; std::getline(ss, item, ',');) {
+  for (std::string item; std::getline(ss, item, ';');) {
     if (item.empty()) continue;
-    const size_t eq = item.find('=');
+    // "NAME=SPEC" when '=' comes before the spec's first ',' or ':' (spec options use '=' too).
+    size_t eq = item.find('=');
+    if (eq != std::string::npos && eq > item.find_first_of(",:")) eq = std::string::npos;
     const std::string spec = eq == std::string::npos ? item : item.substr(eq + 1);
     std::string name = eq == std::string::npos ? spec.substr(0, spec.find(':')) : item.substr(0, eq);
     for (const Benchmark& b : out)

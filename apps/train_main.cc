@@ -65,6 +65,8 @@ DEFINE_string(run_dir, "", "run folder; empty: a new runs/<date>-<time>-<preset>
 DEFINE_string(runs_root, "runs", "where new run folders go");
 DEFINE_string(resume, "", "run folder (or its checkpoint.bin) to continue");
 DEFINE_int32(checkpoint_every, 200, "steps between checkpoints (and one at the end)");
+DEFINE_int64(stop_after, 0, "stop with a checkpoint after this many steps of this invocation "
+             "(as an interruption would; continue with --resume); 0 = run to the end");
 DEFINE_int32(log_every, 10, "steps between log lines when not on a terminal");
 
 namespace flowclas::apps {
@@ -149,7 +151,11 @@ int Run() {
       "clamp_kind", FLAGS_clamp_kind, {{"tanh", SoftClampKind::kTanh}, {"tanh_scaled", SoftClampKind::kTanhScaled}});
   t.model.projection_channels = FLAGS_proj_dim;
   t.model.seed = FLAGS_seed;
-  t.objective.mode = ParseObjectiveMode(FLAGS_mode);
+  try {
+    t.objective.mode = ParseObjectiveMode(FLAGS_mode);
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(std::string("--mode: ") + e.what());
+  }
   const int k = FLAGS_num_classes > 0 ? FLAGS_num_classes : inliers->num_classes();
   switch (t.objective.mode) {
     case ObjectiveMode::kBaseline: case ObjectiveMode::kOutlierMinOE: case ObjectiveMode::kCLOnly:
@@ -237,10 +243,12 @@ int Run() {
     progress.Update(r.step, {{"loss", e.total}, {"ml", e.ml}, {"con", e.con}, {"ce", e.ce},
                              {"lov", e.lovasz}, {"lr", r.lr}});
     if (trainer.step() % FLAGS_checkpoint_every == 0 || trainer.step() == t.schedule.total_steps) save();
-    if (g_interrupted) {
+    const bool stop = FLAGS_stop_after > 0 && trainer.step() - lo.start_step >= FLAGS_stop_after;
+    if ((g_interrupted || stop) && trainer.step() < t.schedule.total_steps) {
       save();
       progress.Finish();
-      std::cerr << "flowclas_train: interrupted at step " << trainer.step()
+      std::cerr << "flowclas_train: " << (g_interrupted ? "interrupted" : "stopped") << " at step "
+                << trainer.step()
                 << "; checkpoint written to " << checkpoint_path << " (continue with --resume="
                 << run_dir << ")\n";
       return 0;

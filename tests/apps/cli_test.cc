@@ -1,0 +1,142 @@
+// The flowclas_* binaries on bad input (one-line error naming the problem, non-zero exit, nothing
+// already written lost) and on a resumed run (bit-for-bit the same checkpoint).
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+namespace {
+
+namespace fs = std::filesystem;
+
+struct Result {
+  int exit_code;
+  std::string output;  // stdout and stderr
+};
+
+Result RunApp(const std::string& args) {
+  const std::string cmd = std::string(FLOWCLAS_APPS_DIR) + "/" + args + " 2>&1";
+  FILE* pipe = popen(cmd.c_str(), "r");
+  std::string out;
+  char buf[4096];
+  while (size_t n = fread(buf, 1, sizeof(buf), pipe)) out.append(buf, n);
+  const int status = pclose(pipe);
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+}
+
+std::string ReadBytes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+// A tiny, fast training configuration.
+const std::string kTiny =
+    " --steps=4 --blocks=1 --batch=2 --crop_height=64 --crop_width=128 --loader_threads=0"
+    " --checkpoint_every=2 --proj_dim=8";
+
+class Cli : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::path(::testing::TempDir()) /
+           ("cli_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  std::string Path(const std::string& name) const { return (dir_ / name).string(); }
+  fs::path dir_;
+};
+
+TEST_F(Cli, UnknownFlagValuesAreOneLineErrors) {
+  for (const std::string& args : {std::string("flowclas_train --mode=nonsense"),
+                                  std::string("flowclas_train --subnet=wide"),
+                                  std::string("flowclas_train --preset=imagenet"),
+                                  std::string("flowclas_train --lr=-1")}) {
+    const Result r = RunApp(args + " --runs_root=" + Path("runs"));
+    EXPECT_EQ(r.exit_code, 1) << args << "\n" << r.output;
+    EXPECT_NE(r.output.find("flowclas_train: error: --"), std::string::npos) << r.output;
+  }
+  EXPECT_FALSE(fs::exists(Path("runs")));  // nothing started
+}
+
+TEST_F(Cli, MissingDatasetAndCheckpointNameThePath) {
+  Result r = RunApp("flowclas_train --data=cityscapes:" + Path("nowhere") + " --runs_root=" + Path("runs"));
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.output.find(Path("nowhere")), std::string::npos) << r.output;
+  r = RunApp("flowclas_eval --checkpoint=" + Path("missing.bin"));
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.output.find(Path("missing.bin")), std::string::npos) << r.output;
+  r = RunApp("flowclas_infer --checkpoint=" + Path("missing.bin") + " --images=" + Path("x.png"));
+  EXPECT_EQ(r.exit_code, 1);
+}
+
+TEST_F(Cli, ResumedRunEqualsTheStraightRun) {
+  Result r = RunApp("flowclas_train" + kTiny + " --run_dir=" + Path("straight"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  // Stopped after 2 of the 4 steps (as an interruption would: checkpoint, clean exit), resumed.
+  r = RunApp("flowclas_train" + kTiny + " --stop_after=2 --run_dir=" + Path("resumed"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("stopped at step 2"), std::string::npos) << r.output;
+  r = RunApp("flowclas_train" + kTiny + " --resume=" + Path("resumed"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_EQ(ReadBytes(Path("straight/checkpoint.bin")), ReadBytes(Path("resumed/checkpoint.bin")));
+}
+
+TEST_F(Cli, BadCheckpointsAreRefusedAndLoseNothing) {
+  Result r = RunApp("flowclas_train" + kTiny + " --run_dir=" + Path("run"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string before = ReadBytes(Path("run/checkpoint.bin"));
+  r = RunApp("flowclas_train" + kTiny + " --blocks=2 --resume=" + Path("run"));
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_NE(r.output.find("another configuration"), std::string::npos) << r.output;
+  EXPECT_EQ(ReadBytes(Path("run/checkpoint.bin")), before);
+
+  fs::copy_file(Path("run/checkpoint.bin"), Path("truncated.bin"));
+  fs::resize_file(Path("truncated.bin"), fs::file_size(Path("truncated.bin")) / 2);
+  r = RunApp("flowclas_eval --checkpoint=" + Path("truncated.bin"));
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.output.find("truncated.bin"), std::string::npos) << r.output;
+  r = RunApp("flowclas_infer --checkpoint=" + Path("run") + " --encoder=mobilenet_v1_0.75_imagenet"
+          " --images=" + Path("x.png"));
+  EXPECT_EQ(r.exit_code, 1);
+}
+
+TEST_F(Cli, InferWritesScoresAndHeatmaps) {
+  Result r = RunApp("flowclas_train" + kTiny + " --run_dir=" + Path("run"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  fs::create_directories(Path("empty"));
+  r = RunApp("flowclas_infer --checkpoint=" + Path("run") + " --images=" + Path("empty"));
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.output.find("no image files"), std::string::npos) << r.output;
+  r = RunApp("flowclas_infer --checkpoint=" + Path("run") +
+          " --images=synthetic,size=2,height=64,width=128:test --smooth --out=" + Path("scores"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  int npy = 0, png = 0;
+  for (const auto& e : fs::directory_iterator(Path("scores"))) {
+    npy += e.path().extension() == ".npy";
+    png += e.path().extension() == ".png";
+  }
+  EXPECT_EQ(npy, 4);  // score + log-likelihood per image
+  EXPECT_EQ(png, 2);
+}
+
+TEST_F(Cli, EvalWritesTheReport) {
+  Result r = RunApp("flowclas_train" + kTiny + " --run_dir=" + Path("run"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  r = RunApp("flowclas_eval --checkpoint=" + Path("run") +
+          " --benchmarks=synthetic,size=3,height=64,width=128:test --examples=1 --write_masks");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  for (const char* f : {"metrics.json", "metrics.md", "pr_curves.png", "threshold.json",
+                        "synthetic_histogram.png"})
+    EXPECT_TRUE(fs::exists(Path(std::string("run/eval/") + f))) << f;
+  EXPECT_NE(r.output.find("| synthetic"), std::string::npos) << r.output;
+  r = RunApp("flowclas_eval --checkpoint=" + Path("run") + " --mode=streaming");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.output.find("--mode"), std::string::npos);
+}
+
+}  // namespace
