@@ -76,7 +76,7 @@ std::vector<Benchmark> ParseBenchmarks(const std::string& list) {
     size_t eq = item.find('=');
     if (eq != std::string::npos && eq > item.find_first_of(",:")) eq = std::string::npos;
     const std::string spec = eq == std::string::npos ? item : item.substr(eq + 1);
-    std::string name = eq == std::string::npos ? spec.substr(0, spec.find(':')) : item.substr(0, eq);
+    std::string name = eq == std::string::npos ? spec.substr(0, spec.find_first_of(",:")) : item.substr(0, eq);
     for (const Benchmark& b : out)
       if (b.name == name) name += "_" + std::to_string(out.size());
     out.push_back({name, spec});
