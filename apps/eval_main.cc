@@ -16,7 +16,6 @@
 // and, on request, score maps in the SegmentMeIfYouCan (HDF5) and Fishyscapes (.npy) layouts.
 
 #include <gflags/gflags.h>
-#include <malloc.h>
 
 #include <cstdio>
 #include <filesystem>
@@ -24,6 +23,7 @@
 #include <memory>
 #include <sstream>
 
+#include "apps/app_main.h"
 #include "apps/image_inputs.h"
 #include "apps/progress.h"
 #include "apps/run_folder.h"
@@ -186,14 +186,5 @@ int Run() {
 }  // namespace flowclas::apps
 
 int main(int argc, char** argv) {
-  mallopt(M_MMAP_THRESHOLD, 1 << 30);
-  mallopt(M_TRIM_THRESHOLD, 1 << 30);
-  gflags::SetUsageMessage("benchmark metrics of a FlowCLAS checkpoint; see --help");
-  gflags::ParseCommandLineFlags(&argc, &argv, true);
-  try {
-    return flowclas::apps::Run();
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "flowclas_eval: error: %s\n", e.what());
-    return 1;
-  }
+  return flowclas::apps::AppMain(argc, argv, "flowclas_eval", "benchmark metrics of a FlowCLAS checkpoint; see --help", flowclas::apps::Run);
 }

@@ -8,12 +8,12 @@
 // --masks gives a mask folder / instance PNGs per image, else the built-in segmenter is used.
 
 #include <gflags/gflags.h>
-#include <malloc.h>
 
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
 
+#include "apps/app_main.h"
 #include "apps/image_inputs.h"
 #include "apps/progress.h"
 #include "apps/scoring.h"
@@ -79,14 +79,5 @@ int Run() {
 }  // namespace flowclas::apps
 
 int main(int argc, char** argv) {
-  mallopt(M_MMAP_THRESHOLD, 1 << 30);
-  mallopt(M_TRIM_THRESHOLD, 1 << 30);
-  gflags::SetUsageMessage("anomaly score maps from a FlowCLAS checkpoint; see --help");
-  gflags::ParseCommandLineFlags(&argc, &argv, true);
-  try {
-    return flowclas::apps::Run();
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "flowclas_infer: error: %s\n", e.what());
-    return 1;
-  }
+  return flowclas::apps::AppMain(argc, argv, "flowclas_infer", "anomaly score maps from a FlowCLAS checkpoint; see --help", flowclas::apps::Run);
 }

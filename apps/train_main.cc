@@ -10,7 +10,6 @@
 // the "synthetic" preset applies: a short, small run that finishes in minutes on 2 cores.
 
 #include <gflags/gflags.h>
-#include <malloc.h>
 
 #include <atomic>
 #include <csignal>
@@ -18,6 +17,7 @@
 #include <filesystem>
 #include <iostream>
 
+#include "apps/app_main.h"
 #include "apps/progress.h"
 #include "apps/run_folder.h"
 #include "apps/trainer.h"
@@ -267,16 +267,5 @@ int Run() {
 }  // namespace flowclas::apps
 
 int main(int argc, char** argv) {
-  // Large activations are freed and reallocated every step: keep them out of mmap so the pages
-  // stay mapped instead of being faulted in afresh each time.
-  mallopt(M_MMAP_THRESHOLD, 1 << 30);
-  mallopt(M_TRIM_THRESHOLD, 1 << 30);
-  gflags::SetUsageMessage("trains FlowCLAS; see --help for every flag and its official default");
-  gflags::ParseCommandLineFlags(&argc, &argv, true);
-  try {
-    return flowclas::apps::Run();
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "flowclas_train: error: %s\n", e.what());
-    return 1;
-  }
+  return flowclas::apps::AppMain(argc, argv, "flowclas_train", "trains FlowCLAS; see --help for every flag and its official default", flowclas::apps::Run);
 }

@@ -13,7 +13,7 @@ namespace {
 // The fixture-driven comparison of both modes lives in eval_exact_metrics_test.cc.
 
 TEST(BinnedMetrics, ThresholdGridIsTorchLinspaceBitForBit) {
-  const nlohmann::json fixture = testing::LoadFixture("eval_metrics.json");
+  const nlohmann::json fixture = ::flowclas::testing::JsonFixture("eval_metrics.json");
   const std::vector<double> expected = fixture["thresholds"].get<std::vector<double>>();
   const std::vector<float> grid = TorchLinspace01(5000);
   ASSERT_EQ(grid.size(), expected.size());

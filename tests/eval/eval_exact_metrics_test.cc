@@ -18,7 +18,7 @@ constexpr double kTol = 1e-12;
 // Runs every case of the fixture in `mode` through the matching accumulator.
 template <typename Metrics>
 void CheckFixtureCases(const std::string& mode, int* checked) {
-  const nlohmann::json fixture = testing::LoadFixture("eval_metrics.json");
+  const nlohmann::json fixture = ::flowclas::testing::JsonFixture("eval_metrics.json");
   for (const auto& c : fixture["cases"]) {
     if (c["mode"] != mode) continue;
     SCOPED_TRACE(c["name"].get<std::string>());

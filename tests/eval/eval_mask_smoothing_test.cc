@@ -73,7 +73,7 @@ TEST(MaskSmoothing, ConstantMaskAndEmptyModeIntervalChangeNothing) {
 }
 
 TEST(MaskSmoothing, MatchesOfficialNumpyTorchFixtureBitForBit) {
-  const nlohmann::json fixture = testing::LoadFixture("eval_smoothing.json");
+  const nlohmann::json fixture = ::flowclas::testing::JsonFixture("eval_smoothing.json");
   int cases = 0;
   for (const auto& c : fixture["cases"]) {
     SCOPED_TRACE(c["name"].get<std::string>());
@@ -111,7 +111,7 @@ TEST(MaskSmoothing, MatchesOfficialNumpyTorchFixtureBitForBit) {
 }
 
 TEST(MaskSmoothing, NumpyPairwiseSumMatchesNumpy) {
-  const nlohmann::json fixture = testing::LoadFixture("eval_metrics.json");
+  const nlohmann::json fixture = ::flowclas::testing::JsonFixture("eval_metrics.json");
   for (const auto& c : fixture["pairwise_sums"]) {
     const int64_t n = c["n"];
     std::vector<float> a(n);

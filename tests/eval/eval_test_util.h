@@ -1,7 +1,7 @@
 #ifndef FLOWCLAS_TESTS_EVAL_EVAL_TEST_UTIL_H_
 #define FLOWCLAS_TESTS_EVAL_EVAL_TEST_UTIL_H_
 
-// Small helpers shared by the eval tests: reading a committed JSON fixture and a fresh temp dir.
+// Small helpers shared by the eval tests: a committed JSON fixture and a fresh temp dir.
 
 #include <filesystem>
 #include <fstream>
@@ -10,16 +10,9 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include "tests/test_data.h"
+#include "tests/json_fixtures.h"
 
 namespace flowclas::eval::testing {
-
-inline nlohmann::json LoadFixture(const std::string& name) {
-  const std::string path = ::flowclas::testing::FixtureDir() + "/" + name;
-  std::ifstream in(path);
-  EXPECT_TRUE(in.good()) << "missing fixture " << path;
-  return nlohmann::json::parse(in);
-}
 
 // An empty directory under the GoogleTest temp dir, unique to the running test.
 inline std::string FreshDir(const std::string& tag) {

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "graph/ops/elementwise.h"
+#include "tests/expect_error.h"
 #include "tests/gradcheck.h"
 
 namespace flowclas {
@@ -29,15 +30,7 @@ Tensor<double> Positions(const Shape& s) {
   return x;
 }
 
-void ExpectThrowsWith(const std::function<void()>& f, const std::vector<std::string>& parts) {
-  try {
-    f();
-    ADD_FAILURE() << "expected a shape error";
-  } catch (const std::invalid_argument& e) {
-    const std::string msg = e.what();
-    for (const std::string& p : parts) EXPECT_NE(msg.find(p), std::string::npos) << msg;
-  }
-}
+using testing::ExpectThrowsWith;
 
 TEST(Channels, SliceAndConcatValues) {
   const Tensor<double> x = Positions(Shape{2, 5, 2, 3});

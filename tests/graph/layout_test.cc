@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "graph/ops/elementwise.h"
+#include "tests/expect_error.h"
 #include "tests/gradcheck.h"
 
 namespace flowclas {
@@ -18,15 +19,7 @@ using testing::FloatMatchesDouble;
 using testing::GradCheck;
 using testing::RandomNormal;
 
-void ExpectThrowsWith(const std::function<void()>& f, const std::vector<std::string>& parts) {
-  try {
-    f();
-    ADD_FAILURE() << "expected a shape error";
-  } catch (const std::invalid_argument& e) {
-    const std::string msg = e.what();
-    for (const std::string& p : parts) EXPECT_NE(msg.find(p), std::string::npos) << msg;
-  }
-}
+using testing::ExpectThrowsWith;
 
 TEST(Layout, NchwToRowsIsPermuteThenReshape) {
   // Sizes that cross the 32 x 32 transpose tiles in both directions.

@@ -2,56 +2,32 @@
 // outputs and every gradient, 1e-10 in double and float tolerance in float.
 #include <gtest/gtest.h>
 
-#include <fstream>
-#include <nlohmann/json.hpp>
 
 #include "graph/ops/elementwise.h"
 #include "graph/ops/reduce.h"
 #include "layers/flow.h"
 #include "layers/heads.h"
-#include "tests/test_data.h"
+#include "tests/json_fixtures.h"
 
 namespace flowclas {
 namespace {
 
-nlohmann::json ReadFixture(const std::string& name) {
-  std::ifstream in(testing::FixtureDir() + "/" + name);
-  if (!in) throw std::runtime_error("missing fixture " + name);
-  return nlohmann::json::parse(in);
-}
-
-template <typename T>
-Tensor<T> FromJson(const nlohmann::json& values, const Shape& shape) {
-  std::vector<T> v;
-  for (double x : values) v.push_back(static_cast<T>(x));
-  return Tensor<T>(shape, v);
-}
-
-Shape ShapeOf(const nlohmann::json& dims) {
-  std::vector<int64_t> d = dims.get<std::vector<int64_t>>();
-  return Shape(d.begin(), d.end());
-}
+using testing::AllClose;
+using testing::JsonFixture;
+using testing::ShapeOf;
+using testing::TensorOf;
 
 // Parameters from the fixture, under the C++ names.
 Archive ParamArchive(const nlohmann::json& fx) {
   Archive a;
   for (const auto& [name, p] : fx["params"].items())
-    a.PutTensor(name, FromJson<double>(p["values"], ShapeOf(p["shape"])));
+    a.PutTensor(name, TensorOf(p["values"], ShapeOf(p["shape"])));
   return a;
 }
 
 template <typename T>
-void ExpectNear(const Tensor<T>& ours, const nlohmann::json& theirs, double tol, const std::string& what) {
-  ASSERT_EQ(static_cast<size_t>(ours.numel()), theirs.size()) << what;
-  double scale = 0;
-  for (double v : theirs) scale = std::max(scale, std::abs(v));
-  for (int64_t i = 0; i < ours.numel(); ++i)
-    ASSERT_NEAR(ours[i], theirs[i].get<double>(), tol * (1 + scale)) << what << "[" << i << "]";
-}
-
-template <typename T>
 void CheckFlowBlock(double tol) {
-  const nlohmann::json fx = ReadFixture("flow_block.json");
+  const nlohmann::json& fx = JsonFixture("flow_block.json");
   const int64_t c = fx["channels"];
   Flow<T> flow(FlowOptions{.channels = c, .blocks = 1});
   Archive a = ParamArchive(fx);
@@ -59,19 +35,19 @@ void CheckFlowBlock(double tol) {
   a.PutInts("0.permute.perm", fx["perm"].get<std::vector<int64_t>>());
   flow.Load(a);
   const Shape shape = ShapeOf(fx["shape"]);
-  Var<T> x(FromJson<T>(fx["x"], shape), true);
+  Var<T> x(TensorOf<T>(fx["x"], shape), true);
   const FlowResult<Var<T>> r = flow.Forward(x);
-  ExpectNear(r.y.value(), fx["y"], tol, "y");
-  ExpectNear(r.logdet.value(), fx["logdet"], tol, "logdet");
-  const Var<T> g_y(FromJson<T>(fx["g_y"], r.y.shape()));
-  const Var<T> g_ld(FromJson<T>(fx["g_logdet"], r.logdet.shape()));
+  EXPECT_TRUE(AllClose(r.y.value(), fx["y"], tol)) << "y";
+  EXPECT_TRUE(AllClose(r.logdet.value(), fx["logdet"], tol)) << "logdet";
+  const Var<T> g_y(TensorOf<T>(fx["g_y"], r.y.shape()));
+  const Var<T> g_ld(TensorOf<T>(fx["g_logdet"], r.logdet.shape()));
   Backward(Add(Sum(Mul(r.y, g_y)), Sum(Mul(r.logdet, g_ld))));
-  ExpectNear(x.grad(), fx["grad_x"], tol, "grad x");
+  EXPECT_TRUE(AllClose(x.grad(), fx["grad_x"], tol)) << "grad x";
   const std::vector<std::string> names = flow.ParameterNames();
   const std::vector<Var<T>> params = flow.Parameters();
   for (size_t i = 0; i < names.size(); ++i) {
     ASSERT_TRUE(fx["grad_params"].contains(names[i])) << names[i];
-    ExpectNear(params[i].grad(), fx["grad_params"][names[i]], tol, "grad " + names[i]);
+    EXPECT_TRUE(AllClose(params[i].grad(), fx["grad_params"][names[i]], tol)) << names[i];
   }
 }
 
@@ -80,7 +56,7 @@ TEST(TorchFixture, FlowBlockMatchesInFloat) { CheckFlowBlock<float>(2e-5); }
 
 template <typename T>
 void CheckSegHead(double tol) {
-  const nlohmann::json fx = ReadFixture("seg_head.json");
+  const nlohmann::json& fx = JsonFixture("seg_head.json");
   std::mt19937_64 rng(0);
   SegmentationHead<T> head(fx["channels"], fx["classes"], &rng);
   Archive a = ParamArchive(fx);
@@ -89,19 +65,19 @@ void CheckSegHead(double tol) {
   a.PutTensor("bn.running_var", Tensor<double>(Shape{mid}, 1.0));
   a.PutInts("bn.num_batches_tracked", {0});
   head.Load(a);
-  Var<T> z(FromJson<T>(fx["z"], ShapeOf(fx["shape"])), true);
+  Var<T> z(TensorOf<T>(fx["z"], ShapeOf(fx["shape"])), true);
   const Var<T> logits = head(z);
-  ExpectNear(logits.value(), fx["logits"], tol, "logits");
-  Backward(logits, FromJson<T>(fx["g"], logits.shape()));
-  ExpectNear(z.grad(), fx["grad_z"], tol, "grad z");
+  EXPECT_TRUE(AllClose(logits.value(), fx["logits"], tol)) << "logits";
+  Backward(logits, TensorOf<T>(fx["g"], logits.shape()));
+  EXPECT_TRUE(AllClose(z.grad(), fx["grad_z"], tol)) << "grad z";
   const std::vector<std::string> names = head.ParameterNames();
   const std::vector<Var<T>> params = head.Parameters();
   for (size_t i = 0; i < names.size(); ++i)
-    ExpectNear(params[i].grad(), fx["grad_params"][names[i]], tol, "grad " + names[i]);
+    EXPECT_TRUE(AllClose(params[i].grad(), fx["grad_params"][names[i]], tol)) << names[i];
   Archive saved;
   head.Save(&saved);
-  ExpectNear(saved.GetTensor<T>("bn.running_mean"), fx["running_mean"], tol, "running mean");
-  ExpectNear(saved.GetTensor<T>("bn.running_var"), fx["running_var"], tol, "running var");
+  EXPECT_TRUE(AllClose(saved.GetTensor<T>("bn.running_mean"), fx["running_mean"], tol)) << "running mean";
+  EXPECT_TRUE(AllClose(saved.GetTensor<T>("bn.running_var"), fx["running_var"], tol)) << "running var";
 }
 
 TEST(TorchFixture, SegmentationHeadWithBatchNormMatchesInDouble) { CheckSegHead<double>(1e-10); }

@@ -4,7 +4,7 @@
 #include <gtest/gtest.h>
 
 #include "tests/gradcheck.h"
-#include "tests/losses/loss_fixtures.h"
+#include "tests/json_fixtures.h"
 
 namespace flowclas {
 namespace {
@@ -12,14 +12,14 @@ namespace {
 using testing::AllClose;
 using testing::GradCheck;
 using testing::LabelsOf;
-using testing::LossFixtures;
+using testing::JsonFixture;
 using testing::RandomNormal;
 using testing::ShapeOf;
 using testing::TensorOf;
 
 template <typename T>
 void ExpectMatchesTorch(double tol) {
-  const auto& fx = LossFixtures()["cross_entropy"];
+  const auto& fx = JsonFixture("losses.json")["cross_entropy"];
   const Shape s = ShapeOf(fx["shape"]);
   const Tensor<uint8_t> labels = LabelsOf(fx["labels"], Shape{s[0], s[2], s[3]});
   Var<T> logits(TensorOf<T>(fx["logits"], s), true);

@@ -10,7 +10,7 @@
 
 #include "graph/ops/normalize.h"
 #include "tests/gradcheck.h"
-#include "tests/losses/loss_fixtures.h"
+#include "tests/json_fixtures.h"
 
 namespace flowclas {
 namespace {
@@ -18,7 +18,7 @@ namespace {
 using testing::AllClose;
 using testing::GradCheck;
 using testing::IndicesOf;
-using testing::LossFixtures;
+using testing::JsonFixture;
 using testing::RandomNormal;
 using testing::ShapeOf;
 using testing::TensorOf;
@@ -34,7 +34,7 @@ ContrastiveSets SetsOf(const nlohmann::json& fx) {
 
 template <typename T>
 void ExpectMatchesTorch(const char* name, double tol) {
-  const auto& fx = LossFixtures()[name];
+  const auto& fx = JsonFixture("losses.json")[name];
   Var<T> rows(TensorOf<T>(fx["rows"], ShapeOf(fx["shape"])), true);
   const Var<T> loss = ContrastiveLoss(rows, SetsOf(fx), fx["tau"].get<double>());
   EXPECT_NEAR(loss.value()[0], fx["loss"].get<double>(), tol * fx["loss"].get<double>()) << name;

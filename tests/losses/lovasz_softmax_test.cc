@@ -5,7 +5,7 @@
 #include <gtest/gtest.h>
 
 #include "tests/gradcheck.h"
-#include "tests/losses/loss_fixtures.h"
+#include "tests/json_fixtures.h"
 
 namespace flowclas {
 namespace {
@@ -13,7 +13,7 @@ namespace {
 using testing::AllClose;
 using testing::GradCheck;
 using testing::LabelsOf;
-using testing::LossFixtures;
+using testing::JsonFixture;
 using testing::RandomNormal;
 using testing::RandomUniform;
 using testing::ShapeOf;
@@ -21,7 +21,7 @@ using testing::TensorOf;
 
 template <typename T>
 void ExpectMatchesTorch(const char* name, LovaszNormalization normalization, double tol) {
-  const auto& fx = LossFixtures()[name];
+  const auto& fx = JsonFixture("losses.json")[name];
   const Shape s = ShapeOf(fx["shape"]);
   const Tensor<uint8_t> labels = LabelsOf(fx["labels"], Shape{s[0], s[2], s[3]});
   Var<T> logits(TensorOf<T>(fx["logits"], s), true);

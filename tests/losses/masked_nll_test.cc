@@ -7,7 +7,7 @@
 #include <cmath>
 
 #include "tests/gradcheck.h"
-#include "tests/losses/loss_fixtures.h"
+#include "tests/json_fixtures.h"
 
 namespace flowclas {
 namespace {
@@ -15,14 +15,14 @@ namespace {
 using testing::AllClose;
 using testing::GradCheck;
 using testing::LabelsOf;
-using testing::LossFixtures;
+using testing::JsonFixture;
 using testing::RandomNormal;
 using testing::ShapeOf;
 using testing::TensorOf;
 
 template <typename T>
 void ExpectMatchesTorch(const char* name, NllLogDet mode, double tol) {
-  const auto& fx = LossFixtures()[name];
+  const auto& fx = JsonFixture("losses.json")[name];
   const Shape grid = ShapeOf(fx["grid_shape"]);
   const Tensor<uint8_t> labels = LabelsOf(fx["labels"], ShapeOf(fx["label_shape"]));
   Var<T> log_pz(TensorOf<T>(fx["log_pz"], grid), true), logdet(TensorOf<T>(fx["logdet"], grid), true);
@@ -47,7 +47,7 @@ TEST(MaskedNll, ExactMaskedMatchesTorch) {
 }
 
 TEST(MaskedNll, DownsamplesLabelsAsTorchNearestModes) {
-  const auto& fx = LossFixtures()["nll_official"];
+  const auto& fx = JsonFixture("losses.json")["nll_official"];
   const Shape g = ShapeOf(fx["grid_shape"]);
   const Tensor<uint8_t> labels = LabelsOf(fx["labels"], ShapeOf(fx["label_shape"]));
   const Tensor<uint8_t> centre = DownsampleLabels(labels, g[2], g[3], NearestMode::kNearestExact);

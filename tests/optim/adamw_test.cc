@@ -5,22 +5,16 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <fstream>
 #include <limits>
-#include <nlohmann/json.hpp>
 
 #include "optim/schedule.h"
-#include "tests/test_data.h"
+#include "tests/json_fixtures.h"
 
 namespace flowclas {
 namespace {
 
-template <typename T>
-Tensor<T> FromJson(const nlohmann::json& j, const Shape& shape) {
-  std::vector<T> v;
-  for (double x : j) v.push_back(static_cast<T>(x));
-  return Tensor<T>(shape, v);
-}
+using testing::JsonFixture;
+using testing::TensorOf;
 
 // g = 2 (p - target) + 0.1 sin(3 p), as the fixture script.
 template <typename T>
@@ -33,14 +27,12 @@ void SetGrad(const Var<T>& p, const Tensor<T>& target) {
 
 template <typename T>
 void FollowTrajectory(double tol) {
-  std::ifstream in(testing::FixtureDir() + "/adamw_schedule.json");
-  ASSERT_TRUE(in) << "missing fixture adamw_schedule.json";
-  const nlohmann::json fx = nlohmann::json::parse(in);
+  const nlohmann::json& fx = JsonFixture("adamw_schedule.json");
   const Shape sd{2, 3}, sp{4};
-  Var<T> decay = Var<T>::Parameter(FromJson<T>(fx["init"]["decay"], sd), "decay");
-  Var<T> plain = Var<T>::Parameter(FromJson<T>(fx["init"]["plain"], sp), "plain");
-  const Tensor<T> td = FromJson<T>(fx["init"]["target_decay"], sd);
-  const Tensor<T> tp = FromJson<T>(fx["init"]["target_plain"], sp);
+  Var<T> decay = Var<T>::Parameter(TensorOf<T>(fx["init"]["decay"], sd), "decay");
+  Var<T> plain = Var<T>::Parameter(TensorOf<T>(fx["init"]["plain"], sp), "plain");
+  const Tensor<T> td = TensorOf<T>(fx["init"]["target_decay"], sd);
+  const Tensor<T> tp = TensorOf<T>(fx["init"]["target_plain"], sp);
   AdamW<T> opt({{{decay}, fx["weight_decay"].get<double>()}, {{plain}, 0.0}}, {.beta2 = 0.999, .eps = 1e-8});
   ScheduleOptions so;
   so.max_lr = fx["max_lr"];

@@ -1,14 +1,19 @@
-#ifndef FLOWCLAS_TESTS_LOSSES_LOSS_FIXTURES_H_
-#define FLOWCLAS_TESTS_LOSSES_LOSS_FIXTURES_H_
+#ifndef FLOWCLAS_TESTS_JSON_FIXTURES_H_
+#define FLOWCLAS_TESTS_JSON_FIXTURES_H_
 
-// Reading tests/reference/fixtures/losses.json (written by tests/reference/make_loss_fixtures.py)
-// and comparing against it.
+// Reading the committed JSON fixtures (tests/reference/fixtures/*.json, written by the scripts in
+// tests/reference/ from PyTorch and scikit-learn) and comparing against them.
+//
+//   const nlohmann::json& fx = JsonFixture("losses.json");   // parsed once per test binary
+//   Tensor<double> x = TensorOf(fx["x"], ShapeOf(fx["shape"]));
+//   EXPECT_TRUE(AllClose(ours, fx["y"], 1e-10));
 
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <cstdint>
 #include <fstream>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -19,14 +24,18 @@
 
 namespace flowclas::testing {
 
-inline const nlohmann::json& LossFixtures() {
-  static const nlohmann::json fixtures = [] {
-    const std::string path = FixtureDir() + "/losses.json";
+// The parsed fixture file `name` under tests/reference/fixtures (cached); throws naming a missing
+// file.
+inline const nlohmann::json& JsonFixture(const std::string& name) {
+  static std::map<std::string, nlohmann::json> cache;
+  auto it = cache.find(name);
+  if (it == cache.end()) {
+    const std::string path = FixtureDir() + "/" + name;
     std::ifstream in(path);
     if (!in) throw std::runtime_error("cannot open fixture " + path);
-    return nlohmann::json::parse(in);
-  }();
-  return fixtures;
+    it = cache.emplace(name, nlohmann::json::parse(in)).first;
+  }
+  return it->second;
 }
 
 inline Shape ShapeOf(const nlohmann::json& dims) {
@@ -71,4 +80,4 @@ template <typename S>
 
 }  // namespace flowclas::testing
 
-#endif  // FLOWCLAS_TESTS_LOSSES_LOSS_FIXTURES_H_
+#endif  // FLOWCLAS_TESTS_JSON_FIXTURES_H_
