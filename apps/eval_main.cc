@@ -28,8 +28,6 @@
 #include "apps/progress.h"
 #include "apps/run_folder.h"
 #include "apps/scoring.h"
-#include "apps/trainer.h"
-#include "data/encoder_factory.h"
 #include "eval/benchmark_export.h"
 #include "eval/binned_metrics.h"
 #include "eval/exact_metrics.h"
@@ -89,8 +87,6 @@ int Run() {
   if (FLAGS_threads > 0) SetNumThreads(FLAGS_threads);
   if (FLAGS_mode != "exact" && FLAGS_mode != "binned")
     throw std::invalid_argument("--mode: unknown value '" + FLAGS_mode + "' (expected exact or binned)");
-  if (FLAGS_formula != "official" && FLAGS_formula != "paper")
-    throw std::invalid_argument("--formula: unknown value '" + FLAGS_formula + "' (expected official or paper)");
   double fixed_threshold = -1;
   if (FLAGS_threshold != "f1") {
     try {
@@ -100,13 +96,9 @@ int Run() {
     }
   }
   const std::vector<Benchmark> benchmarks = ParseBenchmarks(FLAGS_benchmarks);
-  const std::string checkpoint_path = CheckpointPath(FLAGS_checkpoint);
-  const Archive checkpoint = Archive::Load(checkpoint_path);
-  const std::unique_ptr<FlowClasModel<float>> model = ModelFromCheckpoint(checkpoint);
-  const std::unique_ptr<data::Encoder> encoder =
-      data::OpenEncoder(CheckpointEncoder(checkpoint, FLAGS_encoder));
-  const Scorer scorer(*model, *encoder,
-                      FLAGS_formula == "paper" ? ScoreFormula::kPaper : ScoreFormula::kOfficial);
+  const TrainedScorer trained(FLAGS_checkpoint, FLAGS_encoder, FLAGS_formula);
+  const Scorer& scorer = trained.scorer();
+  const std::string& checkpoint_path = trained.checkpoint_path();
   // Open every benchmark before the long work, so a bad spec fails at once.
   std::vector<std::unique_ptr<ImageInputs>> inputs;
   for (const Benchmark& b : benchmarks) {

@@ -17,8 +17,6 @@
 #include "apps/image_inputs.h"
 #include "apps/progress.h"
 #include "apps/scoring.h"
-#include "apps/trainer.h"
-#include "data/encoder_factory.h"
 #include "eval/graph_segmenter.h"
 #include "eval/heatmap.h"
 #include "eval/npy_io.h"
@@ -41,15 +39,9 @@ namespace {
 
 int Run() {
   if (FLAGS_threads > 0) SetNumThreads(FLAGS_threads);
-  if (FLAGS_formula != "official" && FLAGS_formula != "paper")
-    throw std::invalid_argument("--formula: unknown value '" + FLAGS_formula + "' (expected official or paper)");
-  const std::string checkpoint_path = CheckpointPath(FLAGS_checkpoint);
-  const Archive checkpoint = Archive::Load(checkpoint_path);
-  const std::unique_ptr<FlowClasModel<float>> model = ModelFromCheckpoint(checkpoint);
-  const std::unique_ptr<data::Encoder> encoder =
-      data::OpenEncoder(CheckpointEncoder(checkpoint, FLAGS_encoder));
-  const Scorer scorer(*model, *encoder,
-                      FLAGS_formula == "paper" ? ScoreFormula::kPaper : ScoreFormula::kOfficial);
+  const TrainedScorer trained(FLAGS_checkpoint, FLAGS_encoder, FLAGS_formula);
+  const Scorer& scorer = trained.scorer();
+  const std::string& checkpoint_path = trained.checkpoint_path();
   const ImageInputs inputs(FLAGS_images);
   const std::string out = FLAGS_out.empty()
       ? (std::filesystem::path(checkpoint_path).parent_path() / "infer").string() : FLAGS_out;

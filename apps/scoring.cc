@@ -3,6 +3,9 @@
 #include <filesystem>
 #include <stdexcept>
 
+#include "apps/trainer.h"
+#include "data/encoder_factory.h"
+
 
 namespace flowclas::apps {
 
@@ -29,6 +32,19 @@ ScoredImage Scorer::Score(const cv::Mat& rgb) const {
               const_cast<float*>(ll.data()))
           .clone();
   return out;
+}
+
+TrainedScorer::TrainedScorer(const std::string& checkpoint, const std::string& encoder_spec,
+                             const std::string& formula) {
+  if (formula != "official" && formula != "paper")
+    throw std::invalid_argument("--formula: unknown value '" + formula +
+                                "' (expected official or paper)");
+  checkpoint_path_ = CheckpointPath(checkpoint);
+  const Archive archive = Archive::Load(checkpoint_path_);
+  model_ = ModelFromCheckpoint(archive);
+  encoder_ = data::OpenEncoder(CheckpointEncoder(archive, encoder_spec));
+  scorer_ = std::make_unique<Scorer>(
+      *model_, *encoder_, formula == "paper" ? ScoreFormula::kPaper : ScoreFormula::kOfficial);
 }
 
 std::string MaskPathFor(const std::string& root, const std::string& name) {

@@ -36,6 +36,23 @@ class Scorer {
   ScoreFormula formula_;
 };
 
+// A trained checkpoint ready to score: the model (in evaluation mode), the encoder it was trained
+// with (or `encoder_spec` when given) and a Scorer with the formula "official" or "paper".
+// Throws naming the checkpoint, the flag value or the encoder/model mismatch.
+class TrainedScorer {
+ public:
+  TrainedScorer(const std::string& checkpoint, const std::string& encoder_spec,
+                const std::string& formula);
+  const Scorer& scorer() const { return *scorer_; }
+  const std::string& checkpoint_path() const { return checkpoint_path_; }
+
+ private:
+  std::string checkpoint_path_;
+  std::unique_ptr<FlowClasModel<float>> model_;
+  std::unique_ptr<data::Encoder> encoder_;
+  std::unique_ptr<Scorer> scorer_;
+};
+
 // The masks of image `name` under `root`: the folder <root>/<name> or the instance map
 // <root>/<name>.png; "" when root is empty (use the built-in segmenter). Throws when neither exists.
 std::string MaskPathFor(const std::string& root, const std::string& name);
