@@ -4,3 +4,9 @@ foreach(bench_source ${FLOWCLAS_BENCHES})
   get_filename_component(bench_name ${bench_source} NAME_WE)
   add_project_bench(${bench_name} DEPS flowclas_graph)
 endforeach()
+
+# The PyTorch peer's training-step configuration, timed (plain gflags main; see compare_peer.py).
+if(TARGET flowclas_app_support)
+  add_executable(train_step_peer train_step_peer.cc)
+  target_link_libraries(train_step_peer PRIVATE flowclas_app_support gflags)
+endif()
