@@ -18,7 +18,8 @@ option(FLOWCLAS_NATIVE "Compile for this machine's CPU (-march=native)" OFF)
 option(FLOWCLAS_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(FLOWCLAS_BUILD_BENCH "Build the Google Benchmark programs" ON)
 
-add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+# Designated initializers leave fields at their defaults on purpose: no missing-initializer noise.
+add_compile_options(-Wall -Wextra -Wno-unused-parameter -Wno-missing-field-initializers)
 if(FLOWCLAS_NATIVE)
   add_compile_options(-march=native)
 endif()

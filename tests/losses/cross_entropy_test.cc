@@ -53,8 +53,9 @@ TEST(CrossEntropy, IgnoredPixelsGetNoGradientAndAllIgnoredIsZero) {
   const Var<double> loss = CrossEntropy(y, none);
   EXPECT_EQ(loss.value()[0], 0.0);
   Backward(loss);
-  if (y.has_grad())  // nothing flowed in, or zeros did
+  if (y.has_grad()) {  // nothing flowed in, or zeros did
     for (int64_t i = 0; i < y.numel(); ++i) EXPECT_EQ(y.grad()[i], 0.0);
+  }
 }
 
 TEST(CrossEntropy, RejectsLabelsOutsideTheClasses) {
