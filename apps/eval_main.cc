@@ -1,6 +1,6 @@
 // flowclas_eval: the benchmark numbers of a trained checkpoint.
 //
-//   flowclas_eval --checkpoint=runs/latest \
+//   flowclas_eval --checkpoint=runs/latest
 //       --benchmarks="fs_static=fishyscapes_static:../shared/data/fishyscapes_static;smiyc_anomaly:DIR"
 //
 // Per benchmark (section 9 of the method page): AUPRC (trapezoidal, as the paper reports it), AP

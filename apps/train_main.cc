@@ -1,8 +1,8 @@
 // flowclas_train: trains FlowCLAS on frozen encoder features with Outlier Exposure.
 //
 //   flowclas_train                                  # synthetic scenes, built-in encoder, minutes
-//   flowclas_train --preset=cityscapes --data=cityscapes:DIR --outliers=coco:DIR \
-//                  --encoder=espnetv2_s2.0_cityscapes
+//   flowclas_train --preset=cityscapes --data=cityscapes:DIR --outliers=coco:DIR
+//                  --encoder=espnetv2_s2.0_cityscapes                 (one command line)
 //   flowclas_train --resume=runs/latest             # continues bit-for-bit
 //
 // Every hyperparameter of the method is a flag whose default is the official value; a preset

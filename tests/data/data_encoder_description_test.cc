@@ -32,7 +32,7 @@ TEST(EncoderDescription, CommittedDescriptionsParseWithTheDocumentedTaps) {
 TEST(EncoderDescription, InvalidDescriptionsNameTheFile) {
   const std::string ok = R"({"name": "n", "model": "m.onnx", "taps": {"t": {"channels": 4, "stride": 8}}})";
   EXPECT_NO_THROW(ParseEncoderDescription(ok, "x.json"));
-  for (const std::string bad :
+  for (const std::string& bad :
        {std::string("{"), std::string(R"({"model": "m.onnx", "taps": {}})"),
         std::string(R"({"name": "n", "model": "m", "taps": {}})"),
         std::string(R"({"name": "n", "model": "m", "channel_order": "rbg", "taps": {"t": {"channels": 4, "stride": 8}}})"),
