@@ -76,8 +76,9 @@ StepReport Trainer::Step(const data::TrainBatch& batch) {
   report.terms = objective_(model_, Var<float>(batch.features_mix), batch.labels_mix,
                             Var<float>(batch.features_out), batch.labels_out, &rng_);
   Backward(report.terms.loss);
-  report.grad_norm = ClipGradNorm(model_.Parameters(),
-                                  options_.clip_norm > 0 ? options_.clip_norm : 1e300);
+  const std::vector<Var<float>> params = model_.Parameters();
+  report.grad_norm =
+      options_.clip_norm > 0 ? ClipGradNorm(params, options_.clip_norm) : GradNorm(params);
   try {
     optimizer_.Step();
   } catch (...) {

@@ -50,7 +50,7 @@ void Tape<T>::Backward(const Var<T>& root, const Tensor<T>& seed, bool retain) {
     ThrowShapeError("Backward", "seed shape differs from root shape", seed.shape(), root.shape());
   for (Entry& e : entries_) e.y->grad = Tensor<T>();
   Var<T> r = root;
-  r.AccumulateGrad(seed.defined() ? seed.Clone() : Tensor<T>(root.shape(), T(1)));
+  r.AccumulateGrad(seed.defined() ? seed : Tensor<T>(root.shape(), T(1)));  // copies a held seed
   for (auto it = entries_.rbegin(); it != entries_.rend(); ++it) {
     if (!it->y->grad.defined()) continue;  // does not lead to the root
     const Tensor<T> g_y = it->y->grad;

@@ -60,9 +60,8 @@ FlowResult<X> Actnorm<T>::ApplyForward(const X& x, const ParamList<X>& p) const 
   const X& b = p[0];
   const X& log_s = p[1];
   const X y = Mul(Sub(x, b), Exp(MulScalar(log_s, -1.0)));
-  const Shape map{x.shape()[0], 1, x.shape()[2], x.shape()[3]};
   // logdet = -sum_c log_s, the same at every pixel: broadcast onto a zero map.
-  const X logdet = Sub(Constant<X>(Tensor<T>(map)), Sum(log_s, {1}, /*keepdim=*/true));
+  const X logdet = Sub(ZeroLogdetMap(x), Sum(log_s, {1}, /*keepdim=*/true));
   return {y, logdet};
 }
 
@@ -72,8 +71,7 @@ FlowResult<X> Actnorm<T>::ApplyInverse(const X& y, const ParamList<X>& p) const 
   const X& b = p[0];
   const X& log_s = p[1];
   const X x = Add(Mul(y, Exp(log_s)), b);
-  const Shape map{y.shape()[0], 1, y.shape()[2], y.shape()[3]};
-  const X logdet = Add(Constant<X>(Tensor<T>(map)), Sum(log_s, {1}, /*keepdim=*/true));
+  const X logdet = Add(ZeroLogdetMap(y), Sum(log_s, {1}, /*keepdim=*/true));
   return {x, logdet};
 }
 

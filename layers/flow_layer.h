@@ -29,6 +29,18 @@ struct FlowResult {
   X logdet;  // B x 1 x H x W
 };
 
+// A zero log-det map (B x 1 x H x W, no gradient) for x's batch and spatial size: the log-det of a
+// volume-preserving layer, and the map a per-channel constant log-det is broadcast onto.
+template <typename X>
+X ZeroLogdetMap(const X& x) {
+  const Tensor<typename ScalarOf<X>::type> zeros(Shape{x.shape()[0], 1, x.shape()[2], x.shape()[3]});
+  if constexpr (IsVar<X>::value) {
+    return X(zeros);
+  } else {
+    return zeros;
+  }
+}
+
 template <typename T>
 class FlowLayer : public Module<T> {
  public:

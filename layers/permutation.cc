@@ -7,16 +7,6 @@
 
 namespace flowclas {
 
-namespace {
-
-// A zero log-det map with x's batch and spatial size.
-template <typename X, typename T>
-X ZeroLogdet(const X& x) {
-  return Constant<X>(Tensor<T>(Shape{x.shape()[0], 1, x.shape()[2], x.shape()[3]}));
-}
-
-}  // namespace
-
 template <typename T>
 Permutation<T>::Permutation(int64_t channels, uint64_t seed) {
   std::vector<int64_t> perm(channels);
@@ -39,13 +29,13 @@ void Permutation<T>::SetPermutation(std::vector<int64_t> perm) {
 template <typename T>
 template <typename X>
 FlowResult<X> Permutation<T>::ApplyForward(const X& x, const ParamList<X>&) const {
-  return {Gather(x, 1, perm_), ZeroLogdet<X, T>(x)};
+  return {Gather(x, 1, perm_), ZeroLogdetMap(x)};
 }
 
 template <typename T>
 template <typename X>
 FlowResult<X> Permutation<T>::ApplyInverse(const X& y, const ParamList<X>&) const {
-  return {Gather(y, 1, inverse_), ZeroLogdet<X, T>(y)};
+  return {Gather(y, 1, inverse_), ZeroLogdetMap(y)};
 }
 
 template <typename T>

@@ -5,11 +5,16 @@
 namespace flowclas {
 
 template <typename T>
-double ClipGradNorm(const std::vector<Var<T>>& params, double max_norm) {
+double GradNorm(const std::vector<Var<T>>& params) {
   double sq = 0;
   for (const auto& p : params)
     if (p.has_grad()) sq += p.grad().Vector().template cast<double>().squaredNorm();
-  const double norm = std::sqrt(sq);
+  return std::sqrt(sq);
+}
+
+template <typename T>
+double ClipGradNorm(const std::vector<Var<T>>& params, double max_norm) {
+  const double norm = GradNorm(params);
   const double coef = max_norm / (norm + 1e-6);
   if (coef < 1)
     for (const auto& p : params)
@@ -17,6 +22,8 @@ double ClipGradNorm(const std::vector<Var<T>>& params, double max_norm) {
   return norm;
 }
 
+template double GradNorm(const std::vector<Var<float>>&);
+template double GradNorm(const std::vector<Var<double>>&);
 template double ClipGradNorm(const std::vector<Var<float>>&, double);
 template double ClipGradNorm(const std::vector<Var<double>>&, double);
 
