@@ -7,6 +7,7 @@
 #include "data/camvid.h"
 #include "data/cityscapes.h"
 #include "data/coco_outlier_bank.h"
+#include "data/concat_dataset.h"
 #include "data/folder_dataset.h"
 #include "data/synthetic_dataset.h"
 
@@ -91,9 +92,7 @@ void NeedPath(const ParsedSpec& p, const Options& o) {
   if (p.path.empty()) o.Fail("needs a path: " + p.kind + ":DIR");
 }
 
-}  // namespace
-
-std::unique_ptr<Dataset> OpenDataset(const std::string& spec) {
+std::unique_ptr<Dataset> OpenOneDataset(const std::string& spec) {
   const ParsedSpec p = ParseSpec(spec);
   Options o(p, spec);
   std::unique_ptr<Dataset> ds;
@@ -153,6 +152,23 @@ std::unique_ptr<Dataset> OpenDataset(const std::string& spec) {
            "smiyc_anomaly, smiyc_obstacle, synthetic)");
   }
   return ds;
+}
+
+}  // namespace
+
+std::unique_ptr<Dataset> OpenDataset(const std::string& spec) {
+  if (spec.find('+') == std::string::npos) return OpenOneDataset(spec);
+  std::vector<std::unique_ptr<Dataset>> parts;
+  size_t begin = 0;
+  while (true) {
+    const size_t plus = spec.find('+', begin);
+    const std::string part = spec.substr(begin, plus == std::string::npos ? plus : plus - begin);
+    if (part.empty()) throw std::runtime_error("dataset spec \"" + spec + "\": empty part around '+'");
+    parts.push_back(OpenOneDataset(part));
+    if (plus == std::string::npos) break;
+    begin = plus + 1;
+  }
+  return std::make_unique<ConcatDataset>(std::move(parts));
 }
 
 std::unique_ptr<OutlierBank> OpenOutlierBank(const std::string& spec) {

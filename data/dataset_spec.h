@@ -13,6 +13,8 @@
 //   smiyc_anomaly:DIR                 SMIYC AnomalyTrack (images/ + labels_masks/)
 //   smiyc_obstacle:DIR                SMIYC ObstacleTrack
 //   synthetic:train | :val | :test    built-in scenes (size=, seed=, height=, width=)
+//   SPEC+SPEC[+...]                   the sets one after another (concat_dataset.h), e.g.
+//                                     camvid,map=cityscapes:DIR1+cityscapes:DIR2 (so no '+' in paths)
 //
 //   coco:DIR                          COCO outliers: DIR/annotations/instances_<split>2017.json and
 //                                     DIR/<split>2017/ (split=train|val, ann=FILE, images=DIR,

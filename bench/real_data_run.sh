@@ -1,0 +1,54 @@
+#!/usr/bin/env bash
+# The first real-data run (docs/results.md): FlowCLAS (full objective) and the ML-only baseline
+# trained with the same CPU budget on CamVid + the Cityscapes frames with COCO outliers and the
+# frozen ESPNetv2-Cityscapes encoder, then both evaluated on Fishyscapes Static, SMIYC
+# AnomalyTrack val and SMIYC ObstacleTrack val. Prints the Markdown table docs/results.md holds.
+#
+#   bash bench/real_data_run.sh [OUT_DIR]          # default OUT_DIR: runs/real_data
+#
+# Knobs (environment): STEPS=600 BATCH=4 LR=1e-4 ALPHA=4e-6 BLOCKS=8 CROP=256x512 SEED=0,
+# SHARED=../shared, BUILD=build, PARALLEL=1 (train both modes at once, one compute thread each —
+# on 2 cores that finishes sooner than one after the other with 2 threads; 0: one after the other).
+# Needs the binaries (cmake --build build --target app_flowclas_train app_flowclas_eval) and
+# python3 for the table. About 75 min of training and 15 min of evaluation on 2 cores.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+OUT=${1:-runs/real_data}
+STEPS=${STEPS:-600} BATCH=${BATCH:-4} LR=${LR:-1e-4} ALPHA=${ALPHA:-4e-6} BLOCKS=${BLOCKS:-8}
+CROP=${CROP:-256x512} SEED=${SEED:-0} SHARED=${SHARED:-../shared} BUILD=${BUILD:-build}
+PARALLEL=${PARALLEL:-1}
+D=$SHARED/data
+for need in camvid cityscapes coco_tiny encoders fishyscapes_static smiyc_ra21_val smiyc_ro21_val; do
+  [[ -d $D/$need ]] || { echo "real_data_run: $D/$need is missing (see ../shared/data/README.md)" >&2; exit 1; }
+done
+mkdir -p "$OUT"
+
+train() {  # train MODE THREADS
+  local start=$SECONDS
+  "$BUILD/apps/flowclas_train" --preset=cityscapes --mode="$1" --threads="$2" \
+    --data="camvid,map=cityscapes:$D/camvid+cityscapes:$D/cityscapes" \
+    --outliers="coco:$D/coco_tiny" --encoder=espnetv2_s2.0_cityscapes \
+    --steps="$STEPS" --batch="$BATCH" --lr="$LR" --alpha="$ALPHA" --blocks="$BLOCKS" \
+    --crop_height="${CROP%x*}" --crop_width="${CROP#*x}" --seed="$SEED" \
+    --checkpoint_every=100 --log_every=25 --run_dir="$OUT/$1" > "$OUT/$1.train.log" 2>&1
+  echo $((SECONDS - start)) > "$OUT/$1.train_seconds"
+}
+
+if [[ $PARALLEL == 1 ]]; then
+  train full 1 & full=$!
+  train baseline 1 & baseline=$!
+  wait $full; wait $baseline
+else
+  train full 0; train baseline 0
+fi
+
+BENCHMARKS="fs_static=fishyscapes_static:$D/fishyscapes_static;smiyc_anomaly_val=smiyc_anomaly:$D/smiyc_ra21_val;smiyc_obstacle_val=smiyc_obstacle:$D/smiyc_ro21_val"
+for mode in full baseline; do
+  start=$SECONDS
+  "$BUILD/apps/flowclas_eval" --checkpoint="$OUT/$mode" --benchmarks="$BENCHMARKS" \
+    > "$OUT/$mode.eval.log" 2>&1
+  echo $((SECONDS - start)) > "$OUT/$mode.eval_seconds"
+done
+
+python3 bench/results_table.py "$OUT" full baseline | tee "$OUT/results.md"
