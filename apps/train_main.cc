@@ -43,6 +43,8 @@ DEFINE_double(clamp, 2.0, "soft clamp c of the coupling's log-scale [official 2]
 DEFINE_string(clamp_kind, "tanh", "tanh: c tanh(s) [official] | tanh_scaled: c tanh(s/c)");
 DEFINE_int32(proj_dim, 128, "projection head channels C' [official 128]; 0 = none");
 DEFINE_int32(num_classes, 0, "segmentation classes K; 0 = the training set's");
+DEFINE_bool(invertible_backward, false, "memory mode: the flow's backward rebuilds activations by "
+            "inversion instead of storing them (same gradients, about one more forward pass)");
 // Objective
 DEFINE_string(mode, "full", "objective (paper Table 5): baseline, segmentation, binary_seg_oe, "
               "k_plus_1_seg_oe, outlier_min_oe, cl_only, full [official]");
@@ -155,6 +157,7 @@ int Run() {
       "clamp_kind", FLAGS_clamp_kind, {{"tanh", SoftClampKind::kTanh}, {"tanh_scaled", SoftClampKind::kTanhScaled}});
   t.model.projection_channels = FLAGS_proj_dim;
   t.model.seed = FLAGS_seed;
+  t.model.invertible_backward = FLAGS_invertible_backward;
   try {
     t.objective.mode = ParseObjectiveMode(FLAGS_mode);
   } catch (const std::invalid_argument& e) {

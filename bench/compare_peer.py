@@ -11,6 +11,10 @@ OMP_NUM_THREADS (set to --threads for both).
   python3 bench/compare_peer.py                     # C=256 and C=384, L=8, B=4, 32x64
   python3 bench/compare_peer.py --paper --rounds 1  # plus C=768 L=16 B=1 37x74
   python3 bench/compare_peer.py --config 256,8,4,32,64 --iters 3
+  python3 bench/compare_peer.py --modes stored,memory   # ours in both modes against one peer run
+
+Ours runs in each of --modes: "stored" (activations kept for the backward pass) and "memory"
+(--invertible_backward: the flow's activations rebuilt by inversion); one table row per mode.
 """
 import argparse, json, os, subprocess, sys
 
@@ -59,6 +63,8 @@ def main():
     ap.add_argument("--rounds", type=int, default=2)
     ap.add_argument("--iters", type=int, default=5)
     ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--modes", default="stored",
+                    help="our modes, comma-separated: stored, memory (--invertible_backward)")
     ap.add_argument("--json", help="also write every raw result here")
     a = ap.parse_args()
     if not os.path.exists(a.ours):
@@ -71,26 +77,30 @@ def main():
     for (C, L, B, H, W) in configs:
         flags = ["--channels", str(C), "--steps", str(L), "--batch", str(B), "--height", str(H),
                  "--width", str(W), "--iters", str(a.iters), "--threads", str(a.threads)]
-        ours, peer = [], []
+        modes = a.modes.split(",")
+        results = {side: [] for side in modes + ["peer"]}
         for r in range(a.rounds):
             # Alternate which side goes first, so slow drift of the machine hits both alike.
-            order = [("ours", [a.ours] + flags), ("peer", [a.python, a.peer] + flags)]
+            order = [(m, [a.ours] + flags + (["--invertible_backward"] if m == "memory" else []))
+                     for m in modes] + [("peer", [a.python, a.peer] + flags)]
             if r % 2:
                 order.reverse()
             for side, cmd in order:
                 print("# C=%d L=%d B=%d %dx%d round %d: %s" % (C, L, B, H, W, r + 1, side),
                       file=sys.stderr, flush=True)
                 res = run(cmd, a.threads)
-                (ours if side == "ours" else peer).append(res)
+                results[side].append(res)
                 raw.append(dict(res, side=side, round=r))
-        rows.append(((C, L, B, H, W), best(ours), best(peer)))
+        for m in modes:
+            rows.append(("C=%d L=%d B=%d %dx%d %s" % (C, L, B, H, W, m), best(results[m]),
+                         best(results["peer"])))
 
     head = ("config", "ours step s", "peer step s", "ratio", "ours infer s", "peer infer s", "ratio",
             "ours RSS MiB", "peer RSS", "ratio", "params ours/peer")
     table = [head]
-    for (C, L, B, H, W), o, p in rows:
+    for name, o, p in rows:
         table.append((
-            "C=%d L=%d B=%d %dx%d" % (C, L, B, H, W),
+            name,
             "%.3f" % o["train_step_s"], "%.3f" % p["train_step_s"],
             "%.2f" % (o["train_step_s"] / p["train_step_s"]),
             "%.4f" % o["infer_s"], "%.4f" % p["infer_s"], "%.2f" % (o["infer_s"] / p["infer_s"]),

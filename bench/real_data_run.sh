@@ -8,7 +8,11 @@
 #
 # Knobs (environment): STEPS=600 BATCH=4 LR=1e-4 ALPHA=4e-6 BLOCKS=8 CROP=256x512 SEED=0,
 # SHARED=../shared, BUILD=build, PARALLEL=1 (train both modes at once, one compute thread each —
-# on 2 cores that finishes sooner than one after the other with 2 threads; 0: one after the other).
+# on 2 cores that finishes sooner than one after the other with 2 threads; 0: one after the other),
+# MODES="full baseline" (which to train), EVAL=1 (0: train only).
+# Rerunning continues: a mode whose run folder holds a checkpoint resumes from it (an interrupted
+# run, Ctrl-C, continues; a finished one is skipped); OUT_DIR/<mode>.train_seconds gets one line per
+# training segment, and the table sums them.
 # Needs the binaries (cmake --build build --target app_flowclas_train app_flowclas_eval) and
 # python3 for the table. About 75 min of training and 15 min of evaluation on 2 cores.
 set -euo pipefail
@@ -17,31 +21,39 @@ cd "$(dirname "$0")/.."
 OUT=${1:-runs/real_data}
 STEPS=${STEPS:-600} BATCH=${BATCH:-4} LR=${LR:-1e-4} ALPHA=${ALPHA:-4e-6} BLOCKS=${BLOCKS:-8}
 CROP=${CROP:-256x512} SEED=${SEED:-0} SHARED=${SHARED:-../shared} BUILD=${BUILD:-build}
-PARALLEL=${PARALLEL:-1}
+PARALLEL=${PARALLEL:-1} MODES=${MODES:-full baseline} EVAL=${EVAL:-1}
 D=$SHARED/data
 for need in camvid cityscapes coco_tiny encoders fishyscapes_static smiyc_ra21_val smiyc_ro21_val; do
   [[ -d $D/$need ]] || { echo "real_data_run: $D/$need is missing (see ../shared/data/README.md)" >&2; exit 1; }
 done
 mkdir -p "$OUT"
 
+finished() {  # finished MODE: the run's log ends with the last step
+  [[ -f $OUT/$1/log.jsonl ]] && tail -n 1 "$OUT/$1/log.jsonl" | grep -q "\"step\":$((STEPS - 1))[,}]"
+}
+
 train() {  # train MODE THREADS
-  local start=$SECONDS
-  "$BUILD/apps/flowclas_train" --preset=cityscapes --mode="$1" --threads="$2" \
+  finished "$1" && return 0
+  local start=$SECONDS resume=()
+  [[ -f $OUT/$1/checkpoint.bin ]] && resume=(--resume="$OUT/$1")
+  "$BUILD/apps/flowclas_train" "${resume[@]}" --preset=cityscapes --mode="$1" --threads="$2" \
     --data="camvid,map=cityscapes:$D/camvid+cityscapes:$D/cityscapes" \
     --outliers="coco:$D/coco_tiny" --encoder=espnetv2_s2.0_cityscapes \
     --steps="$STEPS" --batch="$BATCH" --lr="$LR" --alpha="$ALPHA" --blocks="$BLOCKS" \
     --crop_height="${CROP%x*}" --crop_width="${CROP#*x}" --seed="$SEED" \
-    --checkpoint_every=100 --log_every=25 --run_dir="$OUT/$1" > "$OUT/$1.train.log" 2>&1
-  echo $((SECONDS - start)) > "$OUT/$1.train_seconds"
+    --checkpoint_every=100 --log_every=25 --run_dir="$OUT/$1" >> "$OUT/$1.train.log" 2>&1
+  echo $((SECONDS - start)) >> "$OUT/$1.train_seconds"
 }
 
-if [[ $PARALLEL == 1 ]]; then
-  train full 1 & full=$!
-  train baseline 1 & baseline=$!
-  wait $full; wait $baseline
-else
-  train full 0; train baseline 0
-fi
+pids=()
+for mode in $MODES; do
+  if [[ $PARALLEL == 1 ]]; then train "$mode" 1 & pids+=($!); else train "$mode" 0; fi
+done
+for pid in "${pids[@]}"; do wait "$pid"; done
+for mode in $MODES; do
+  finished "$mode" || { echo "real_data_run: $mode stopped before step $STEPS (rerun to continue)" >&2; exit 1; }
+done
+[[ $EVAL == 1 ]] || exit 0
 
 BENCHMARKS="fs_static=fishyscapes_static:$D/fishyscapes_static;smiyc_anomaly_val=smiyc_anomaly:$D/smiyc_ra21_val;smiyc_obstacle_val=smiyc_obstacle:$D/smiyc_ro21_val"
 for mode in full baseline; do

@@ -4,7 +4,8 @@
     python3 bench/results_table.py OUT_DIR MODE [MODE...]
 
 Reads OUT_DIR/<mode>/eval/metrics.json, OUT_DIR/<mode>/config.json, OUT_DIR/<mode>.train_seconds
-and OUT_DIR/<mode>.eval_seconds; prints one row per (benchmark, mode).
+and OUT_DIR/<mode>.eval_seconds (train: one line per training segment, summed); prints one row per
+(benchmark, mode).
 """
 import json
 import pathlib
@@ -18,7 +19,7 @@ def main():
     for mode in modes:
         metrics = json.loads((out / mode / "eval" / "metrics.json").read_text())
         config = json.loads((out / mode / "config.json").read_text())
-        train_s = int((out / f"{mode}.train_seconds").read_text())
+        train_s = sum(int(line) for line in (out / f"{mode}.train_seconds").read_text().split())
         eval_s = int((out / f"{mode}.eval_seconds").read_text())
         for d in metrics["datasets"]:
             rows.setdefault(d["dataset"], []).append((mode, d, config, train_s, eval_s))

@@ -37,6 +37,7 @@ DEFINE_int32(classes, 19, "K, segmentation classes");
 DEFINE_int32(iters, 5, "timed iterations (after one warm-up)");
 DEFINE_int32(threads, 2, "worker threads");
 DEFINE_int32(seed, 0, "seed of the data, the model and the sampler");
+DEFINE_bool(invertible_backward, false, "the memory mode: flow activations rebuilt by inversion");
 
 namespace {
 
@@ -92,6 +93,7 @@ int Run() {
   t.model.projection_channels = FLAGS_proj;
   t.model.num_classes = FLAGS_classes;
   t.model.seed = FLAGS_seed;
+  t.model.invertible_backward = FLAGS_invertible_backward;
   t.objective.mode = flowclas::ObjectiveMode::kFull;
   t.objective.alpha = 1e-6;
   t.objective.contrastive.tau = 0.13;
@@ -125,11 +127,12 @@ int Run() {
   std::printf(
       "{\"peer\": \"flowclas-cpp\", \"threads\": %d, \"C\": %lld, \"H\": %lld, \"W\": %lld, "
       "\"B\": %lld, \"L\": %d, \"hidden\": %lld, \"params\": %lld, \"train_step_s\": %.6f, "
-      "\"infer_s\": %.6f, \"peak_rss_mib\": %.3f, \"check\": %.6g}\n",
+      "\"infer_s\": %.6f, \"peak_rss_mib\": %.3f, \"invertible_backward\": %s, \"check\": %.6g}\n",
       FLAGS_threads, static_cast<long long>(C), static_cast<long long>(H),
       static_cast<long long>(W), static_cast<long long>(B), FLAGS_steps,
       static_cast<long long>(C - C / 2), static_cast<long long>(model.NumParameters()),
-      Median(steps), Median(infers), usage.ru_maxrss / 1024.0, sink);
+      Median(steps), Median(infers), usage.ru_maxrss / 1024.0,
+      FLAGS_invertible_backward ? "true" : "false", sink);
   return 0;
 }
 

@@ -28,9 +28,15 @@ void Var<T>::AccumulateGrad(const Tensor<T>& g) const {
 }
 
 template <typename T>
+Tape<T>*& Tape<T>::CurrentSlot() {
+  thread_local Tape<T> thread_tape;
+  thread_local Tape<T>* current = &thread_tape;
+  return current;
+}
+
+template <typename T>
 Tape<T>& Tape<T>::Current() {
-  thread_local Tape<T> tape;
-  return tape;
+  return *CurrentSlot();
 }
 
 template <typename T>

@@ -12,7 +12,9 @@
 //   Backward(loss);          // w.grad() now holds d loss / d w; the tape is cleared
 //
 // Inside a NoGradScope nothing is recorded and no output requires a gradient (inference keeps no
-// activations). There is one tape per scalar type and thread.
+// activations). There is one tape per scalar type and thread; a TapeScope swaps in a fresh one
+// for a while, so a backward closure can record and run a nested reverse pass of its own (the
+// flow's invertible backward recomputes a block that way) without touching the outer tape.
 //
 // Writing an op (see graph/ops/ for many): compute the value, then
 //   Var<T> y(std::move(value));
@@ -41,7 +43,7 @@ class Tape {
  public:
   using BackwardFn = std::function<void(const Tensor<T>& g_y)>;
 
-  static Tape& Current();  // this thread's tape for scalar T
+  static Tape& Current();  // this thread's tape for scalar T (the innermost TapeScope's)
 
   void Record(const Var<T>& y, BackwardFn backward);
   size_t size() const { return entries_.size(); }
@@ -56,6 +58,26 @@ class Tape {
     BackwardFn backward;
   };
   std::vector<Entry> entries_;
+
+  template <typename U>
+  friend class TapeScope;
+  static Tape*& CurrentSlot();
+};
+
+// While alive, ops of scalar T on this thread record on a fresh tape of this scope's own; the
+// enclosing tape, untouched, is current again afterwards. Gradients still accumulate into the
+// Vars themselves, so parameters reached by a nested Backward get their share as usual.
+template <typename T>
+class TapeScope {
+ public:
+  TapeScope() : previous_(Tape<T>::CurrentSlot()) { Tape<T>::CurrentSlot() = &tape_; }
+  ~TapeScope() { Tape<T>::CurrentSlot() = previous_; }
+  TapeScope(const TapeScope&) = delete;
+  TapeScope& operator=(const TapeScope&) = delete;
+
+ private:
+  Tape<T> tape_;
+  Tape<T>* previous_;
 };
 
 // True when recording is on and any of the inputs requires a gradient.

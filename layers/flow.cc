@@ -1,13 +1,15 @@
 #include "layers/flow.h"
 
+#include "graph/ops/channels.h"
 #include "graph/ops/elementwise.h"
+#include "graph/ops/reduce.h"
 #include "layers/actnorm.h"
 #include "layers/permutation.h"
 
 namespace flowclas {
 
 template <typename T>
-Flow<T>::Flow(const FlowOptions& options) {
+Flow<T>::Flow(const FlowOptions& options) : invertible_backward_(options.invertible_backward) {
   std::mt19937_64 rng(options.seed);
   const SubnetFactory<T> subnet = MakeSubnetFactory<T>(options.subnet, &rng);
   for (int l = 0; l < options.blocks; ++l) {
@@ -40,6 +42,12 @@ void Flow<T>::InitializeFromData(const Tensor<T>& x) {
 template <typename T>
 template <typename X>
 FlowResult<X> Flow<T>::ApplyForward(const X& x, const ParamList<X>& p) const {
+  if constexpr (std::is_same_v<X, Var<T>>) {
+    bool needs_grad = NeedsGrad(x);
+    for (size_t i = 0; i < p.size(); ++i) needs_grad = needs_grad || NeedsGrad(p[i]);
+    if (invertible_backward_ && needs_grad && !layers_.empty())
+      return ForwardWithInvertibleBackward(x, p);
+  }
   FlowResult<X> r{x, X()};
   for (size_t i = 0; i < layers_.size(); ++i) {
     FlowResult<X> step = layers_[i]->Forward(r.y, this->ChildParams(p, i));
@@ -59,6 +67,51 @@ FlowResult<X> Flow<T>::ApplyInverse(const X& y, const ParamList<X>& p) const {
     r.logdet = k + 1 == layers_.size() ? step.logdet : Add(r.logdet, step.logdet);
   }
   return r;
+}
+
+template <typename T>
+FlowResult<Var<T>> Flow<T>::ForwardWithInvertibleBackward(const Var<T>& x,
+                                                          const ParamList<Var<T>>& p) const {
+  // The forward pass on bare tensors: nothing is taped, nothing but z and the log-det is kept.
+  std::vector<Var<T>> params(p.size());
+  std::vector<Tensor<T>> values(p.size());
+  for (size_t i = 0; i < p.size(); ++i) params[i] = p[i], values[i] = p[i].value();
+  const FlowResult<Tensor<T>> out = this->ApplyForward(x.value(), ParamList<Tensor<T>>(values));
+
+  // One taped node holds [z, logdet] stacked along the channels, so a single backward closure
+  // receives both gradients; the two outputs are slices of it.
+  const int64_t C = out.y.shape()[1];
+  Var<T> joint(ConcatChannels({out.y, out.logdet}));
+  Record(joint, [this, x, params = std::move(params), z = out.y, C](const Tensor<T>& g_joint) {
+    const ParamList<Var<T>> p(params);
+    std::vector<Tensor<T>> values(params.size());
+    for (size_t i = 0; i < params.size(); ++i) values[i] = params[i].value();
+    const ParamList<Tensor<T>> pv(values);
+    const Tensor<T> g_logdet = SliceChannels(g_joint, C, C + 1);  // the same for every layer
+    Tensor<T> g_y = SliceChannels(g_joint, 0, C);
+    Tensor<T> y = z;
+    for (size_t i = layers_.size(); i-- > 0;) {
+      const Tensor<T> layer_x = layers_[i]->Inverse(y, this->ChildParams(pv, i)).y;
+      g_y = LayerBackward(i, layer_x, p, g_y, g_logdet);
+      y = layer_x;
+    }
+    if (x.requires_grad()) x.AccumulateGrad(g_y);
+  });
+  return {SliceChannels(joint, 0, C), SliceChannels(joint, C, C + 1)};
+}
+
+template <typename T>
+Tensor<T> Flow<T>::LayerBackward(size_t i, const Tensor<T>& x, const ParamList<Var<T>>& p,
+                                 const Tensor<T>& g_y, const Tensor<T>& g_logdet) const {
+  TapeScope<T> scope;
+  const Var<T> input(x, /*requires_grad=*/true);
+  const FlowResult<Var<T>> r = layers_[i]->Forward(input, this->ChildParams(p, i));
+  // <y, g_y> + <logdet, g_logdet>: its gradient at y is g_y * 1 and at logdet g_logdet * 1,
+  // exactly the seeds, so one scalar root carries both.
+  Var<T> root = Sum(Mul(r.y, Var<T>(g_y)));
+  if (r.logdet.requires_grad()) root = Add(root, Sum(Mul(r.logdet, Var<T>(g_logdet))));
+  Backward(root);
+  return input.has_grad() ? input.grad() : Tensor<T>(x.shape());
 }
 
 FLOWCLAS_INSTANTIATE_FLOW_LAYER(Flow)

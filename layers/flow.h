@@ -6,6 +6,15 @@
 //   z, logdet = Flow.Forward(x)        logdet = sum over the 3L layers' per-pixel maps
 //   x, -logdet = Flow.Inverse(z)       the layers inverted in reverse order (exact)
 //
+// Invertible backward (FlowOptions::invertible_backward, the memory mode): a taped Forward keeps
+// no activation of any layer, only z. Its backward walks the layers from the last to the first and
+// for each one rebuilds the layer's input from its output with the exact Inverse, re-runs that one
+// layer on a scoped tape (graph/tape.h TapeScope) and back-propagates through it: activation
+// memory is that of one layer instead of 3L, for about one more forward pass of compute. The
+// gradients equal the stored mode's up to the rounding of the reconstruction (tested in
+// tests/layers/flow_memory_mode_test.cc). It relies on every layer being a deterministic
+// function of (x, parameters) — true for the layers here (GroupNorm subnets normalise per image).
+//
 // InitializeFromData(x) runs the data-dependent Actnorm init block by block: each Actnorm is
 // initialised on its own input, i.e. x passed (without the tape) through the blocks before it.
 // Parameters: per block with the residual subnet at C = 768, 3,098,880 (subnet) + 1,536 (Actnorm);
@@ -26,6 +35,7 @@ struct FlowOptions {
   std::string subnet = "residual";   // or "simple"
   CouplingOptions coupling;          // clamp 2, c tanh(s)
   uint64_t seed = 0;                 // permutations (seed + block) and initial weights
+  bool invertible_backward = false;  // the memory mode (see above)
 };
 
 template <typename T>
@@ -38,6 +48,8 @@ class Flow : public FlowLayerBase<Flow<T>, T> {
   std::string Name() const override { return "Flow"; }
   void InitializeFromData(const Tensor<T>& x) override;
   size_t num_layers() const { return layers_.size(); }
+  bool invertible_backward() const { return invertible_backward_; }
+  void set_invertible_backward(bool on) { invertible_backward_ = on; }
   const FlowLayer<T>& layer(size_t i) const { return *layers_[i]; }
 
   template <typename X>
@@ -46,7 +58,15 @@ class Flow : public FlowLayerBase<Flow<T>, T> {
   FlowResult<X> ApplyInverse(const X& y, const ParamList<X>& p) const;
 
  private:
+  FlowResult<Var<T>> ForwardWithInvertibleBackward(const Var<T>& x,
+                                                   const ParamList<Var<T>>& p) const;
+  // One layer's vector-Jacobian product at input x (recomputed on a scoped tape): accumulates
+  // into the parameters' gradients and returns d/dx of <y, g_y> + <logdet, g_logdet>.
+  Tensor<T> LayerBackward(size_t i, const Tensor<T>& x, const ParamList<Var<T>>& p,
+                          const Tensor<T>& g_y, const Tensor<T>& g_logdet) const;
+
   std::vector<FlowLayer<T>*> layers_;
+  bool invertible_backward_ = false;
 };
 
 }  // namespace flowclas

@@ -16,7 +16,8 @@ FlowClasModel<T>::FlowClasModel(const FlowClasModelOptions& options) : options_(
                                      .blocks = options.blocks,
                                      .subnet = options.subnet,
                                      .coupling = options.coupling,
-                                     .seed = options.seed}));
+                                     .seed = options.seed,
+                                     .invertible_backward = options.invertible_backward}));
   base_ = this->AddChild("base", std::make_unique<GaussianBase<T>>(c));
   std::mt19937_64 rng(options.seed ^ 0x9E3779B97F4A7C15ull);  // heads: a stream apart from the flow's
   if (options.projection_channels > 0)

@@ -37,6 +37,9 @@ struct FlowClasModelOptions {
   int64_t projection_channels = 128;  // C'; 0 = no projection head
   int64_t num_classes = 19;           // K; 0 = no segmentation head
   uint64_t seed = 0;
+  // The flow's memory mode (layers/flow.h): activations rebuilt by inversion in the backward pass.
+  // A way of computing, not part of the architecture: checkpoints neither record nor need it.
+  bool invertible_backward = false;
 };
 
 template <typename X>

@@ -156,6 +156,31 @@ TEST(Trainer, ResumeFromCheckpointIsBitForBit) {
       ASSERT_EQ(a[i].value()[j], b[i].value()[j]) << straight.model().ParameterNames()[i];
 }
 
+TEST(Trainer, InvertibleBackwardTrainsLikeTheStoredMode) {
+  // The whole objective (NLL, InfoNCE, CE, Lovasz) through the memory mode's rebuilt activations:
+  // the same loss and gradient norm at every step, to float rounding.
+  const Mixtures m;
+  TrainerOptions options = SmallRun(ObjectiveMode::kFull, 4);
+  Trainer stored(options);
+  options.model.invertible_backward = true;
+  Trainer rebuilt(options);
+  for (int64_t s = 0; s < 4; ++s) {
+    const StepReport a = stored.Step(MakeBatch(m, s));
+    const StepReport b = rebuilt.Step(MakeBatch(m, s));
+    EXPECT_NEAR(b.terms.total, a.terms.total, 1e-5 * std::abs(a.terms.total)) << "step " << s;
+    EXPECT_NEAR(b.grad_norm, a.grad_norm, 1e-4 * a.grad_norm) << "step " << s;
+  }
+  // AdamW's first steps move each parameter by about lr * sign(g) whatever |g| is, so a gradient
+  // entry that rounding pushes across zero moves its parameter by up to 2 lr = 2e-2; a wrong
+  // gradient would do that everywhere.
+  const std::vector<Var<float>> a = stored.model().Parameters(), b = rebuilt.model().Parameters();
+  double worst = 0;
+  for (size_t i = 0; i < a.size(); ++i)
+    for (int64_t j = 0; j < a[i].numel(); ++j)
+      worst = std::max(worst, double(std::abs(a[i].value()[j] - b[i].value()[j])));
+  EXPECT_LT(worst, 2e-3);
+}
+
 TEST(Trainer, CheckpointFromAnotherConfigurationIsRefused) {
   const Mixtures m;
   Trainer small(SmallRun(ObjectiveMode::kFull, 4));

@@ -106,5 +106,31 @@ TEST(Tape, FloatAndDoubleTapesAreSeparate) {
   EXPECT_NEAR(d.grad()[0], std::exp(1.0), 1e-15);
 }
 
+TEST(Tape, TapeScopeRunsANestedBackwardInsideABackwardClosure) {
+  // y = a * 3 through a custom op whose backward recomputes a * a on a scoped tape and runs its
+  // own reverse pass: a gets d(a*a)/da * g = 2a * g from the nested pass, the outer tape is intact.
+  Var<double> a = Scalar(2.0, true);
+  Var<double> b = Scalar(5.0, true);
+  Var<double> y(Tensor<double>(Shape{1}, 4.0));
+  Record(y, [a](const Tensor<double>& g) {
+    TapeScope<double> scope;
+    EXPECT_EQ(Tape<double>::Current().size(), 0u);
+    Var<double> again = Mul(a, a);
+    EXPECT_EQ(Tape<double>::Current().size(), 1u);
+    Backward(again, g);
+  });
+  Var<double> z = Mul(y, b);  // dz/dy = 5, dz/db = y = 4
+  EXPECT_EQ(Tape<double>::Current().size(), 2u);
+  {
+    TapeScope<double> scope;
+    EXPECT_EQ(Tape<double>::Current().size(), 0u);
+  }
+  EXPECT_EQ(Tape<double>::Current().size(), 2u);
+  Backward(z);
+  EXPECT_DOUBLE_EQ(a.grad()[0], 2 * 2.0 * 5.0);
+  EXPECT_DOUBLE_EQ(b.grad()[0], 4.0);
+  EXPECT_EQ(Tape<double>::Current().size(), 0u);
+}
+
 }  // namespace
 }  // namespace flowclas
