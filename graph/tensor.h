@@ -12,6 +12,7 @@
 // inputs; Clone() makes an independent copy when you need to mutate one.
 //
 //   Tensor<float> x(Shape{2, 3, 4, 5});        // zero-filled
+//   auto y = Tensor<float>::Uninitialized(x.shape());  // for a kernel that writes every entry
 //   x.at(1, 2, 3, 4) = 1.f;                    // NCHW element access
 //   Tensor<float> v = x.Reshaped(Shape{6, 20}); // same storage, new shape
 //   auto m = x.Matrix(6, 20);                  // Eigen row-major map for the math
@@ -20,17 +21,41 @@
 #include <cstdint>
 #include <memory>
 #include <stdexcept>
+#include <utility>
 #include <vector>
 
 #include "graph/shape.h"
 
 namespace flowclas {
 
+// Eigen's aligned allocator, except that an element made without a value is default-initialised
+// rather than value-initialised: a float or double is then left as the memory held it (no
+// memset), while a jet's own constructor still zeroes it. Every other construction is unchanged.
+template <typename S>
+struct DefaultInitAllocator : Eigen::aligned_allocator<S> {
+  template <typename U>
+  struct rebind {
+    using other = DefaultInitAllocator<U>;
+  };
+  DefaultInitAllocator() = default;
+  template <typename U>
+  DefaultInitAllocator(const DefaultInitAllocator<U>&) noexcept {}
+
+  template <typename U>
+  void construct(U* p) {
+    ::new (static_cast<void*>(p)) U;
+  }
+  template <typename U, typename... Args>
+  void construct(U* p, Args&&... args) {
+    ::new (static_cast<void*>(p)) U(std::forward<Args>(args)...);
+  }
+};
+
 template <typename S>
 class Tensor {
  public:
   using Scalar = S;
-  using Storage = std::vector<S, Eigen::aligned_allocator<S>>;
+  using Storage = std::vector<S, DefaultInitAllocator<S>>;
   using MatrixMap = Eigen::Map<Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>;
   using ConstMatrixMap =
       Eigen::Map<const Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>;
@@ -41,6 +66,15 @@ class Tensor {
   explicit Tensor(const Shape& shape) : Tensor(shape, S(0)) {}
   Tensor(const Shape& shape, const S& fill)
       : shape_(shape), storage_(std::make_shared<Storage>(shape.numel(), fill)) {}
+  // A tensor whose entries are unspecified until written (for float and double; jets start at
+  // zero). Only for a kernel that writes every entry before anything reads one: it saves the
+  // zero-fill, a pass over memory as long as the kernel's own.
+  static Tensor Uninitialized(const Shape& shape) {
+    Tensor t;
+    t.shape_ = shape;
+    t.storage_ = std::make_shared<Storage>(shape.numel());
+    return t;
+  }
   // Takes ownership of `values`, which must hold shape.numel() entries.
   Tensor(const Shape& shape, std::vector<S> values) : shape_(shape) {
     if (static_cast<int64_t>(values.size()) != shape.numel())
@@ -117,7 +151,7 @@ class Tensor {
 // Element-wise conversion, e.g. double -> float for the float/double agreement tests.
 template <typename To, typename From>
 Tensor<To> Cast(const Tensor<From>& t) {
-  Tensor<To> out(t.shape());
+  auto out = Tensor<To>::Uninitialized(t.shape());
   for (int64_t i = 0; i < t.numel(); ++i) out[i] = static_cast<To>(t[i]);
   return out;
 }
