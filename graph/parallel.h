@@ -21,6 +21,7 @@
 // is set, else std::thread::hardware_concurrency(). SetNumThreads() resizes it; call it at
 // start-up, not while ParallelFor runs.
 
+#include <algorithm>
 #include <cstdint>
 #include <functional>
 
@@ -35,6 +36,18 @@ void SetNumThreads(int n);
 // than 2 * min_chunk runs serially, as does any range when NumThreads() == 1.
 void ParallelFor(int64_t n, const std::function<void(int64_t begin, int64_t end)>& f,
                  int64_t min_chunk = 1);
+
+// The fewest entries of a memory-bound kernel (an element-wise op, a copy, a normalisation) worth
+// a thread of their own: below this, waking a worker costs about what the loop saves.
+//
+//   ParallelFor(n, [&](int64_t b, int64_t e) { for (...) y[i] = f(x[i]); }, kMinParallelEntries);
+constexpr int64_t kMinParallelEntries = int64_t{1} << 15;
+
+// The min_chunk of a ParallelFor over rows of `row_size` entries each: enough rows for
+// kMinParallelEntries.
+inline int64_t MinChunkRows(int64_t row_size) {
+  return row_size >= kMinParallelEntries ? 1 : kMinParallelEntries / std::max<int64_t>(1, row_size);
+}
 
 }  // namespace flowclas
 

@@ -1,6 +1,7 @@
 #include "graph/ops/elementwise.h"
 
 #include "graph/ops/broadcast.h"
+#include "graph/ops/pointwise.h"
 
 namespace flowclas {
 
@@ -22,15 +23,11 @@ Tensor<S> Div(const Tensor<S>& a, const Tensor<S>& b) {
 }
 template <typename S>
 Tensor<S> AddScalar(const Tensor<S>& x, double c) {
-  Tensor<S> y(x.shape());
-  for (int64_t i = 0; i < x.numel(); ++i) y[i] = x[i] + S(c);
-  return y;
+  return Pointwise(x, [c](const S& v) { return v + S(c); });
 }
 template <typename S>
 Tensor<S> MulScalar(const Tensor<S>& x, double c) {
-  Tensor<S> y(x.shape());
-  for (int64_t i = 0; i < x.numel(); ++i) y[i] = x[i] * S(c);
-  return y;
+  return Pointwise(x, [c](const S& v) { return v * S(c); });
 }
 
 template <typename T>

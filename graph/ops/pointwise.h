@@ -20,6 +20,8 @@
 
 #include <cmath>
 
+#include "graph/ops/broadcast.h"
+#include "graph/parallel.h"
 #include "graph/scalar.h"
 #include "graph/tape.h"
 
@@ -92,10 +94,15 @@ struct SoftClampScaledFn {
 // The bare kernel: y[i] = f(x[i]) for any scalar, jets included.
 template <typename Fn, typename S>
 Tensor<S> Pointwise(const Tensor<S>& x, const Fn& f) {
-  Tensor<S> y(x.shape());
+  auto y = Tensor<S>::Uninitialized(x.shape());
   const S* px = x.data();
   S* py = y.data();
-  for (int64_t i = 0, n = x.numel(); i < n; ++i) py[i] = f(px[i]);
+  ParallelFor(
+      x.numel(),
+      [&](int64_t begin, int64_t end) {
+        for (int64_t i = begin; i < end; ++i) py[i] = f(px[i]);
+      },
+      kMinParallelEntries);
   return y;
 }
 
@@ -104,18 +111,24 @@ template <typename Fn, typename T>
 Var<T> Pointwise(const Var<T>& x, const Fn& f) {
   if (!NeedsGrad(x)) return Var<T>(Pointwise(x.value(), f));
   using J = ceres::Jet<T, 1>;
-  Tensor<T> y(x.shape()), dy_dx(x.shape());
+  auto y = Tensor<T>::Uninitialized(x.shape()), dy_dx = Tensor<T>::Uninitialized(x.shape());
   const T* px = x.value().data();
-  for (int64_t i = 0, n = x.numel(); i < n; ++i) {
-    const J r = f(J(px[i], 0));
-    y[i] = r.a;
-    dy_dx[i] = r.v[0];
-  }
+  T* py = y.data();
+  T* pd = dy_dx.data();
+  ParallelFor(
+      x.numel(),
+      [&](int64_t begin, int64_t end) {
+        for (int64_t i = begin; i < end; ++i) {
+          const J r = f(J(px[i], 0));
+          py[i] = r.a;
+          pd[i] = r.v[0];
+        }
+      },
+      kMinParallelEntries);
   Var<T> out(std::move(y));
   Record(out, [x, dy_dx](const Tensor<T>& g) {
-    Tensor<T> g_x(g.shape());
-    g_x.Vector() = g.Vector().cwiseProduct(dy_dx.Vector());
-    x.AccumulateGrad(g_x);
+    x.AccumulateGrad(
+        BroadcastBinary(g, dy_dx, [](const T& a, const T& b) { return a * b; }, Fn::kName));
   });
   return out;
 }

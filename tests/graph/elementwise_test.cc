@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include "tests/gradcheck.h"
+#include "tests/graph/thread_count.h"
 
 namespace flowclas {
 namespace {
@@ -71,6 +72,19 @@ TEST(Elementwise, ShapeErrorNamesOpAndBothShapes) {
     EXPECT_NE(msg.find("[2, 3, 4, 4]"), std::string::npos) << msg;
     EXPECT_NE(msg.find("[2, 5, 4, 4]"), std::string::npos) << msg;
   }
+}
+
+TEST(Elementwise, SameResultForAnyThreadCount) {
+  // The same-shape and both broadcast paths forward; SumToShape split along C and along B back.
+  const Shape big = testing::LargeShape();
+  testing::ExpectSameForAnyThreadCount([&] {
+    return testing::ValueAndGrads(
+        {RandomNormal(big, 1), RandomNormal(Shape{1, big[1], 1, 1}, 2), RandomNormal(big, 3),
+         RandomNormal(Shape{big[0], 1, big[2], big[3]}, 4)},
+        [](const std::vector<Var<float>>& in) {
+          return Sub(Mul(Add(in[0], in[1]), in[2]), MulScalar(in[3], 0.5));
+        });
+  });
 }
 
 }  // namespace

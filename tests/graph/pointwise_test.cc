@@ -3,7 +3,10 @@
 
 #include <gtest/gtest.h>
 
+#include <vector>
+
 #include "tests/gradcheck.h"
+#include "tests/graph/thread_count.h"
 
 namespace flowclas {
 namespace {
@@ -63,6 +66,16 @@ TEST(Pointwise, SoftClampsBoundTheScale) {
   v.ZeroGrad();
   Backward(SoftClampScaled(v, 2.0));
   EXPECT_DOUBLE_EQ(v.grad()[0], 1.0);
+}
+
+TEST(Pointwise, SameResultForAnyThreadCount) {
+  const Tensor<double> x = testing::RandomNormal(testing::LargeShape(), 5);
+  testing::ExpectSameForAnyThreadCount([&] {
+    std::vector<Tensor<float>> r = testing::ValueAndGrads(
+        {x}, [](const std::vector<Var<float>>& in) { return Relu(Tanh(in[0])); });
+    r.push_back(Softplus(Cast<float>(x)));  // the bare kernel
+    return r;
+  });
 }
 
 }  // namespace
