@@ -7,6 +7,7 @@
 //   Accumulator<S>                          // the type sums of S are accumulated in
 //   RealScalar<S>                           // the plain number type behind S (double for jets)
 //   MaxAndLogSum(x, v, &m, &l)              // per slice: m = max_k x_k, l = log sum_k e^(x_k - m)
+//   ParallelForRows(v, row)                 // row(o, k, offset) for every row, on the pool
 //
 // In NCHW, ViewAround(s, 1) is {N, C, H*W}: every channel plane of `inner` values is contiguous,
 // so the kernels loop over the plane innermost and the compiler can vectorise it. For an N x C
@@ -19,6 +20,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "graph/parallel.h"
 #include "graph/scalar.h"
 #include "graph/tensor.h"
 
@@ -61,6 +63,19 @@ inline AxisView ViewAround(const Shape& s, int axis, const char* op) {
   return v;
 }
 
+// Calls row(o, k, offset) for every row (o, k) of v — `inner` contiguous entries starting at
+// `offset` = (o n + k) inner — sharing the rows out over the thread pool. For maps that write
+// each row on its own (the result never depends on the thread count).
+template <typename F>
+void ParallelForRows(const AxisView& v, const F& row) {
+  ParallelFor(
+      v.outer * v.n,
+      [&](int64_t begin, int64_t end) {
+        for (int64_t r = begin; r < end; ++r) row(r / v.n, r % v.n, r * v.inner);
+      },
+      MinChunkRows(v.inner));
+}
+
 // The two halves of a stable log-sum-exp along the axis of `v`, one value per slice ([outer *
 // inner]): lse = m + l. Softmax-like ops use x - m - l rather than x - lse, since rounding the
 // large m + l first would cost the small differences their digits (|x| = 1000 in float). A slice
@@ -75,34 +90,40 @@ void MaxAndLogSum(const Tensor<S>& x, const AxisView& v, std::vector<S>* max,
   using A = Accumulator<S>;
   max->resize(v.outer * v.inner);
   log_sum->resize(v.outer * v.inner);
-  std::vector<A> acc(v.inner);
-  for (int64_t o = 0; o < v.outer; ++o) {
-    const S* px = x.data() + o * v.n * v.inner;
-    S* m = max->data() + o * v.inner;
-    for (int64_t i = 0; i < v.inner; ++i) m[i] = px[i];
-    for (int64_t k = 1; k < v.n; ++k)
-      for (int64_t i = 0; i < v.inner; ++i) {
-        const S& xi = px[k * v.inner + i];
-        if (RealPart(xi) > RealPart(m[i])) m[i] = xi;
-      }
-    for (int64_t i = 0; i < v.inner; ++i) {
-      if (std::isinf(RealPart(m[i]))) m[i] = S(0);
-      acc[i] = A(0);
-    }
-    S* pe = shifted_exp ? shifted_exp + o * v.n * v.inner : nullptr;
-    for (int64_t k = 0; k < v.n; ++k) {
-      if (pe) {
-        for (int64_t i = 0; i < v.inner; ++i) {
-          const S e = exp(px[k * v.inner + i] - m[i]);
-          pe[k * v.inner + i] = e;
-          acc[i] += A(e);
+  ParallelFor(
+      v.outer,
+      [&](int64_t o0, int64_t o1) {
+        std::vector<A> acc(v.inner);
+        for (int64_t o = o0; o < o1; ++o) {
+          const S* px = x.data() + o * v.n * v.inner;
+          S* m = max->data() + o * v.inner;
+          for (int64_t i = 0; i < v.inner; ++i) m[i] = px[i];
+          for (int64_t k = 1; k < v.n; ++k)
+            for (int64_t i = 0; i < v.inner; ++i) {
+              const S& xi = px[k * v.inner + i];
+              if (RealPart(xi) > RealPart(m[i])) m[i] = xi;
+            }
+          for (int64_t i = 0; i < v.inner; ++i) {
+            if (std::isinf(RealPart(m[i]))) m[i] = S(0);
+            acc[i] = A(0);
+          }
+          S* pe = shifted_exp ? shifted_exp + o * v.n * v.inner : nullptr;
+          for (int64_t k = 0; k < v.n; ++k) {
+            if (pe) {
+              for (int64_t i = 0; i < v.inner; ++i) {
+                const S e = exp(px[k * v.inner + i] - m[i]);
+                pe[k * v.inner + i] = e;
+                acc[i] += A(e);
+              }
+            } else {
+              for (int64_t i = 0; i < v.inner; ++i) acc[i] += A(exp(px[k * v.inner + i] - m[i]));
+            }
+          }
+          for (int64_t i = 0; i < v.inner; ++i)
+            (*log_sum)[o * v.inner + i] = static_cast<S>(log(acc[i]));
         }
-      } else {
-        for (int64_t i = 0; i < v.inner; ++i) acc[i] += A(exp(px[k * v.inner + i] - m[i]));
-      }
-    }
-    for (int64_t i = 0; i < v.inner; ++i) (*log_sum)[o * v.inner + i] = static_cast<S>(log(acc[i]));
-  }
+      },
+      MinChunkRows(v.n * v.inner));
 }
 
 }  // namespace flowclas

@@ -6,6 +6,7 @@
 
 #include "graph/ops/axis_util.h"
 #include "graph/ops/broadcast.h"
+#include "graph/parallel.h"
 
 namespace flowclas {
 
@@ -53,20 +54,18 @@ Tensor<S> SumKernel(const Tensor<S>& x, const ReducePlan& p, double scale) {
   using A = Accumulator<S>;
   std::vector<A, Eigen::aligned_allocator<A>> acc(p.keep.numel(), A(0));
   const std::array<int64_t, 4> d = Dims4(x.shape()), st = BroadcastStrides4(p.keep);
-  const S* px = x.data();
-  for (int64_t i0 = 0; i0 < d[0]; ++i0)
-    for (int64_t i1 = 0; i1 < d[1]; ++i1)
-      for (int64_t i2 = 0; i2 < d[2]; ++i2, px += d[3]) {
-        A* pa = acc.data() + i0 * st[0] + i1 * st[1] + i2 * st[2];
-        if (st[3] == 0) {  // the contiguous row folds into one output
-          A s(0);
-          for (int64_t i3 = 0; i3 < d[3]; ++i3) s += A(px[i3]);
-          *pa += s;
-        } else {
-          for (int64_t i3 = 0; i3 < d[3]; ++i3) pa[i3] += A(px[i3]);
-        }
-      }
-  Tensor<S> y(p.out);
+  ForEachReducedRow(d, st, [&](int64_t i0, int64_t i1, int64_t i2) {
+    const S* px = x.data() + ((i0 * d[1] + i1) * d[2] + i2) * d[3];
+    A* pa = acc.data() + i0 * st[0] + i1 * st[1] + i2 * st[2];
+    if (st[3] == 0) {  // the contiguous row folds into one output
+      A s(0);
+      for (int64_t i3 = 0; i3 < d[3]; ++i3) s += A(px[i3]);
+      *pa += s;
+    } else {
+      for (int64_t i3 = 0; i3 < d[3]; ++i3) pa[i3] += A(px[i3]);
+    }
+  });
+  auto y = Tensor<S>::Uninitialized(p.out);
   for (int64_t i = 0; i < y.numel(); ++i) y[i] = static_cast<S>(acc[i] * A(scale));
   return y;
 }
@@ -75,22 +74,25 @@ Tensor<S> SumKernel(const Tensor<S>& x, const ReducePlan& p, double scale) {
 template <typename T>
 Tensor<T> ExpandKernel(const Tensor<T>& g, const Shape& x_shape, const ReducePlan& p,
                        double scale) {
-  Tensor<T> g_x(x_shape);
+  auto g_x = Tensor<T>::Uninitialized(x_shape);
   const std::array<int64_t, 4> d = Dims4(x_shape), st = BroadcastStrides4(p.keep);
-  const T* pg = g.data();
-  T* po = g_x.data();
   const T c = static_cast<T>(scale);
-  for (int64_t i0 = 0; i0 < d[0]; ++i0)
-    for (int64_t i1 = 0; i1 < d[1]; ++i1)
-      for (int64_t i2 = 0; i2 < d[2]; ++i2, po += d[3]) {
-        const T* pr = pg + i0 * st[0] + i1 * st[1] + i2 * st[2];
-        if (st[3] == 0) {
-          const T v = c * pr[0];
-          for (int64_t i3 = 0; i3 < d[3]; ++i3) po[i3] = v;
-        } else {
-          for (int64_t i3 = 0; i3 < d[3]; ++i3) po[i3] = c * pr[i3];
+  ParallelFor(
+      d[0] * d[1] * d[2],
+      [&](int64_t begin, int64_t end) {
+        for (int64_t r = begin; r < end; ++r) {
+          const std::array<int64_t, 3> i = RowIndices(d, r);
+          const T* pr = g.data() + i[0] * st[0] + i[1] * st[1] + i[2] * st[2];
+          T* po = g_x.data() + r * d[3];
+          if (st[3] == 0) {
+            const T v = c * pr[0];
+            for (int64_t i3 = 0; i3 < d[3]; ++i3) po[i3] = v;
+          } else {
+            for (int64_t i3 = 0; i3 < d[3]; ++i3) po[i3] = c * pr[i3];
+          }
         }
-      }
+      },
+      MinChunkRows(d[3]));
   return g_x;
 }
 
@@ -175,17 +177,14 @@ Var<T> LogSumExp(const Var<T>& x, int axis, bool keepdim) {
     Record(y, [x, a, y_keep](const Tensor<T>& g) {
       using std::exp;
       const AxisView v = ViewAround(x.shape(), a, "LogSumExp");
-      Tensor<T> g_x(x.shape());
-      const T* px = x.value().data();
-      for (int64_t o = 0; o < v.outer; ++o) {
+      auto g_x = Tensor<T>::Uninitialized(x.shape());
+      ParallelForRows(v, [&](int64_t o, int64_t, int64_t offset) {
         const T* pg = g.data() + o * v.inner;
         const T* py = y_keep.data() + o * v.inner;
-        for (int64_t k = 0; k < v.n; ++k) {
-          const int64_t base = (o * v.n + k) * v.inner;
-          T* pgx = g_x.data() + base;
-          for (int64_t i = 0; i < v.inner; ++i) pgx[i] = pg[i] * exp(px[base + i] - py[i]);
-        }
-      }
+        const T* px = x.value().data() + offset;
+        T* pgx = g_x.data() + offset;
+        for (int64_t i = 0; i < v.inner; ++i) pgx[i] = pg[i] * exp(px[i] - py[i]);
+      });
       x.AccumulateGrad(g_x);
     });
   }

@@ -17,26 +17,23 @@ template <typename S>
 Tensor<S> SoftmaxKernel(const Tensor<S>& x, int axis, bool take_log, const char* op) {
   using std::exp;
   const AxisView v = ViewAround(x.shape(), axis, op);
-  Tensor<S> y(x.shape());
+  auto y = Tensor<S>::Uninitialized(x.shape());
   if (v.n == 0) return y;
   std::vector<S> m, l;
   MaxAndLogSum(x, v, &m, &l, take_log ? nullptr : y.data());
   if (!take_log)
     for (S& s : l) s = exp(-s);
-  for (int64_t o = 0; o < v.outer; ++o) {
+  ParallelForRows(v, [&](int64_t o, int64_t, int64_t offset) {
     const S* pm = m.data() + o * v.inner;
     const S* pl = l.data() + o * v.inner;
-    for (int64_t k = 0; k < v.n; ++k) {
-      const int64_t base = (o * v.n + k) * v.inner;
-      const S* px = x.data() + base;
-      S* py = y.data() + base;
-      if (take_log) {
-        for (int64_t i = 0; i < v.inner; ++i) py[i] = (px[i] - pm[i]) - pl[i];
-      } else {
-        for (int64_t i = 0; i < v.inner; ++i) py[i] *= pl[i];
-      }
+    const S* px = x.data() + offset;
+    S* py = y.data() + offset;
+    if (take_log) {
+      for (int64_t i = 0; i < v.inner; ++i) py[i] = (px[i] - pm[i]) - pl[i];
+    } else {
+      for (int64_t i = 0; i < v.inner; ++i) py[i] *= pl[i];
     }
-  }
+  });
   return y;
 }
 
@@ -46,21 +43,26 @@ template <typename T>
 std::vector<T> SliceDot(const Tensor<T>& a, const Tensor<T>* b, const AxisView& v) {
   using A = Accumulator<T>;
   std::vector<T> out(v.outer * v.inner);
-  std::vector<A> acc(v.inner);
-  for (int64_t o = 0; o < v.outer; ++o) {
-    std::fill(acc.begin(), acc.end(), A(0));
-    for (int64_t k = 0; k < v.n; ++k) {
-      const int64_t base = (o * v.n + k) * v.inner;
-      const T* pa = a.data() + base;
-      if (b) {
-        const T* pb = b->data() + base;
-        for (int64_t i = 0; i < v.inner; ++i) acc[i] += A(pa[i]) * A(pb[i]);
-      } else {
-        for (int64_t i = 0; i < v.inner; ++i) acc[i] += A(pa[i]);
-      }
-    }
-    for (int64_t i = 0; i < v.inner; ++i) out[o * v.inner + i] = static_cast<T>(acc[i]);
-  }
+  ParallelFor(
+      v.outer,
+      [&](int64_t o0, int64_t o1) {
+        std::vector<A> acc(v.inner);
+        for (int64_t o = o0; o < o1; ++o) {
+          std::fill(acc.begin(), acc.end(), A(0));
+          for (int64_t k = 0; k < v.n; ++k) {
+            const int64_t base = (o * v.n + k) * v.inner;
+            const T* pa = a.data() + base;
+            if (b) {
+              const T* pb = b->data() + base;
+              for (int64_t i = 0; i < v.inner; ++i) acc[i] += A(pa[i]) * A(pb[i]);
+            } else {
+              for (int64_t i = 0; i < v.inner; ++i) acc[i] += A(pa[i]);
+            }
+          }
+          for (int64_t i = 0; i < v.inner; ++i) out[o * v.inner + i] = static_cast<T>(acc[i]);
+        }
+      },
+      MinChunkRows(v.n * v.inner));
   return out;
 }
 
@@ -83,17 +85,14 @@ Var<T> Softmax(const Var<T>& x, int axis) {
     const AxisView v = ViewAround(x.shape(), axis, "Softmax");
     Record(y, [x, y_value, v](const Tensor<T>& g) {
       const std::vector<T> gy = SliceDot(g, &y_value, v);
-      Tensor<T> g_x(g.shape());
-      for (int64_t o = 0; o < v.outer; ++o) {
+      auto g_x = Tensor<T>::Uninitialized(g.shape());
+      ParallelForRows(v, [&](int64_t o, int64_t, int64_t offset) {
         const T* pd = gy.data() + o * v.inner;
-        for (int64_t k = 0; k < v.n; ++k) {
-          const int64_t base = (o * v.n + k) * v.inner;
-          const T* pg = g.data() + base;
-          const T* py = y_value.data() + base;
-          T* pgx = g_x.data() + base;
-          for (int64_t i = 0; i < v.inner; ++i) pgx[i] = py[i] * (pg[i] - pd[i]);
-        }
-      }
+        const T* pg = g.data() + offset;
+        const T* py = y_value.data() + offset;
+        T* pgx = g_x.data() + offset;
+        for (int64_t i = 0; i < v.inner; ++i) pgx[i] = py[i] * (pg[i] - pd[i]);
+      });
       x.AccumulateGrad(g_x);
     });
   }
@@ -109,17 +108,14 @@ Var<T> LogSoftmax(const Var<T>& x, int axis) {
     Record(y, [x, y_value, v](const Tensor<T>& g) {
       using std::exp;
       const std::vector<T> gs = SliceDot(g, static_cast<const Tensor<T>*>(nullptr), v);
-      Tensor<T> g_x(g.shape());
-      for (int64_t o = 0; o < v.outer; ++o) {
+      auto g_x = Tensor<T>::Uninitialized(g.shape());
+      ParallelForRows(v, [&](int64_t o, int64_t, int64_t offset) {
         const T* ps = gs.data() + o * v.inner;
-        for (int64_t k = 0; k < v.n; ++k) {
-          const int64_t base = (o * v.n + k) * v.inner;
-          const T* pg = g.data() + base;
-          const T* py = y_value.data() + base;
-          T* pgx = g_x.data() + base;
-          for (int64_t i = 0; i < v.inner; ++i) pgx[i] = pg[i] - exp(py[i]) * ps[i];
-        }
-      }
+        const T* pg = g.data() + offset;
+        const T* py = y_value.data() + offset;
+        T* pgx = g_x.data() + offset;
+        for (int64_t i = 0; i < v.inner; ++i) pgx[i] = pg[i] - exp(py[i]) * ps[i];
+      });
       x.AccumulateGrad(g_x);
     });
   }

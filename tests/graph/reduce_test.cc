@@ -3,12 +3,15 @@
 
 #include <gtest/gtest.h>
 
+#include <functional>
+
 #include <cmath>
 #include <limits>
 #include <string>
 #include <vector>
 
 #include "tests/gradcheck.h"
+#include "tests/graph/thread_count.h"
 
 namespace flowclas {
 namespace {
@@ -130,6 +133,26 @@ TEST(Reduce, ShapeErrorsNameTheOpAndShape) {
   expect_error([&] { Mean(x, {4}); }, "Mean");    // out of range
   expect_error([&] { Sum(x, {}); }, "Sum");       // nothing to reduce
   expect_error([&] { LogSumExp(x, -5); }, "LogSumExp");
+}
+
+TEST(Reduce, SameResultForAnyThreadCount) {
+  // Sums split along the kept axis, a full (serial) sum, and LogSumExp's per-slice rows.
+  const Tensor<double> x = RandomNormal(testing::LargeShape(), 6);
+  testing::ExpectSameForAnyThreadCount([&] {
+    std::vector<Tensor<float>> r;
+    for (const auto& op : std::vector<std::function<Var<float>(const Var<float>&)>>{
+             [](const Var<float>& v) {
+               return Sum(v, {0, 2, 3}, true);
+             },
+             [](const Var<float>& v) { return Mean(v, {1}); },
+             [](const Var<float>& v) { return Mean(v); },
+             [](const Var<float>& v) { return LogSumExp(v, 1); }}) {
+      for (const Tensor<float>& t : testing::ValueAndGrads(
+               {x}, [&](const std::vector<Var<float>>& in) { return op(in[0]); }))
+        r.push_back(t);
+    }
+    return r;
+  });
 }
 
 }  // namespace

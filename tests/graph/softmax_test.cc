@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "tests/gradcheck.h"
+#include "tests/graph/thread_count.h"
 
 namespace flowclas {
 namespace {
@@ -83,6 +84,18 @@ TEST(Softmax, AxisErrorNamesTheOpAndShape) {
       EXPECT_NE(msg.find("[4, 5]"), std::string::npos) << msg;
     }
   }
+}
+
+TEST(Softmax, SameResultForAnyThreadCount) {
+  const Tensor<double> x = RandomNormal(testing::LargeShape(), 7);
+  testing::ExpectSameForAnyThreadCount([&] {
+    std::vector<Tensor<float>> r = testing::ValueAndGrads(
+        {x}, [](const std::vector<Var<float>>& in) { return Softmax(in[0], 1); });
+    for (const Tensor<float>& t : testing::ValueAndGrads(
+             {x}, [](const std::vector<Var<float>>& in) { return LogSoftmax(in[0], -1); }))
+      r.push_back(t);
+    return r;
+  });
 }
 
 }  // namespace
