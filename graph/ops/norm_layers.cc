@@ -5,6 +5,8 @@
 #include <string>
 #include <vector>
 
+#include "graph/parallel.h"
+
 namespace flowclas {
 
 namespace {
@@ -38,7 +40,27 @@ NormLayout GroupNormLayout(const AxisView& v, int groups, const Shape& x) {
 }
 NormLayout BatchNormLayout(const AxisView& v) { return {v, 0, 1, 1, v.n, v.outer * v.inner}; }
 
+// Runs plane(o, k) for every channel plane (o, k) on the thread pool. Planes that share per-pixel
+// statistics (kPerPixel: every k of one o) stay on one thread, in k order, so each statistic
+// still receives its terms in the serial order.
+template <bool kPerPixel, typename F>
+void ForEachPlane(const AxisView& v, const F& plane) {
+  if constexpr (kPerPixel) {
+    ParallelFor(
+        v.outer,
+        [&](int64_t begin, int64_t end) {
+          for (int64_t o = begin; o < end; ++o)
+            for (int64_t k = 0; k < v.n; ++k) plane(o, k);
+        },
+        MinChunkRows(v.n * v.inner));
+  } else {
+    ParallelForRows(v, [&](int64_t o, int64_t k, int64_t) { plane(o, k); });
+  }
+}
+
 // Per-statistic mean and r = 1 / sqrt(var + eps), two-pass; the biased variance goes to `var`.
+// A per-plane statistic is summed plane by plane (in parallel), the plane sums then added in plane
+// order: the same terms in the same order for any thread count.
 template <bool kPerPixel, typename S>
 void ComputeStats(const Tensor<S>& x, const NormLayout& L, double eps, Tensor<S>* mean,
                   Tensor<S>* rstd, std::vector<Accumulator<S>>* var) {
@@ -46,40 +68,42 @@ void ComputeStats(const Tensor<S>& x, const NormLayout& L, double eps, Tensor<S>
   using A = Accumulator<S>;
   const AxisView& v = L.v;
   std::vector<A> mu(L.num_stats, A(0)), sq(L.num_stats, A(0));
+  std::vector<A> plane_sum(kPerPixel ? 0 : v.outer * v.n);
   for (int pass = 0; pass < 2; ++pass) {
     std::vector<A>& acc = pass == 0 ? mu : sq;
-    for (int64_t o = 0; o < v.outer; ++o)
-      for (int64_t k = 0; k < v.n; ++k) {
-        const S* px = x.data() + (o * v.n + k) * v.inner;
+    ForEachPlane<kPerPixel>(v, [&](int64_t o, int64_t k) {
+      const S* px = x.data() + (o * v.n + k) * v.inner;
+      const A* pm = mu.data() + L.Base(o, k);
+      if constexpr (kPerPixel) {
         A* pa = acc.data() + L.Base(o, k);
-        const A* pm = mu.data() + L.Base(o, k);
-        if constexpr (kPerPixel) {
-          if (pass == 0) {
-            for (int64_t i = 0; i < v.inner; ++i) pa[i] += A(px[i]);
-          } else {
-            for (int64_t i = 0; i < v.inner; ++i) {
-              const A d = A(px[i]) - pm[i];
-              pa[i] += d * d;
-            }
-          }
+        if (pass == 0) {
+          for (int64_t i = 0; i < v.inner; ++i) pa[i] += A(px[i]);
         } else {
-          A s(0);
-          if (pass == 0) {
-            for (int64_t i = 0; i < v.inner; ++i) s += A(px[i]);
-          } else {
-            for (int64_t i = 0; i < v.inner; ++i) {
-              const A d = A(px[i]) - pm[0];
-              s += d * d;
-            }
+          for (int64_t i = 0; i < v.inner; ++i) {
+            const A d = A(px[i]) - pm[i];
+            pa[i] += d * d;
           }
-          pa[0] += s;
         }
+      } else {
+        A s(0);
+        if (pass == 0) {
+          for (int64_t i = 0; i < v.inner; ++i) s += A(px[i]);
+        } else {
+          for (int64_t i = 0; i < v.inner; ++i) {
+            const A d = A(px[i]) - pm[0];
+            s += d * d;
+          }
+        }
+        plane_sum[o * v.n + k] = s;
       }
+    });
+    for (int64_t r = 0; r < static_cast<int64_t>(plane_sum.size()); ++r)
+      acc[L.Base(r / v.n, r % v.n)] += plane_sum[r];
     if (pass == 0)
       for (A& m : mu) m /= A(static_cast<double>(L.count));
   }
-  *mean = Tensor<S>(Shape{L.num_stats});
-  *rstd = Tensor<S>(Shape{L.num_stats});
+  *mean = Tensor<S>::Uninitialized(Shape{L.num_stats});
+  *rstd = Tensor<S>::Uninitialized(Shape{L.num_stats});
   if (var) var->resize(L.num_stats);
   for (int64_t s = 0; s < L.num_stats; ++s) {
     const A var_s = sq[s] / A(static_cast<double>(L.count));
@@ -94,71 +118,77 @@ template <bool kPerPixel, typename S>
 Tensor<S> ApplyNorm(const Tensor<S>& x, const NormLayout& L, const Tensor<S>& mean,
                     const Tensor<S>& rstd, const Tensor<S>& weight, const Tensor<S>& bias) {
   const AxisView& v = L.v;
-  Tensor<S> y(x.shape());
-  for (int64_t o = 0; o < v.outer; ++o)
-    for (int64_t k = 0; k < v.n; ++k) {
-      const int64_t off = (o * v.n + k) * v.inner;
-      const S* px = x.data() + off;
-      S* py = y.data() + off;
-      const S* pm = mean.data() + L.Base(o, k);
-      const S* pr = rstd.data() + L.Base(o, k);
-      const S wk = weight[k], bk = bias[k];
-      if constexpr (kPerPixel) {
-        for (int64_t i = 0; i < v.inner; ++i) py[i] = (px[i] - pm[i]) * (pr[i] * wk) + bk;
-      } else {
-        const S m = pm[0], a = pr[0] * wk;
-        for (int64_t i = 0; i < v.inner; ++i) py[i] = (px[i] - m) * a + bk;
-      }
+  auto y = Tensor<S>::Uninitialized(x.shape());
+  ParallelForRows(v, [&](int64_t o, int64_t k, int64_t offset) {
+    const S* px = x.data() + offset;
+    S* py = y.data() + offset;
+    const S* pm = mean.data() + L.Base(o, k);
+    const S* pr = rstd.data() + L.Base(o, k);
+    const S wk = weight[k], bk = bias[k];
+    if constexpr (kPerPixel) {
+      for (int64_t i = 0; i < v.inner; ++i) py[i] = (px[i] - pm[i]) * (pr[i] * wk) + bk;
+    } else {
+      const S m = pm[0], a = pr[0] * wk;
+      for (int64_t i = 0; i < v.inner; ++i) py[i] = (px[i] - m) * a + bk;
     }
+  });
   return y;
 }
 
 // The vector-Jacobian product of ApplyNorm(ComputeStats(x)). With batch_stats false the
 // statistics are constants (BatchNorm in inference) and g_x = r * g_xhat. Outputs left null are
-// not computed.
+// not computed. The sums are taken plane by plane and then added in plane order, as in
+// ComputeStats.
 template <bool kPerPixel, typename T>
 void NormBackward(const Tensor<T>& g, const Tensor<T>& x, const NormLayout& L,
                   const Tensor<T>& mean, const Tensor<T>& rstd, const Tensor<T>& weight,
                   bool batch_stats, Tensor<T>* g_x, Tensor<T>* g_weight, Tensor<T>* g_bias) {
   using A = Accumulator<T>;
   const AxisView& v = L.v;
-  // s1 = sum_S g_xhat, s2 = sum_S g_xhat * xhat per statistic; gw, gb per channel.
+  // s1 = sum_S g_xhat, s2 = sum_S g_xhat * xhat per statistic; gw, gb per channel; sg, sgx the
+  // sums of g and g * xhat over each plane.
   std::vector<A> s1(L.num_stats, A(0)), s2(L.num_stats, A(0)), gw(v.n, A(0)), gb(v.n, A(0));
-  for (int64_t o = 0; o < v.outer; ++o)
-    for (int64_t k = 0; k < v.n; ++k) {
-      const int64_t off = (o * v.n + k) * v.inner;
-      const T* px = x.data() + off;
-      const T* pg = g.data() + off;
-      const T* pm = mean.data() + L.Base(o, k);
-      const T* pr = rstd.data() + L.Base(o, k);
-      A* p1 = s1.data() + L.Base(o, k);
-      A* p2 = s2.data() + L.Base(o, k);
-      const A wk(weight[k]);
-      A sgx(0), sg(0);
-      for (int64_t i = 0; i < v.inner; ++i) {
-        const int64_t j = kPerPixel ? i : 0;
-        const A xhat = (A(px[i]) - A(pm[j])) * A(pr[j]);
-        const A gi(pg[i]);
-        sg += gi;
-        sgx += gi * xhat;
-        if constexpr (kPerPixel) {
-          p1[i] += gi * wk;
-          p2[i] += gi * wk * xhat;
-        }
+  std::vector<A> sg(v.outer * v.n), sgx(v.outer * v.n);
+  ForEachPlane<kPerPixel>(v, [&](int64_t o, int64_t k) {
+    const int64_t off = (o * v.n + k) * v.inner;
+    const T* px = x.data() + off;
+    const T* pg = g.data() + off;
+    const T* pm = mean.data() + L.Base(o, k);
+    const T* pr = rstd.data() + L.Base(o, k);
+    A* p1 = s1.data() + L.Base(o, k);
+    A* p2 = s2.data() + L.Base(o, k);
+    const A wk(weight[k]);
+    A sum_g(0), sum_gx(0);
+    for (int64_t i = 0; i < v.inner; ++i) {
+      const int64_t j = kPerPixel ? i : 0;
+      const A xhat = (A(px[i]) - A(pm[j])) * A(pr[j]);
+      const A gi(pg[i]);
+      sum_g += gi;
+      sum_gx += gi * xhat;
+      if constexpr (kPerPixel) {
+        p1[i] += gi * wk;
+        p2[i] += gi * wk * xhat;
       }
-      if constexpr (!kPerPixel) {
-        p1[0] += sg * wk;
-        p2[0] += sgx * wk;
-      }
-      gw[k] += sgx;
-      gb[k] += sg;
     }
+    sg[o * v.n + k] = sum_g;
+    sgx[o * v.n + k] = sum_gx;
+  });
+  for (int64_t r = 0; r < v.outer * v.n; ++r) {
+    const int64_t o = r / v.n, k = r % v.n;
+    if constexpr (!kPerPixel) {
+      const A wk(weight[k]);
+      s1[L.Base(o, k)] += sg[r] * wk;
+      s2[L.Base(o, k)] += sgx[r] * wk;
+    }
+    gw[k] += sgx[r];
+    gb[k] += sg[r];
+  }
   if (g_weight) {
-    *g_weight = Tensor<T>(weight.shape());
+    *g_weight = Tensor<T>::Uninitialized(weight.shape());
     for (int64_t k = 0; k < v.n; ++k) (*g_weight)[k] = static_cast<T>(gw[k]);
   }
   if (g_bias) {
-    *g_bias = Tensor<T>(weight.shape());
+    *g_bias = Tensor<T>::Uninitialized(weight.shape());
     for (int64_t k = 0; k < v.n; ++k) (*g_bias)[k] = static_cast<T>(gb[k]);
   }
   if (!g_x) return;
@@ -168,32 +198,30 @@ void NormBackward(const Tensor<T>& g, const Tensor<T>& x, const NormLayout& L,
     m1[s] = batch_stats ? static_cast<T>(s1[s] * inv_count) : T(0);
     m2[s] = batch_stats ? static_cast<T>(s2[s] * inv_count) : T(0);
   }
-  *g_x = Tensor<T>(x.shape());
-  for (int64_t o = 0; o < v.outer; ++o)
-    for (int64_t k = 0; k < v.n; ++k) {
-      const int64_t off = (o * v.n + k) * v.inner;
-      const T* px = x.data() + off;
-      const T* pg = g.data() + off;
-      T* po = g_x->data() + off;
-      const int64_t b = L.Base(o, k);
-      const T* pm = mean.data() + b;
-      const T* pr = rstd.data() + b;
-      const T* q1 = m1.data() + b;
-      const T* q2 = m2.data() + b;
-      const T wk = weight[k];
-      if constexpr (kPerPixel) {
-        for (int64_t i = 0; i < v.inner; ++i) {
-          const T xhat = (px[i] - pm[i]) * pr[i];
-          po[i] = pr[i] * (pg[i] * wk - q1[i] - xhat * q2[i]);
-        }
-      } else {
-        const T m = pm[0], r = pr[0], a1 = q1[0], a2 = q2[0];
-        for (int64_t i = 0; i < v.inner; ++i) {
-          const T xhat = (px[i] - m) * r;
-          po[i] = r * (pg[i] * wk - a1 - xhat * a2);
-        }
+  *g_x = Tensor<T>::Uninitialized(x.shape());
+  ParallelForRows(v, [&](int64_t o, int64_t k, int64_t off) {
+    const T* px = x.data() + off;
+    const T* pg = g.data() + off;
+    T* po = g_x->data() + off;
+    const int64_t b = L.Base(o, k);
+    const T* pm = mean.data() + b;
+    const T* pr = rstd.data() + b;
+    const T* q1 = m1.data() + b;
+    const T* q2 = m2.data() + b;
+    const T wk = weight[k];
+    if constexpr (kPerPixel) {
+      for (int64_t i = 0; i < v.inner; ++i) {
+        const T xhat = (px[i] - pm[i]) * pr[i];
+        po[i] = pr[i] * (pg[i] * wk - q1[i] - xhat * q2[i]);
+      }
+    } else {
+      const T m = pm[0], r = pr[0], a1 = q1[0], a2 = q2[0];
+      for (int64_t i = 0; i < v.inner; ++i) {
+        const T xhat = (px[i] - m) * r;
+        po[i] = r * (pg[i] * wk - a1 - xhat * a2);
       }
     }
+  });
 }
 
 // Records the backward of a normalisation layer whose statistics are `mean` and `rstd`.

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "tests/gradcheck.h"
+#include "tests/graph/thread_count.h"
 
 namespace flowclas {
 namespace {
@@ -276,6 +277,29 @@ TEST(NormLayers, ShapeErrorsNameTheOpAndBothShapes) {
   BatchNormState<float> wrong(3);
   msg = ErrorOf([&] { BatchNorm(x, w4, w4, &wrong); });
   EXPECT_NE(msg.find("running statistics must be [C]"), std::string::npos) << msg;
+}
+
+TEST(NormLayers, SameResultForAnyThreadCount) {
+  // Per-pixel statistics (LayerNorm), per-sample (GroupNorm) and per-channel (BatchNorm) sums.
+  const Shape big = testing::LargeShape();
+  const int64_t c = big[1];
+  const std::vector<Tensor<double>> args{RandomNormal(big, 8), Weight(c, 9), Bias(c, 10)};
+  testing::ExpectSameForAnyThreadCount([&] {
+    std::vector<Tensor<float>> r;
+    BatchNormState<float> state(c);
+    for (const auto& op : std::vector<std::function<Var<float>(const std::vector<Var<float>>&)>>{
+             [](const std::vector<Var<float>>& in) {
+               return ChannelLayerNorm(in[0], in[1], in[2]);
+             },
+             [](const std::vector<Var<float>>& in) { return GroupNorm(in[0], in[1], in[2], 4); },
+             [&](const std::vector<Var<float>>& in) {
+               return BatchNorm(in[0], in[1], in[2], &state);
+             }})
+      for (const Tensor<float>& t : testing::ValueAndGrads(args, op)) r.push_back(t);
+    r.push_back(state.running_mean);
+    r.push_back(state.running_var);
+    return r;
+  });
 }
 
 }  // namespace
