@@ -4,6 +4,7 @@
 #include <string>
 
 #include "graph/ops/axis_util.h"
+#include "graph/parallel.h"
 
 namespace flowclas {
 
@@ -46,6 +47,21 @@ void CheckGatherIndex(const Shape& s, int axis, const std::vector<int64_t>& inde
           s);
 }
 
+// Calls segment(r, lo, hi) over `rows` rows of `len` entries each, [lo, hi) a part of row r, the
+// parts covering every row once. The entries (not just the rows) are shared out over the thread
+// pool, so that one long row (a slice along the batch axis) is split as well. For rows that are
+// written independently of each other.
+template <typename F>
+void ForEachRowSegment(int64_t rows, int64_t len, const F& segment) {
+  ParallelFor(
+      rows * len,
+      [&](int64_t begin, int64_t end) {
+        for (int64_t r = begin / len; r * len < end; ++r)
+          segment(r, std::max(begin, r * len) - r * len, std::min(end, (r + 1) * len) - r * len);
+      },
+      kMinParallelEntries);
+}
+
 }  // namespace
 
 template <typename S>
@@ -54,9 +70,11 @@ Tensor<S> Slice(const Tensor<S>& x, int axis_in, int64_t begin, int64_t end) {
   CheckSliceRange(x.shape(), axis, begin, end);
   const AxisView v = ViewAround(x.shape(), axis, "Slice");
   const int64_t block = (end - begin) * v.inner;
-  Tensor<S> y(WithDim(x.shape(), axis, end - begin));
-  for (int64_t o = 0; o < v.outer; ++o)
-    std::copy_n(x.data() + (o * v.n + begin) * v.inner, block, y.data() + o * block);
+  auto y = Tensor<S>::Uninitialized(WithDim(x.shape(), axis, end - begin));
+  ForEachRowSegment(v.outer, block, [&](int64_t o, int64_t lo, int64_t hi) {
+    std::copy(x.data() + (o * v.n + begin) * v.inner + lo,
+              x.data() + (o * v.n + begin) * v.inner + hi, y.data() + o * block + lo);
+  });
   return y;
 }
 
@@ -67,13 +85,17 @@ Tensor<S> Concat(const std::vector<Tensor<S>>& xs, int axis_in) {
   const Shape shape = ConcatShape(shapes, axis_in);
   const int axis = shape.Axis(axis_in, "Concat");
   const AxisView v = ViewAround(shape, axis, "Concat");
-  Tensor<S> y(shape);
-  S* py = y.data();
-  for (int64_t o = 0; o < v.outer; ++o) {
-    for (const Tensor<S>& x : xs) {
-      const int64_t block = x.dim(axis) * v.inner;
-      py = std::copy_n(x.data() + o * block, block, py);
-    }
+  auto y = Tensor<S>::Uninitialized(shape);
+  const int64_t row = v.n * v.inner;  // one o of the output
+  int64_t offset = 0;                 // of the current input within a row
+  for (const Tensor<S>& x : xs) {
+    const int64_t block = x.dim(axis) * v.inner;
+    const S* px = x.data();
+    S* py = y.data() + offset;
+    ForEachRowSegment(v.outer, block, [&](int64_t o, int64_t lo, int64_t hi) {
+      std::copy(px + o * block + lo, px + o * block + hi, py + o * row + lo);
+    });
+    offset += block;
   }
   return y;
 }
@@ -84,11 +106,11 @@ Tensor<S> Gather(const Tensor<S>& x, int axis_in, const std::vector<int64_t>& in
   CheckGatherIndex(x.shape(), axis, index);
   const AxisView v = ViewAround(x.shape(), axis, "Gather");
   const int64_t k_out = static_cast<int64_t>(index.size());
-  Tensor<S> y(WithDim(x.shape(), axis, k_out));
-  for (int64_t o = 0; o < v.outer; ++o)
-    for (int64_t k = 0; k < k_out; ++k)
-      std::copy_n(x.data() + (o * v.n + index[k]) * v.inner, v.inner,
-                  y.data() + (o * k_out + k) * v.inner);
+  auto y = Tensor<S>::Uninitialized(WithDim(x.shape(), axis, k_out));
+  ForEachRowSegment(v.outer * k_out, v.inner, [&](int64_t r, int64_t lo, int64_t hi) {
+    const S* src = x.data() + (r / k_out * v.n + index[r % k_out]) * v.inner;
+    std::copy(src + lo, src + hi, y.data() + r * v.inner + lo);
+  });
   return y;
 }
 
@@ -103,11 +125,11 @@ Var<T> Slice(const Var<T>& x, int axis_in, int64_t begin, int64_t end) {
       const int64_t block = (end - begin) * v.inner;
       T* g_x = x.GradBuffer().data();
       const T* pg = g.data();
-      for (int64_t o = 0; o < v.outer; ++o) {
+      ForEachRowSegment(v.outer, block, [&](int64_t o, int64_t lo, int64_t hi) {
         T* dst = g_x + (o * v.n + begin) * v.inner;
         const T* src = pg + o * block;
-        for (int64_t i = 0; i < block; ++i) dst[i] += src[i];
-      }
+        for (int64_t i = lo; i < hi; ++i) dst[i] += src[i];
+      });
     });
   }
   return y;
@@ -146,13 +168,19 @@ Var<T> Gather(const Var<T>& x, int axis_in, const std::vector<int64_t>& index) {
       const int64_t k_out = static_cast<int64_t>(index.size());
       T* g_x = x.GradBuffer().data();
       const T* pg = g.data();
-      for (int64_t o = 0; o < v.outer; ++o) {
-        for (int64_t k = 0; k < k_out; ++k) {
-          T* dst = g_x + (o * v.n + index[k]) * v.inner;
-          const T* src = pg + (o * k_out + k) * v.inner;
-          for (int64_t i = 0; i < v.inner; ++i) dst[i] += src[i];
-        }
-      }
+      // A repeated index adds several rows into one: all rows of one o stay on one thread, in k
+      // order, so that no two threads write one row and the sum keeps its serial order.
+      ParallelFor(
+          v.outer,
+          [&](int64_t o0, int64_t o1) {
+            for (int64_t o = o0; o < o1; ++o)
+              for (int64_t k = 0; k < k_out; ++k) {
+                T* dst = g_x + (o * v.n + index[k]) * v.inner;
+                const T* src = pg + (o * k_out + k) * v.inner;
+                for (int64_t i = 0; i < v.inner; ++i) dst[i] += src[i];
+              }
+          },
+          MinChunkRows(k_out * v.inner));
     });
   }
   return y;

@@ -11,6 +11,7 @@
 #include "graph/ops/elementwise.h"
 #include "tests/expect_error.h"
 #include "tests/gradcheck.h"
+#include "tests/graph/thread_count.h"
 
 namespace flowclas {
 namespace {
@@ -173,6 +174,19 @@ TEST(Channels, ShapeErrorsNameOpAndShapes) {
   ExpectThrowsWith([&] { ConcatBatch(std::vector<Var<float>>{}); }, {"Concat"});
   ExpectThrowsWith([&] { GatherChannels(v, {0, 4}); }, {"Gather", "index 4", "[2, 4, 3, 3]"});
   ExpectThrowsWith([&] { GatherChannels(x, {-1}); }, {"Gather", "index -1", "[2, 4, 3, 3]"});
+}
+
+TEST(Channels, SameResultForAnyThreadCount) {
+  // Slices along the batch (one long row) and the channels, a concat of both, a gather with
+  // repeats (whose backward adds rows together).
+  const Tensor<double> x = RandomNormal(testing::LargeShape(), 11);
+  testing::ExpectSameForAnyThreadCount([&] {
+    return testing::ValueAndGrads({x}, [](const std::vector<Var<float>>& in) {
+      const Var<float> a = Slice(in[0], 0, 1, 3), b = Slice(in[0], 1, 2, 10);
+      const Var<float> g = Gather(in[0], 1, {3, 3, 0, 15, 7, 3, 1, 2});
+      return Concat<float>({Slice(Concat<float>({a, Slice(in[0], 0, 0, 2)}, 1), 1, 0, 8), b, g}, 0);
+    });
+  });
 }
 
 }  // namespace
