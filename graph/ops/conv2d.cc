@@ -85,7 +85,8 @@ Tensor<S> Forward(const Tensor<S>& x, const Tensor<S>& w, const Tensor<S>& bias)
   const int64_t c_out = w.dim(0), hw = height * width;
   const int k = static_cast<int>(w.dim(2));
   const int64_t depth = c_in * k * k;  // the GEMM's inner dimension
-  Tensor<S> y(Shape{batch, c_out, height, width});
+  // Every entry is written below: by the GEMM (beta = 0), or the bias fill it then adds to.
+  auto y = Tensor<S>::Uninitialized(Shape{batch, c_out, height, width});
   const Tasks tasks = MakeTasks(batch, height);
   const S* px = x.data();
   const S* pw = w.data();
@@ -128,7 +129,7 @@ Tensor<S> Conv2dInputGrad(const Tensor<S>& g, const Tensor<S>& w) {
     ThrowShapeError("Conv2dInputGrad", "g must be B x Cout x H x W for w Cout x Cin x k x k",
                     g.shape(), w.shape());
   const int64_t c_out = w.dim(0), c_in = w.dim(1), k = w.dim(2);
-  Tensor<S> w_flip(Shape{c_in, c_out, k, k});
+  auto w_flip = Tensor<S>::Uninitialized(Shape{c_in, c_out, k, k});
   for (int64_t o = 0; o < c_out; ++o)
     for (int64_t c = 0; c < c_in; ++c)
       for (int64_t i = 0; i < k; ++i)
@@ -147,7 +148,7 @@ Tensor<S> Conv2dWeightGrad(const Tensor<S>& x, const Tensor<S>& g, int k) {
   const int64_t c_out = g.dim(1), depth = c_in * k * k, size = c_out * depth;
   const Tasks tasks = MakeTasks(x.dim(0), height);
   // One partial sum per task, added in task order afterwards (task 0 writes the result itself).
-  Tensor<S> g_w(Shape{c_out, c_in, k, k});
+  auto g_w = Tensor<S>::Uninitialized(Shape{c_out, c_in, k, k});
   S* partials = Scratch<S, kPartials>((tasks.count() - 1) * size);
   const S* px = x.data();
   const S* pg = g.data();
@@ -182,13 +183,19 @@ Tensor<S> Conv2dBiasGrad(const Tensor<S>& g) {
   const int64_t batch = g.dim(0), c_out = g.dim(1), hw = g.dim(2) * g.dim(3);
   Tensor<S> g_bias(Shape{c_out});
   const S* pg = g.data();
-  for (int64_t b = 0; b < batch; ++b)
-    for (int64_t o = 0; o < c_out; ++o) {
-      const S* row = pg + (b * c_out + o) * hw;
-      S s(0);
-      for (int64_t e = 0; e < hw; ++e) s += row[e];
-      g_bias[o] += s;
-    }
+  // Channels are shared out, each summed over the batch in order: the same for any thread count.
+  ParallelFor(
+      c_out,
+      [&](int64_t o0, int64_t o1) {
+        for (int64_t o = o0; o < o1; ++o)
+          for (int64_t b = 0; b < batch; ++b) {
+            const S* row = pg + (b * c_out + o) * hw;
+            S s(0);
+            for (int64_t e = 0; e < hw; ++e) s += row[e];
+            g_bias[o] += s;
+          }
+      },
+      MinChunkRows(batch * hw));
   return g_bias;
 }
 

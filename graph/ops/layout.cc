@@ -3,23 +3,30 @@
 #include <algorithm>
 #include <string>
 
+#include "graph/parallel.h"
+
 namespace flowclas {
 
 namespace {
 
 // dst (cols x rows) = src (rows x cols)^T, both row-major. Tiles of kTile x kTile keep the
 // strided side of the copy inside L1 instead of striding through a whole feature map per element.
+// Bands of kTile rows are shared out over the thread pool.
 template <typename S>
 void TransposeInto(const S* src, int64_t rows, int64_t cols, S* dst) {
   constexpr int64_t kTile = 32;
-  for (int64_t r0 = 0; r0 < rows; r0 += kTile) {
-    const int64_t r1 = std::min(rows, r0 + kTile);
-    for (int64_t c0 = 0; c0 < cols; c0 += kTile) {
-      const int64_t c1 = std::min(cols, c0 + kTile);
-      for (int64_t r = r0; r < r1; ++r)
-        for (int64_t c = c0; c < c1; ++c) dst[c * rows + r] = src[r * cols + c];
-    }
-  }
+  ParallelFor((rows + kTile - 1) / kTile,
+              [&](int64_t band0, int64_t band1) {
+                for (int64_t r0 = band0 * kTile; r0 < std::min(rows, band1 * kTile); r0 += kTile) {
+                  const int64_t r1 = std::min(rows, r0 + kTile);
+                  for (int64_t c0 = 0; c0 < cols; c0 += kTile) {
+                    const int64_t c1 = std::min(cols, c0 + kTile);
+                    for (int64_t r = r0; r < r1; ++r)
+                      for (int64_t c = c0; c < c1; ++c) dst[c * rows + r] = src[r * cols + c];
+                  }
+                }
+              },
+              MinChunkRows(kTile * cols));
 }
 
 void CheckRank(const Shape& s, int rank, const char* op, const char* what) {
@@ -37,7 +44,7 @@ template <typename S>
 Tensor<S> Transpose(const Tensor<S>& x) {
   CheckRank(x.shape(), 2, "Transpose", "needs a matrix");
   const int64_t rows = x.dim(0), cols = x.dim(1);
-  Tensor<S> y(Shape{cols, rows});
+  auto y = Tensor<S>::Uninitialized(Shape{cols, rows});
   TransposeInto(x.data(), rows, cols, y.data());
   return y;
 }
@@ -46,7 +53,7 @@ template <typename S>
 Tensor<S> NchwToRows(const Tensor<S>& x) {
   CheckRank(x.shape(), 4, "NchwToRows", "needs a B x C x H x W tensor");
   const int64_t b = x.dim(0), c = x.dim(1), hw = x.dim(2) * x.dim(3);
-  Tensor<S> y(Shape{b * hw, c});
+  auto y = Tensor<S>::Uninitialized(Shape{b * hw, c});
   for (int64_t n = 0; n < b; ++n)
     TransposeInto(x.data() + n * c * hw, c, hw, y.data() + n * hw * c);
   return y;
@@ -60,7 +67,7 @@ Tensor<S> RowsToNchw(const Tensor<S>& x, int64_t batch, int64_t height, int64_t 
                         std::to_string(height) + " x " + std::to_string(width),
                     x.shape());
   const int64_t c = x.dim(1), hw = height * width;
-  Tensor<S> y(Shape{batch, c, height, width});
+  auto y = Tensor<S>::Uninitialized(Shape{batch, c, height, width});
   for (int64_t n = 0; n < batch; ++n)
     TransposeInto(x.data() + n * hw * c, hw, c, y.data() + n * c * hw);
   return y;

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <string>
 
+#include "graph/parallel.h"
+
 namespace flowclas {
 
 namespace {
@@ -18,6 +20,13 @@ Shape ResizedShape(const Shape& s, int64_t height, int64_t width, const char* op
   out[-2] = height;
   out[-1] = width;
   return out;
+}
+
+// Calls planes_fn(p0, p1) over the image planes [0, planes) on the thread pool; every plane (of
+// plane_size outputs) is resized on its own.
+template <typename F>
+void ForEachPlane(int64_t planes, int64_t plane_size, const F& planes_fn) {
+  ParallelFor(planes, planes_fn, MinChunkRows(plane_size));
 }
 
 template <typename S>
@@ -36,32 +45,34 @@ Tensor<T> ResizeBilinearBackward(const Tensor<T>& g, const Shape& in_shape) {
   const std::vector<T> w0h = AsScalars<T>(th.w0), w1h = AsScalars<T>(th.w1);
   const std::vector<T> w0w = AsScalars<T>(tw.w0), w1w = AsScalars<T>(tw.w1);
   Tensor<T> g_x(in_shape);
-  std::vector<T> g_rows(h_in * w_out);
   const int64_t planes = in_shape.numel() / (h_in * w_in);
-  for (int64_t p = 0; p < planes; ++p) {
-    const T* gp = g.data() + p * h_out * w_out;
-    T* gxp = g_x.data() + p * h_in * w_in;
-    std::fill(g_rows.begin(), g_rows.end(), T(0));
-    for (int64_t oh = 0; oh < h_out; ++oh) {
-      const T* gr = gp + oh * w_out;
-      T* t0 = g_rows.data() + th.i0[oh] * w_out;
-      T* t1 = g_rows.data() + th.i1[oh] * w_out;
-      const T a = w0h[oh], b = w1h[oh];
-      // t0 and t1 are the same row when i0 == i1; adding in sequence is still right.
-      for (int64_t ow = 0; ow < w_out; ++ow) {
-        t0[ow] += a * gr[ow];
-        t1[ow] += b * gr[ow];
+  ForEachPlane(planes, h_out * w_out, [&](int64_t p0, int64_t p1) {
+    std::vector<T> g_rows(h_in * w_out);
+    for (int64_t p = p0; p < p1; ++p) {
+      const T* gp = g.data() + p * h_out * w_out;
+      T* gxp = g_x.data() + p * h_in * w_in;
+      std::fill(g_rows.begin(), g_rows.end(), T(0));
+      for (int64_t oh = 0; oh < h_out; ++oh) {
+        const T* gr = gp + oh * w_out;
+        T* t0 = g_rows.data() + th.i0[oh] * w_out;
+        T* t1 = g_rows.data() + th.i1[oh] * w_out;
+        const T a = w0h[oh], b = w1h[oh];
+        // t0 and t1 are the same row when i0 == i1; adding in sequence is still right.
+        for (int64_t ow = 0; ow < w_out; ++ow) {
+          t0[ow] += a * gr[ow];
+          t1[ow] += b * gr[ow];
+        }
+      }
+      for (int64_t r = 0; r < h_in; ++r) {
+        const T* t = g_rows.data() + r * w_out;
+        T* gxr = gxp + r * w_in;
+        for (int64_t ow = 0; ow < w_out; ++ow) {
+          gxr[tw.i0[ow]] += w0w[ow] * t[ow];
+          gxr[tw.i1[ow]] += w1w[ow] * t[ow];
+        }
       }
     }
-    for (int64_t r = 0; r < h_in; ++r) {
-      const T* t = g_rows.data() + r * w_out;
-      T* gxr = gxp + r * w_in;
-      for (int64_t ow = 0; ow < w_out; ++ow) {
-        gxr[tw.i0[ow]] += w0w[ow] * t[ow];
-        gxr[tw.i1[ow]] += w1w[ow] * t[ow];
-      }
-    }
-  }
+  });
   return g_x;
 }
 
@@ -72,13 +83,14 @@ Tensor<T> ResizeNearestBackward(const Tensor<T>& g, const Shape& in_shape, Neare
                              iw = NearestIndices(w_in, w_out, mode);
   Tensor<T> g_x(in_shape);
   const int64_t planes = in_shape.numel() / (h_in * w_in);
-  for (int64_t p = 0; p < planes; ++p) {
-    for (int64_t oh = 0; oh < h_out; ++oh) {
-      const T* gr = g.data() + (p * h_out + oh) * w_out;
-      T* gxr = g_x.data() + (p * h_in + ih[oh]) * w_in;
-      for (int64_t ow = 0; ow < w_out; ++ow) gxr[iw[ow]] += gr[ow];
-    }
-  }
+  ForEachPlane(planes, h_out * w_out, [&](int64_t p0, int64_t p1) {
+    for (int64_t p = p0; p < p1; ++p)
+      for (int64_t oh = 0; oh < h_out; ++oh) {
+        const T* gr = g.data() + (p * h_out + oh) * w_out;
+        T* gxr = g_x.data() + (p * h_in + ih[oh]) * w_in;
+        for (int64_t ow = 0; ow < w_out; ++ow) gxr[iw[ow]] += gr[ow];
+      }
+  });
   return g_x;
 }
 
@@ -131,54 +143,57 @@ std::vector<int64_t> NearestIndices(int64_t in_size, int64_t out_size, NearestMo
 
 template <typename S>
 Tensor<S> ResizeBilinear(const Tensor<S>& x, int64_t height, int64_t width) {
-  Tensor<S> y(ResizedShape(x.shape(), height, width, "ResizeBilinear"));
+  auto y = Tensor<S>::Uninitialized(ResizedShape(x.shape(), height, width, "ResizeBilinear"));
   const int64_t h_in = x.dim(-2), w_in = x.dim(-1);
   const LinearTaps th = BilinearTaps(h_in, height), tw = BilinearTaps(w_in, width);
   const std::vector<S> w0h = AsScalars<S>(th.w0), w1h = AsScalars<S>(th.w1);
   const std::vector<S> w0w = AsScalars<S>(tw.w0), w1w = AsScalars<S>(tw.w1);
   // rows[r] = input row r interpolated to the output width, computed once per plane on first use
   // (row_plane[r] records for which plane it is current).
-  std::vector<S> rows(h_in * width);
-  std::vector<int64_t> row_plane(h_in, -1);
   const int64_t planes = x.numel() / (h_in * w_in);
-  for (int64_t p = 0; p < planes; ++p) {
-    const S* xp = x.data() + p * h_in * w_in;
-    S* yp = y.data() + p * height * width;
-    auto row = [&](int64_t r) -> const S* {
-      S* t = rows.data() + r * width;
-      if (row_plane[r] != p) {
-        const S* xr = xp + r * w_in;
-        for (int64_t ow = 0; ow < width; ++ow)
-          t[ow] = w0w[ow] * xr[tw.i0[ow]] + w1w[ow] * xr[tw.i1[ow]];
-        row_plane[r] = p;
+  ForEachPlane(planes, height * width, [&](int64_t p0, int64_t p1) {
+    std::vector<S> rows(h_in * width);
+    std::vector<int64_t> row_plane(h_in, -1);
+    for (int64_t p = p0; p < p1; ++p) {
+      const S* xp = x.data() + p * h_in * w_in;
+      S* yp = y.data() + p * height * width;
+      auto row = [&](int64_t r) -> const S* {
+        S* t = rows.data() + r * width;
+        if (row_plane[r] != p) {
+          const S* xr = xp + r * w_in;
+          for (int64_t ow = 0; ow < width; ++ow)
+            t[ow] = w0w[ow] * xr[tw.i0[ow]] + w1w[ow] * xr[tw.i1[ow]];
+          row_plane[r] = p;
+        }
+        return t;
+      };
+      for (int64_t oh = 0; oh < height; ++oh) {
+        const S* t0 = row(th.i0[oh]);
+        const S* t1 = row(th.i1[oh]);
+        const S a = w0h[oh], b = w1h[oh];
+        S* yr = yp + oh * width;
+        for (int64_t ow = 0; ow < width; ++ow) yr[ow] = a * t0[ow] + b * t1[ow];
       }
-      return t;
-    };
-    for (int64_t oh = 0; oh < height; ++oh) {
-      const S* t0 = row(th.i0[oh]);
-      const S* t1 = row(th.i1[oh]);
-      const S a = w0h[oh], b = w1h[oh];
-      S* yr = yp + oh * width;
-      for (int64_t ow = 0; ow < width; ++ow) yr[ow] = a * t0[ow] + b * t1[ow];
     }
-  }
+  });
   return y;
 }
 
 template <typename S>
 Tensor<S> ResizeNearest(const Tensor<S>& x, int64_t height, int64_t width, NearestMode mode) {
-  Tensor<S> y(ResizedShape(x.shape(), height, width, "ResizeNearest"));
+  auto y = Tensor<S>::Uninitialized(ResizedShape(x.shape(), height, width, "ResizeNearest"));
   const int64_t h_in = x.dim(-2), w_in = x.dim(-1);
   const std::vector<int64_t> ih = NearestIndices(h_in, height, mode),
                              iw = NearestIndices(w_in, width, mode);
   const int64_t planes = x.numel() / (h_in * w_in);
-  for (int64_t p = 0; p < planes; ++p) {
-    for (int64_t oh = 0; oh < height; ++oh) {
-      const S* xr = x.data() + (p * h_in + ih[oh]) * w_in;
-      S* yr = y.data() + (p * height + oh) * width;
-      for (int64_t ow = 0; ow < width; ++ow) yr[ow] = xr[iw[ow]];
-    }
-  }
+  ForEachPlane(planes, height * width, [&](int64_t p0, int64_t p1) {
+    for (int64_t p = p0; p < p1; ++p)
+      for (int64_t oh = 0; oh < height; ++oh) {
+        const S* xr = x.data() + (p * h_in + ih[oh]) * w_in;
+        S* yr = y.data() + (p * height + oh) * width;
+        for (int64_t ow = 0; ow < width; ++ow) yr[ow] = xr[iw[ow]];
+      }
+  });
   return y;
 }
 

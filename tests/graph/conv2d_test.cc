@@ -4,12 +4,15 @@
 
 #include <gtest/gtest.h>
 
+#include <vector>
+
 #include <cmath>
 #include <string>
 
 #include "graph/ops/gemm.h"
 #include "graph/parallel.h"
 #include "tests/gradcheck.h"
+#include "tests/graph/thread_count.h"
 
 namespace flowclas {
 namespace {
@@ -190,6 +193,12 @@ TEST(Conv2d, ShapeErrorsNameOpAndBothShapes) {
                Var<float>(Tensor<float>(Shape{4})));
       },
       "[5, 3, 1, 1]", "[4]");
+}
+
+TEST(Conv2d, BiasGradIsTheSameForAnyThreadCount) {
+  const Tensor<float> g = Cast<float>(RandomNormal(testing::LargeShape(), 26));
+  testing::ExpectSameForAnyThreadCount(
+      [&] { return std::vector<Tensor<float>>{Conv2dBiasGrad(g)}; });
 }
 
 }  // namespace

@@ -11,6 +11,7 @@
 #include "graph/ops/elementwise.h"
 #include "tests/expect_error.h"
 #include "tests/gradcheck.h"
+#include "tests/graph/thread_count.h"
 
 namespace flowclas {
 namespace {
@@ -105,6 +106,17 @@ TEST(Layout, ShapeErrorsNameOpAndShapes) {
       },
       {"RowsToNchw", "2 x 4 x 4", "[30, 3]"});
   ExpectThrowsWith([&] { RowsToNchw(x, 2, 4, 4); }, {"RowsToNchw", "[2, 3, 4, 4]"});
+}
+
+TEST(Layout, SameResultForAnyThreadCount) {
+  const Shape big = testing::LargeShape();
+  const Tensor<double> x = RandomNormal(big, 12);
+  testing::ExpectSameForAnyThreadCount([&] {
+    std::vector<Tensor<float>> r = testing::ValueAndGrads(
+        {x}, [](const std::vector<Var<float>>& in) { return NchwToRows(in[0]); });
+    r.push_back(Transpose(Cast<float>(x).Reshaped(Shape{big[0] * big[1], big[2] * big[3]})));
+    return r;
+  });
 }
 
 }  // namespace

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "tests/gradcheck.h"
+#include "tests/graph/thread_count.h"
 #include "tests/test_data.h"
 
 namespace flowclas {
@@ -208,6 +209,20 @@ TEST(Resize, ShapeErrorsNameOpAndShape) {
     EXPECT_NE(msg.find("ResizeNearest"), std::string::npos) << msg;
     EXPECT_NE(msg.find("[16]"), std::string::npos) << msg;
   }
+}
+
+TEST(Resize, SameResultForAnyThreadCount) {
+  const Tensor<double> x = RandomNormal(testing::LargeShape(), 13);
+  testing::ExpectSameForAnyThreadCount([&] {
+    std::vector<Tensor<float>> r = testing::ValueAndGrads(
+        {x}, [](const std::vector<Var<float>>& in) { return ResizeBilinear(in[0], 45, 70); });
+    for (const Tensor<float>& t :
+         testing::ValueAndGrads({x}, [](const std::vector<Var<float>>& in) {
+           return ResizeNearest(in[0], 20, 30, NearestMode::kNearestExact);
+         }))
+      r.push_back(t);
+    return r;
+  });
 }
 
 }  // namespace
