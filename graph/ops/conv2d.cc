@@ -129,11 +129,15 @@ Tensor<S> Conv2dInputGrad(const Tensor<S>& g, const Tensor<S>& w) {
     ThrowShapeError("Conv2dInputGrad", "g must be B x Cout x H x W for w Cout x Cin x k x k",
                     g.shape(), w.shape());
   const int64_t c_out = w.dim(0), c_in = w.dim(1), k = w.dim(2);
+  // w_flip[c, o, k-1-i, k-1-j] = w[o, c, i, j]: within one k x k kernel, entry e goes to kk-1-e.
   auto w_flip = Tensor<S>::Uninitialized(Shape{c_in, c_out, k, k});
+  const int64_t kk = k * k;
   for (int64_t o = 0; o < c_out; ++o)
-    for (int64_t c = 0; c < c_in; ++c)
-      for (int64_t i = 0; i < k; ++i)
-        for (int64_t j = 0; j < k; ++j) w_flip.at(c, o, k - 1 - i, k - 1 - j) = w.at(o, c, i, j);
+    for (int64_t c = 0; c < c_in; ++c) {
+      const S* src = w.data() + (o * c_in + c) * kk;
+      S* dst = w_flip.data() + (c * c_out + o) * kk;
+      for (int64_t e = 0; e < kk; ++e) dst[kk - 1 - e] = src[e];
+    }
   CheckInput(g.shape(), w_flip.shape());
   return Forward(g, w_flip, Tensor<S>());
 }
