@@ -5,6 +5,9 @@ foreach(bench_source ${FLOWCLAS_BENCHES})
   add_project_bench(${bench_name} DEPS flowclas_graph)
 endforeach()
 
+# The CPU's measured fp32 FMA peak (docs/performance.md's denominator).
+add_executable(fma_peak fma_peak.cc)
+
 # The PyTorch peer's training-step configuration, timed (plain gflags main; see compare_peer.py).
 if(TARGET flowclas_app_support)
   add_executable(train_step_peer train_step_peer.cc)

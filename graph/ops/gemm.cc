@@ -11,9 +11,16 @@
 
 #ifdef FLOWCLAS_OPENBLAS_PATH
 #include <cblas.h>  // for the function types only: the library is dlopen()ed
+#endif
+#ifdef FLOWCLAS_DNNL_PATH
+#include <oneapi/dnnl/dnnl.h>  // likewise
+#endif
+#if defined(FLOWCLAS_OPENBLAS_PATH) || defined(FLOWCLAS_DNNL_PATH)
+#define FLOWCLAS_LIBRARY_GEMM 1
 #include <dlfcn.h>
 
 #include <cstdlib>
+#include <cstring>
 #endif
 
 namespace flowclas {
@@ -50,32 +57,63 @@ using DgemmFn = decltype(&cblas_dgemm);
 using SgemmFn = void (*)();
 using DgemmFn = void (*)();
 #endif
+#ifdef FLOWCLAS_DNNL_PATH
+using DnnlSgemmFn = decltype(&dnnl_sgemm);
+#else
+using DnnlSgemmFn = void (*)();
+#endif
 struct Blas {
-  SgemmFn sgemm = nullptr;
-  DgemmFn dgemm = nullptr;
+  SgemmFn sgemm = nullptr;          // OpenBLAS
+  DgemmFn dgemm = nullptr;          // OpenBLAS
+  DnnlSgemmFn dnnl_sgemm = nullptr;  // oneDNN: float products go here when it loaded
+  void (*omp_set_num_threads)(int) = nullptr;  // oneDNN's OpenMP runtime
 };
 
 #ifdef FLOWCLAS_OPENBLAS_PATH
-Blas LoadBlas() {
+void LoadOpenBlas(Blas* blas) {
   __builtin_cpu_init();
   if (__builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512bw") &&
       __builtin_cpu_supports("avx512dq") && __builtin_cpu_supports("avx512vl"))
     setenv("OPENBLAS_CORETYPE", "SkylakeX", /*overwrite=*/0);
-  Blas blas;
   void* lib = dlopen(FLOWCLAS_OPENBLAS_PATH, RTLD_NOW | RTLD_LOCAL);
-  if (!lib) return blas;  // not installed where it was at build time: Eigen it is
+  if (!lib) return;  // not installed where it was at build time
   using SetThreads = void (*)(int);
   const auto set_threads = reinterpret_cast<SetThreads>(dlsym(lib, "openblas_set_num_threads"));
-  blas.sgemm = reinterpret_cast<SgemmFn>(dlsym(lib, "cblas_sgemm"));
-  blas.dgemm = reinterpret_cast<DgemmFn>(dlsym(lib, "cblas_dgemm"));
-  if (!set_threads || !blas.sgemm || !blas.dgemm) return Blas();
+  const auto sgemm = reinterpret_cast<SgemmFn>(dlsym(lib, "cblas_sgemm"));
+  const auto dgemm = reinterpret_cast<DgemmFn>(dlsym(lib, "cblas_dgemm"));
+  if (!set_threads || !sgemm || !dgemm) return;
   // OpenBLAS's own threads would fight ParallelFor's for the same cores.
   set_threads(1);
+  blas->sgemm = sgemm;
+  blas->dgemm = dgemm;
+}
+#endif
+
+#ifdef FLOWCLAS_DNNL_PATH
+void LoadDnnl(Blas* blas) {
+  const char* choice = std::getenv("FLOWCLAS_SGEMM");
+  if (choice && std::strcmp(choice, "openblas") == 0) return;
+  void* lib = dlopen(FLOWCLAS_DNNL_PATH, RTLD_NOW | RTLD_LOCAL);
+  if (!lib) return;
+  const auto sgemm = reinterpret_cast<DnnlSgemmFn>(dlsym(lib, "dnnl_sgemm"));
+  // dlsym on the handle also searches its dependencies: libgomp, oneDNN's thread runtime.
+  const auto set_threads = reinterpret_cast<void (*)(int)>(dlsym(lib, "omp_set_num_threads"));
+  if (!sgemm || !set_threads) return;
+  blas->dnnl_sgemm = sgemm;
+  blas->omp_set_num_threads = set_threads;
+}
+#endif
+
+Blas LoadBlas() {
+  Blas blas;
+#ifdef FLOWCLAS_OPENBLAS_PATH
+  LoadOpenBlas(&blas);
+#endif
+#ifdef FLOWCLAS_DNNL_PATH
+  LoadDnnl(&blas);
+#endif
   return blas;
 }
-#else
-Blas LoadBlas() { return Blas(); }
-#endif
 
 const Blas& GetBlas() {
   static const Blas blas = LoadBlas();
@@ -85,12 +123,31 @@ const Blas& GetBlas() {
 // -1 until first asked: the default depends on whether the library loads.
 std::atomic<int> active_backend{-1};
 
-#ifdef FLOWCLAS_OPENBLAS_PATH
+#ifdef FLOWCLAS_LIBRARY_GEMM
 void BlasGemm(bool ta, bool tb, int64_t m, int64_t n, int64_t k, const float* a, int64_t lda,
               const float* b, int64_t ldb, bool accumulate, float* c, int64_t ldc) {
-  GetBlas().sgemm(CblasRowMajor, ta ? CblasTrans : CblasNoTrans, tb ? CblasTrans : CblasNoTrans, m,
-                  n, k, 1.f, a, lda, b, ldb, accumulate ? 1.f : 0.f, c, ldc);
+  const Blas& blas = GetBlas();
+#ifdef FLOWCLAS_DNNL_PATH
+  if (blas.dnnl_sgemm) {
+    // One OpenMP thread per calling thread, once: ParallelFor already spreads the products.
+    thread_local const bool single_threaded = (blas.omp_set_num_threads(1), true);
+    (void)single_threaded;
+    blas.dnnl_sgemm(ta ? 'T' : 'N', tb ? 'T' : 'N', m, n, k, 1.f, a, lda, b, ldb,
+                    accumulate ? 1.f : 0.f, c, ldc);
+    return;
+  }
+#endif
+#ifdef FLOWCLAS_OPENBLAS_PATH
+  blas.sgemm(CblasRowMajor, ta ? CblasTrans : CblasNoTrans, tb ? CblasTrans : CblasNoTrans, m, n,
+             k, 1.f, a, lda, b, ldb, accumulate ? 1.f : 0.f, c, ldc);
+#endif
 }
+#endif
+
+// Double products have no oneDNN path: OpenBLAS or Eigen.
+bool DoubleBlasAvailable() { return GetBlas().dgemm != nullptr; }
+
+#ifdef FLOWCLAS_OPENBLAS_PATH
 void BlasGemm(bool ta, bool tb, int64_t m, int64_t n, int64_t k, const double* a, int64_t lda,
               const double* b, int64_t ldb, bool accumulate, double* c, int64_t ldc) {
   GetBlas().dgemm(CblasRowMajor, ta ? CblasTrans : CblasNoTrans, tb ? CblasTrans : CblasNoTrans, m,
@@ -100,7 +157,7 @@ void BlasGemm(bool ta, bool tb, int64_t m, int64_t n, int64_t k, const double* a
 
 }  // namespace
 
-bool BlasAvailable() { return GetBlas().sgemm != nullptr; }
+bool BlasAvailable() { return GetBlas().sgemm != nullptr || GetBlas().dnnl_sgemm != nullptr; }
 
 GemmBackend ActiveGemmBackend() {
   int b = active_backend.load();
@@ -115,12 +172,14 @@ GemmBackend ActiveGemmBackend() {
 
 void SetGemmBackend(GemmBackend backend) {
   if (backend == GemmBackend::kBlas && !BlasAvailable())
-    throw std::invalid_argument("SetGemmBackend: no BLAS (OpenBLAS was not found or did not load)");
+    throw std::invalid_argument(
+        "SetGemmBackend: no BLAS (neither oneDNN nor OpenBLAS was found or loaded)");
   active_backend.store(static_cast<int>(backend));
 }
 
 const char* GemmBackendName(GemmBackend backend) {
-  return backend == GemmBackend::kBlas ? "openblas" : "eigen";
+  if (backend == GemmBackend::kEigen) return "eigen";
+  return GetBlas().dnnl_sgemm ? "onednn" : "openblas";
 }
 
 template <typename S>
@@ -132,9 +191,17 @@ void Gemm(bool trans_a, bool trans_b, int64_t m, int64_t n, int64_t k, const S* 
       for (int64_t i = 0; i < m; ++i) std::fill(c + i * ldc, c + i * ldc + n, S(0));
     return;
   }
-#ifdef FLOWCLAS_OPENBLAS_PATH
-  if constexpr (std::is_same_v<S, float> || std::is_same_v<S, double>) {
+#ifdef FLOWCLAS_LIBRARY_GEMM
+  if constexpr (std::is_same_v<S, float>) {
     if (ActiveGemmBackend() == GemmBackend::kBlas) {
+      BlasGemm(trans_a, trans_b, m, n, k, a, lda, b, ldb, accumulate, c, ldc);
+      return;
+    }
+  }
+#endif
+#ifdef FLOWCLAS_OPENBLAS_PATH
+  if constexpr (std::is_same_v<S, double>) {
+    if (ActiveGemmBackend() == GemmBackend::kBlas && DoubleBlasAvailable()) {
       BlasGemm(trans_a, trans_b, m, n, k, a, lda, b, ldb, accumulate, c, ldc);
       return;
     }

@@ -14,12 +14,14 @@
 // Two backends compute the same thing:
 //   kEigen  Eigen's blocked GEMM. Every scalar (float, double, jets) goes here; it is the
 //           reference the tests compare the fast path against.
-//   kBlas   OpenBLAS sgemm/dgemm, for float and double only, when graph/CMakeLists.txt found it;
-//           it is loaded on first use (dlopen), after asking for its AVX-512 kernels on CPUs that
-//           have them (unless $OPENBLAS_CORETYPE is set). It selects its kernels at run time, which
-//           a portable build of Eigen (SSE2 only) cannot: 2.8x (AVX2) to 4.5x (AVX-512) faster.
-// OpenBLAS is kept single-threaded: parallelism comes from ParallelFor (graph/parallel.h), which
-// hands each thread whole blocks of C, so results do not depend on timing.
+//   kBlas   the libraries graph/CMakeLists.txt found, loaded on first use (dlopen): float products
+//           go to oneDNN's sgemm (libdnnl, JIT AVX-512 kernels on any CPU that has them) or, without
+//           it or with $FLOWCLAS_SGEMM=openblas, to OpenBLAS; double products to OpenBLAS (asked
+//           for its AVX-512 kernels unless $OPENBLAS_CORETYPE is set), else Eigen. Both select
+//           kernels at run time, which a portable build of Eigen (SSE2 only) cannot: 2.8x (AVX2) to
+//           4.5x (AVX-512) faster. Why oneDNN first: docs/performance.md.
+// The libraries are kept single-threaded: parallelism comes from ParallelFor (graph/parallel.h),
+// which hands each thread whole blocks of C, so results do not depend on timing.
 
 #include <cstdint>
 
@@ -27,14 +29,15 @@ namespace flowclas {
 
 enum class GemmBackend { kEigen, kBlas };
 
-// True when OpenBLAS was found at build time and loads.
+// True when oneDNN or OpenBLAS was found at build time and loads.
 bool BlasAvailable();
 // The backend float and double products use: kBlas by default when available, else kEigen.
 GemmBackend ActiveGemmBackend();
 // Throws std::invalid_argument when asked for kBlas without one. Not thread-safe against running
 // products: set it at start-up (or in a test, around a computation).
 void SetGemmBackend(GemmBackend backend);
-const char* GemmBackendName(GemmBackend backend);  // "eigen" or "openblas"
+// "eigen", or for kBlas the float library: "onednn" or "openblas".
+const char* GemmBackendName(GemmBackend backend);
 
 template <typename S>
 void Gemm(bool trans_a, bool trans_b, int64_t m, int64_t n, int64_t k, const S* a, int64_t lda,
