@@ -13,6 +13,11 @@ OMP_NUM_THREADS (set to --threads for both).
   python3 bench/compare_peer.py --config 256,8,4,32,64 --iters 3
   python3 bench/compare_peer.py --modes stored,memory   # ours in both modes against one peer run
 
+Achieved GFLOP/s: 6 x parameters x pixels per step (every parameter is, to 0.1 %, a conv weight
+used once per pixel of the mix and outlier maps: 2 FLOP forward, 4 backward) over the step time;
+the memory mode's extra forward pass is not counted (same useful work). The peak is build/bench/
+fma_peak's measured fp32 FMA throughput on all --threads cores.
+
 Ours runs in each of --modes: "stored" (activations kept for the backward pass) and "memory"
 (--invertible_backward: the flow's activations rebuilt by inversion); one table row per mode.
 """
@@ -21,6 +26,7 @@ import argparse, json, os, subprocess, sys
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 DEFAULT_OURS = os.path.join(ROOT, "build", "bench", "train_step_peer")
+DEFAULT_FMA_PEAK = os.path.join(ROOT, "build", "bench", "fma_peak")
 DEFAULT_PEER = os.path.join(ROOT, "..", "shared", "peers", "torch_flowclas.py")
 DEFAULT_CONFIGS = [(256, 8, 4, 32, 64), (384, 8, 4, 32, 64)]
 PAPER_CONFIG = (768, 16, 1, 37, 74)
@@ -65,6 +71,7 @@ def main():
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--modes", default="stored",
                     help="our modes, comma-separated: stored, memory (--invertible_backward)")
+    ap.add_argument("--fma-peak", default=DEFAULT_FMA_PEAK, help="the fma_peak binary")
     ap.add_argument("--json", help="also write every raw result here")
     a = ap.parse_args()
     if not os.path.exists(a.ours):
@@ -73,6 +80,12 @@ def main():
     if a.paper:
         configs.append(PAPER_CONFIG)
 
+    peak = None
+    if os.path.exists(a.fma_peak):
+        fma = run([a.fma_peak], a.threads)
+        peak = fma["gflops_1_thread"] * a.threads
+        print("# fp32 FMA peak: %.1f GFLOP/s per thread (%s), %.1f on %d threads" %
+              (fma["gflops_1_thread"], fma["isa"], peak, a.threads), file=sys.stderr)
     rows, raw = [], []
     for (C, L, B, H, W) in configs:
         flags = ["--channels", str(C), "--steps", str(L), "--batch", str(B), "--height", str(H),
@@ -93,12 +106,13 @@ def main():
                 raw.append(dict(res, side=side, round=r))
         for m in modes:
             rows.append(("C=%d L=%d B=%d %dx%d %s" % (C, L, B, H, W, m), best(results[m]),
-                         best(results["peer"])))
+                         best(results["peer"]), 6.0 * 2 * B * H * W))
 
     head = ("config", "ours step s", "peer step s", "ratio", "ours infer s", "peer infer s", "ratio",
-            "ours RSS MiB", "peer RSS", "ratio", "params ours/peer")
+            "ours RSS MiB", "peer RSS", "ratio", "ours GFLOP/s", "% of peak", "params ours/peer")
     table = [head]
-    for name, o, p in rows:
+    for name, o, p, flop_per_param in rows:
+        gflops = flop_per_param * o["params"] / o["train_step_s"] / 1e9
         table.append((
             name,
             "%.3f" % o["train_step_s"], "%.3f" % p["train_step_s"],
@@ -106,6 +120,7 @@ def main():
             "%.4f" % o["infer_s"], "%.4f" % p["infer_s"], "%.2f" % (o["infer_s"] / p["infer_s"]),
             "%.0f" % o["peak_rss_mib"], "%.0f" % p["peak_rss_mib"],
             "%.2f" % (o["peak_rss_mib"] / p["peak_rss_mib"]),
+            "%.1f" % gflops, "%.0f" % (100 * gflops / peak) if peak else "-",
             "%d/%d%s" % (o["params"], p["params"], "" if o["params"] == p["params"] else " DIFFER")))
     widths = [max(len(row[i]) for row in table) for i in range(len(head))]
     for k, row in enumerate(table):

@@ -11,8 +11,9 @@
 # on 2 cores that finishes sooner than one after the other with 2 threads; 0: one after the other),
 # MODES="full baseline" (which to train), EVAL=1 (0: train only).
 # Rerunning continues: a mode whose run folder holds a checkpoint resumes from it (an interrupted
-# run, Ctrl-C, continues; a finished one is skipped); OUT_DIR/<mode>.train_seconds gets one line per
-# training segment, and the table sums them.
+# run, Ctrl-C, continues; a finished one is skipped, and so is an evaluation newer than its
+# checkpoint); OUT_DIR/<mode>.train_seconds gets one line per training segment, and the table sums
+# them.
 # Needs the binaries (cmake --build build --target app_flowclas_train app_flowclas_eval) and
 # python3 for the table. About 75 min of training and 15 min of evaluation on 2 cores.
 set -euo pipefail
@@ -57,6 +58,8 @@ done
 
 BENCHMARKS="fs_static=fishyscapes_static:$D/fishyscapes_static;smiyc_anomaly_val=smiyc_anomaly:$D/smiyc_ra21_val;smiyc_obstacle_val=smiyc_obstacle:$D/smiyc_ro21_val"
 for mode in full baseline; do
+  # Evaluated already, after the last checkpoint: keep it.
+  [[ $OUT/$mode/eval/metrics.json -nt $OUT/$mode/checkpoint.bin && -f $OUT/$mode.eval_seconds ]] && continue
   start=$SECONDS
   "$BUILD/apps/flowclas_eval" --checkpoint="$OUT/$mode" --benchmarks="$BENCHMARKS" \
     > "$OUT/$mode.eval.log" 2>&1
