@@ -53,6 +53,7 @@ void ForEachReducedRow(const std::array<int64_t, 4>& d, const std::array<int64_t
                        const F& row) {
   int split = 0;
   while (split < 3 && st[split] == 0) ++split;
+  // The rows whose index along `split` lies in [begin, end); every row when nothing is split.
   auto rows = [&](int64_t begin, int64_t end) {
     std::array<int64_t, 3> lo{0, 0, 0}, hi{d[0], d[1], d[2]};
     if (split < 3) lo[split] = begin, hi[split] = end;
@@ -60,7 +61,10 @@ void ForEachReducedRow(const std::array<int64_t, 4>& d, const std::array<int64_t
       for (int64_t i1 = lo[1]; i1 < hi[1]; ++i1)
         for (int64_t i2 = lo[2]; i2 < hi[2]; ++i2) row(i0, i1, i2);
   };
-  if (split == 3) return rows(0, 0);
+  if (split == 3) {
+    rows(0, 0);
+    return;
+  }
   int64_t slab = d[3];  // entries per index of `split`
   for (int i = 0; i < 3; ++i)
     if (i != split) slab *= d[i];
