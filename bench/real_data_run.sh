@@ -9,7 +9,7 @@
 # Knobs (environment): STEPS=600 BATCH=4 LR=1e-4 ALPHA=4e-6 BLOCKS=8 CROP=256x512 SEED=0,
 # SHARED=../shared, BUILD=build, PARALLEL=1 (train both modes at once, one compute thread each —
 # on 2 cores that finishes sooner than one after the other with 2 threads; 0: one after the other),
-# MODES="full baseline" (which to train), EVAL=1 (0: train only).
+# MODES="full baseline" (which to train and evaluate), EVAL=1 (0: train only), EVAL_THREADS=0.
 # Rerunning continues: a mode whose run folder holds a checkpoint resumes from it (an interrupted
 # run, Ctrl-C, continues; a finished one is skipped, and so is an evaluation newer than its
 # checkpoint); OUT_DIR/<mode>.train_seconds gets one line per training segment, and the table sums
@@ -23,6 +23,7 @@ OUT=${1:-runs/real_data}
 STEPS=${STEPS:-600} BATCH=${BATCH:-4} LR=${LR:-1e-4} ALPHA=${ALPHA:-4e-6} BLOCKS=${BLOCKS:-8}
 CROP=${CROP:-256x512} SEED=${SEED:-0} SHARED=${SHARED:-../shared} BUILD=${BUILD:-build}
 PARALLEL=${PARALLEL:-1} MODES=${MODES:-full baseline} EVAL=${EVAL:-1}
+EVAL_THREADS=${EVAL_THREADS:-0}
 D=$SHARED/data
 for need in camvid cityscapes coco_tiny encoders fishyscapes_static smiyc_ra21_val smiyc_ro21_val; do
   [[ -d $D/$need ]] || { echo "real_data_run: $D/$need is missing (see ../shared/data/README.md)" >&2; exit 1; }
@@ -57,13 +58,13 @@ done
 [[ $EVAL == 1 ]] || exit 0
 
 BENCHMARKS="fs_static=fishyscapes_static:$D/fishyscapes_static;smiyc_anomaly_val=smiyc_anomaly:$D/smiyc_ra21_val;smiyc_obstacle_val=smiyc_obstacle:$D/smiyc_ro21_val"
-for mode in full baseline; do
+for mode in $MODES; do
   # Evaluated already, after the last checkpoint: keep it.
   [[ $OUT/$mode/eval/metrics.json -nt $OUT/$mode/checkpoint.bin && -f $OUT/$mode.eval_seconds ]] && continue
   start=$SECONDS
-  "$BUILD/apps/flowclas_eval" --checkpoint="$OUT/$mode" --benchmarks="$BENCHMARKS" \
+  "$BUILD/apps/flowclas_eval" --checkpoint="$OUT/$mode" --benchmarks="$BENCHMARKS" --threads="$EVAL_THREADS" \
     > "$OUT/$mode.eval.log" 2>&1
   echo $((SECONDS - start)) > "$OUT/$mode.eval_seconds"
 done
 
-python3 bench/results_table.py "$OUT" full baseline | tee "$OUT/results.md"
+python3 bench/results_table.py "$OUT" $MODES | tee "$OUT/results.md"
