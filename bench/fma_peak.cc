@@ -26,8 +26,11 @@ __attribute__((target("avx512f"))) float RunAvx512() {
   const __m512 a = _mm512_set1_ps(0.999999f), b = _mm512_set1_ps(1e-7f);
   for (int64_t it = 0; it < kIterations; ++it)
     for (int i = 0; i < kAccumulators; ++i) acc[i] = _mm512_fmadd_ps(acc[i], a, b);
-  float sum = 0;
-  for (int i = 0; i < kAccumulators; ++i) sum += _mm512_reduce_add_ps(acc[i]);
+  float out[16], sum = 0;
+  for (int i = 0; i < kAccumulators; ++i) {
+    _mm512_storeu_ps(out, acc[i]);
+    for (float v : out) sum += v;
+  }
   return sum;
 }
 
