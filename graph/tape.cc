@@ -1,7 +1,9 @@
 #include "graph/tape.h"
 
+#include <algorithm>
 #include <stdexcept>
 
+#include "graph/parallel.h"
 #include "graph/scalar.h"
 
 namespace flowclas {
@@ -18,13 +20,25 @@ template <typename T>
 void Var<T>::AccumulateGrad(const Tensor<T>& g) const {
   if (g.shape() != shape())
     ThrowShapeError("AccumulateGrad", "gradient shape differs from value shape", g.shape(), shape());
-  if (!node_->grad.defined()) {
-    // A freshly made gradient is adopted without a copy; one that another handle still sees (an
-    // op's g_y passed straight through, say) is copied, since later contributions add into it.
-    node_->grad = g.unique() ? g : g.Clone();
+  if (!node_->grad.defined() && g.unique()) {
+    node_->grad = g;  // a freshly made gradient is adopted without a copy
     return;
   }
-  node_->grad.Vector() += g.Vector();
+  // One that another handle still sees (an op's g_y passed straight through, say) is copied,
+  // since later contributions add into it; both passes are element-wise, so on the pool.
+  const bool first = !node_->grad.defined();
+  if (first) node_->grad = Tensor<T>::Uninitialized(g.shape());
+  T* acc = node_->grad.data();
+  const T* add = g.data();
+  ParallelFor(
+      g.numel(),
+      [&](int64_t begin, int64_t end) {
+        if (first)
+          std::copy(add + begin, add + end, acc + begin);
+        else
+          for (int64_t i = begin; i < end; ++i) acc[i] += add[i];
+      },
+      kMinParallelEntries);
 }
 
 template <typename T>
