@@ -74,18 +74,17 @@ FlowResult<Var<T>> Flow<T>::ForwardWithInvertibleBackward(const Var<T>& x,
                                                           const ParamList<Var<T>>& p) const {
   // The forward pass on bare tensors: nothing is taped, nothing but z and the log-det is kept.
   std::vector<Var<T>> params(p.size());
-  std::vector<Tensor<T>> values(p.size());
-  for (size_t i = 0; i < p.size(); ++i) params[i] = p[i], values[i] = p[i].value();
+  for (size_t i = 0; i < p.size(); ++i) params[i] = p[i];
+  std::vector<Tensor<T>> values = ParamsAs<Tensor<T>>(params);
   const FlowResult<Tensor<T>> out = this->ApplyForward(x.value(), ParamList<Tensor<T>>(values));
 
   // One taped node holds [z, logdet] stacked along the channels, so a single backward closure
   // receives both gradients; the two outputs are slices of it.
   const int64_t C = out.y.shape()[1];
   Var<T> joint(ConcatChannels({out.y, out.logdet}));
-  Record(joint, [this, x, params = std::move(params), z = out.y, C](const Tensor<T>& g_joint) {
+  Record(joint, [this, x, params = std::move(params), values = std::move(values), z = out.y,
+                 C](const Tensor<T>& g_joint) {
     const ParamList<Var<T>> p(params);
-    std::vector<Tensor<T>> values(params.size());
-    for (size_t i = 0; i < params.size(); ++i) values[i] = params[i].value();
     const ParamList<Tensor<T>> pv(values);
     const Tensor<T> g_logdet = SliceChannels(g_joint, C, C + 1);  // the same for every layer
     Tensor<T> g_y = SliceChannels(g_joint, 0, C);
