@@ -38,6 +38,9 @@ DEFINE_int32(iters, 5, "timed iterations (after one warm-up)");
 DEFINE_int32(threads, 2, "worker threads");
 DEFINE_int32(seed, 0, "seed of the data, the model and the sampler");
 DEFINE_bool(invertible_backward, false, "the memory mode: flow activations rebuilt by inversion");
+DEFINE_bool(train, true,
+            "time the training step; --notrain times inference alone (on the untrained model), "
+            "for profiling it");
 
 namespace {
 
@@ -104,7 +107,7 @@ int Run() {
   apps::Trainer trainer(t);
 
   std::vector<double> steps;
-  for (int it = 0; it <= FLAGS_iters; ++it) {
+  for (int it = 0; FLAGS_train && it <= FLAGS_iters; ++it) {
     const double t0 = Now();
     trainer.Step(batch);
     if (it) steps.push_back(Now() - t0);
@@ -131,7 +134,7 @@ int Run() {
       FLAGS_threads, static_cast<long long>(C), static_cast<long long>(H),
       static_cast<long long>(W), static_cast<long long>(B), FLAGS_steps,
       static_cast<long long>(C - C / 2), static_cast<long long>(model.NumParameters()),
-      Median(steps), Median(infers), usage.ru_maxrss / 1024.0,
+      steps.empty() ? 0.0 : Median(steps), Median(infers), usage.ru_maxrss / 1024.0,
       FLAGS_invertible_backward ? "true" : "false", sink);
   return 0;
 }

@@ -27,12 +27,6 @@ int Shape::Axis(int axis, const char* op) const {
 int64_t Shape::operator[](int axis) const { return dims_[Axis(axis, "Shape[]")]; }
 int64_t& Shape::operator[](int axis) { return dims_[Axis(axis, "Shape[]")]; }
 
-int64_t Shape::numel() const {
-  int64_t n = 1;
-  for (int i = 0; i < rank_; ++i) n *= dims_[i];
-  return n;
-}
-
 bool Shape::operator==(const Shape& o) const {
   if (rank_ != o.rank_) return false;
   for (int i = 0; i < rank_; ++i)

@@ -32,7 +32,11 @@ class Shape {
   int rank() const { return rank_; }
   int64_t operator[](int axis) const;  // axis may be negative: -1 is the last dimension
   int64_t& operator[](int axis);
-  int64_t numel() const;
+  int64_t numel() const {  // inline: loops test `i < t.numel()`, and the compiler hoists it
+    int64_t n = 1;
+    for (int i = 0; i < rank_; ++i) n *= dims_[i];
+    return n;
+  }
   bool operator==(const Shape& o) const;
   bool operator!=(const Shape& o) const { return !(*this == o); }
   std::string ToString() const;  // "[4, 256, 32, 64]"

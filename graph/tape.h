@@ -22,6 +22,7 @@
 // Capture only what the backward needs (Var handles share storage; capturing one is cheap).
 
 #include <functional>
+#include <memory>
 #include <vector>
 
 #include "graph/variable.h"
@@ -90,6 +91,30 @@ bool NeedsGrad(const Vs&... inputs) {
 template <typename T>
 void Record(Var<T>& y, typename Tape<T>::BackwardFn backward) {
   Tape<T>::Current().Record(y, std::move(backward));
+}
+
+// Record for an op with two outputs y1, y2 made together: backward(g_y1, g_y2) runs once, with
+// an undefined tensor for an output that received no gradient. y1 and y2 must be the op's last
+// results, made just now (so no entry sits between their two records).
+//   Record(y1, A) then Record(y2, B): the reverse pass reaches B first, when y2's gradient is
+//   complete; B keeps g_y2 for A, or runs the backward itself when y1 has no gradient (A is
+//   then skipped by the pass).
+template <typename T>
+void RecordPair(Var<T>& y1, Var<T>& y2,
+                std::function<void(const Tensor<T>& g_y1, const Tensor<T>& g_y2)> backward) {
+  auto kept = std::make_shared<Tensor<T>>();
+  auto shared = std::make_shared<decltype(backward)>(std::move(backward));
+  Record(y1, [kept, shared](const Tensor<T>& g_y1) {
+    const Tensor<T> g_y2 = std::move(*kept);
+    *kept = Tensor<T>();  // a retained tape's next pass must not see this one's g_y2
+    (*shared)(g_y1, g_y2);
+  });
+  Record(y2, [kept, shared, y1](const Tensor<T>& g_y2) {
+    if (y1.grad().defined())
+      *kept = g_y2;
+    else
+      (*shared)(Tensor<T>(), g_y2);
+  });
 }
 
 struct BackwardOptions {

@@ -10,6 +10,9 @@
 //   y  = [x1, x2 exp(s) + t]            logdet per pixel = sum_c s
 //   inverse: x2 = (y2 - t) exp(-s), logdet = -sum_c s
 //
+// The update and its log-det are one fused op with a hand-written backward
+// (graph/ops/affine_update.h); only the split of x1 for the coefficients is a separate Slice.
+//
 // The Jacobian is block triangular (y1 = x1), so log|det J| = sum of s exactly, even when the
 // subnet mixes pixels (GroupNorm): s at one pixel depends on x1 only.
 //
@@ -18,19 +21,12 @@
 
 #include <memory>
 
+#include "graph/ops/affine_update.h"
 #include "graph/ops/channels.h"
-#include "graph/ops/elementwise.h"
-#include "graph/ops/pointwise.h"
-#include "graph/ops/reduce.h"
 #include "layers/flow_layer.h"
 #include "layers/subnets.h"
 
 namespace flowclas {
-
-enum class SoftClampKind {
-  kTanh,        // s = c tanh(s_raw): the official FlowCLAS code
-  kTanhScaled,  // s = c tanh(s_raw / c): current FrEIA
-};
 
 struct CouplingOptions {
   double clamp = 2.0;
@@ -52,9 +48,9 @@ class AffineCouplingBase : public FlowLayerBase<Derived, T> {
   FlowResult<X> ApplyInverse(const X& y, const ParamList<X>& p) const;
 
  private:
-  // (s, t) from x1.
+  // {y, logdet} of the update by the coefficients of `cond` (x1 forward, y1 inverse).
   template <typename X>
-  std::pair<X, X> ScaleAndShift(const X& x1, const ParamList<X>& p) const;
+  FlowResult<X> Update(const X& in, const X& cond, const ParamList<X>& p, bool inverse) const;
 
   int64_t c1_, c2_;
   CouplingOptions options_;
@@ -63,17 +59,15 @@ class AffineCouplingBase : public FlowLayerBase<Derived, T> {
 // The shared mechanics, defined here so that a coupling in any file can use them.
 template <typename Derived, typename T>
 template <typename X>
-std::pair<X, X> AffineCouplingBase<Derived, T>::ScaleAndShift(const X& x1,
-                                                              const ParamList<X>& p) const {
-  const X a = static_cast<const Derived&>(*this).Coefficients(x1, p);
-  if (a.shape()[1] != 2 * c2_)
+FlowResult<X> AffineCouplingBase<Derived, T>::Update(const X& in, const X& cond,
+                                                     const ParamList<X>& p, bool inverse) const {
+  const X a = static_cast<const Derived&>(*this).Coefficients(cond, p);
+  if (a.shape().rank() != 4 || a.shape()[1] != 2 * c2_)
     ThrowShapeError("AffineCoupling", "coefficients need 2*C2 = " + std::to_string(2 * c2_) +
                     " channels", a.shape());
-  const X s_raw = Slice(a, 1, 0, c2_);
-  const X t = Slice(a, 1, c2_, 2 * c2_);
-  const X s = options_.clamp_kind == SoftClampKind::kTanh ? SoftClamp(s_raw, options_.clamp)
-                                                          : SoftClampScaled(s_raw, options_.clamp);
-  return {s, t};
+  auto [y, logdet] = AffineUpdate(
+      in, a, AffineUpdateOptions{options_.clamp, options_.clamp_kind, inverse});
+  return {std::move(y), std::move(logdet)};
 }
 
 template <typename Derived, typename T>
@@ -82,11 +76,7 @@ FlowResult<X> AffineCouplingBase<Derived, T>::ApplyForward(const X& x, const Par
   if (x.shape().rank() != 4 || x.shape()[1] != c1_ + c2_)
     ThrowShapeError("AffineCoupling", "expects B x " + std::to_string(c1_ + c2_) + " x H x W",
                     x.shape());
-  const X x1 = Slice(x, 1, 0, c1_);
-  const X x2 = Slice(x, 1, c1_, c1_ + c2_);
-  const auto [s, t] = ScaleAndShift(x1, p);
-  const X y2 = Add(Mul(x2, Exp(s)), t);
-  return {Concat({x1, y2}, 1), Sum(s, {1}, /*keepdim=*/true)};
+  return Update(x, Slice(x, 1, 0, c1_), p, /*inverse=*/false);
 }
 
 template <typename Derived, typename T>
@@ -95,11 +85,7 @@ FlowResult<X> AffineCouplingBase<Derived, T>::ApplyInverse(const X& y, const Par
   if (y.shape().rank() != 4 || y.shape()[1] != c1_ + c2_)
     ThrowShapeError("AffineCoupling::Inverse", "expects B x " + std::to_string(c1_ + c2_) +
                     " x H x W", y.shape());
-  const X y1 = Slice(y, 1, 0, c1_);
-  const X y2 = Slice(y, 1, c1_, c1_ + c2_);
-  const auto [s, t] = ScaleAndShift(y1, p);
-  const X x2 = Mul(Sub(y2, t), Exp(MulScalar(s, -1.0)));
-  return {Concat({y1, x2}, 1), MulScalar(Sum(s, {1}, /*keepdim=*/true), -1.0)};
+  return Update(y, Slice(y, 1, 0, c1_), p, /*inverse=*/true);
 }
 
 template <typename T>

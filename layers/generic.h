@@ -57,8 +57,13 @@ struct ScalarOf<Var<T>> {
 // A value of kind X that carries no gradient, from a plain tensor.
 template <typename X, typename T>
 X Constant(const Tensor<T>& t) {
-  if constexpr (IsVar<X>::value) {
+  // The same scalar type shares the storage: ops never write into their inputs (graph/tensor.h).
+  if constexpr (std::is_same_v<X, Var<T>>) {
+    return X(t);
+  } else if constexpr (IsVar<X>::value) {
     return X(Cast<typename ScalarOf<X>::type>(t));
+  } else if constexpr (std::is_same_v<X, Tensor<T>>) {
+    return t;
   } else {
     using S = typename X::Scalar;
     Tensor<S> out(t.shape());

@@ -14,6 +14,7 @@
 
 #include <array>
 
+#include "graph/ops/lane_sum.h"
 #include "graph/parallel.h"
 #include "graph/tensor.h"
 
@@ -117,10 +118,8 @@ Tensor<S> SumToShape(const Tensor<S>& g, const Shape& target) {
   ForEachReducedRow(d, st, [&](int64_t i0, int64_t i1, int64_t i2) {
     const S* row = pg + ((i0 * d[1] + i1) * d[2] + i2) * n;
     S* o = po + i0 * st[0] + i1 * st[1] + i2 * st[2];
-    if (st[3] == 0) {  // the row folds into one output, its terms added in order
-      S s = *o;
-      for (int64_t i3 = 0; i3 < n; ++i3) s += row[i3];
-      *o = s;
+    if (st[3] == 0) {  // the row folds into one output (graph/ops/lane_sum.h)
+      *o += LaneSum<S>(n, [row](int64_t i3) { return row[i3]; });
     } else {  // a kept last dimension has stride 1: out and g rows side by side
       for (int64_t i3 = 0; i3 < n; ++i3) o[i3] += row[i3];
     }

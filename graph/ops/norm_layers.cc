@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "graph/ops/lane_sum.h"
 #include "graph/parallel.h"
 
 namespace flowclas {
@@ -85,16 +86,13 @@ void ComputeStats(const Tensor<S>& x, const NormLayout& L, double eps, Tensor<S>
           }
         }
       } else {
-        A s(0);
-        if (pass == 0) {
-          for (int64_t i = 0; i < v.inner; ++i) s += A(px[i]);
-        } else {
-          for (int64_t i = 0; i < v.inner; ++i) {
-            const A d = A(px[i]) - pm[0];
-            s += d * d;
-          }
-        }
-        plane_sum[o * v.n + k] = s;
+        const A m = pm[0];
+        plane_sum[o * v.n + k] =
+            pass == 0 ? LaneSum<A>(v.inner, [px](int64_t i) { return A(px[i]); })
+                      : LaneSum<A>(v.inner, [px, m](int64_t i) {
+                          const A d = A(px[i]) - m;
+                          return d * d;
+                        });
       }
     });
     for (int64_t r = 0; r < static_cast<int64_t>(plane_sum.size()); ++r)
@@ -159,16 +157,20 @@ void NormBackward(const Tensor<T>& g, const Tensor<T>& x, const NormLayout& L,
     A* p2 = s2.data() + L.Base(o, k);
     const A wk(weight[k]);
     A sum_g(0), sum_gx(0);
-    for (int64_t i = 0; i < v.inner; ++i) {
-      const int64_t j = kPerPixel ? i : 0;
-      const A xhat = (A(px[i]) - A(pm[j])) * A(pr[j]);
-      const A gi(pg[i]);
-      sum_g += gi;
-      sum_gx += gi * xhat;
-      if constexpr (kPerPixel) {
+    if constexpr (kPerPixel) {
+      for (int64_t i = 0; i < v.inner; ++i) {
+        const A xhat = (A(px[i]) - A(pm[i])) * A(pr[i]);
+        const A gi(pg[i]);
+        sum_g += gi;
+        sum_gx += gi * xhat;
         p1[i] += gi * wk;
         p2[i] += gi * wk * xhat;
       }
+    } else {  // one statistic per plane: two vectorised sums (the plane stays in L1 between them)
+      const A m(pm[0]), r(pr[0]);
+      sum_g = LaneSum<A>(v.inner, [pg](int64_t i) { return A(pg[i]); });
+      sum_gx = LaneSum<A>(v.inner,
+                          [pg, px, m, r](int64_t i) { return A(pg[i]) * ((A(px[i]) - m) * r); });
     }
     sg[o * v.n + k] = sum_g;
     sgx[o * v.n + k] = sum_gx;

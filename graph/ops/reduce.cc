@@ -6,6 +6,7 @@
 
 #include "graph/ops/axis_util.h"
 #include "graph/ops/broadcast.h"
+#include "graph/ops/lane_sum.h"
 #include "graph/parallel.h"
 
 namespace flowclas {
@@ -58,9 +59,7 @@ Tensor<S> SumKernel(const Tensor<S>& x, const ReducePlan& p, double scale) {
     const S* px = x.data() + ((i0 * d[1] + i1) * d[2] + i2) * d[3];
     A* pa = acc.data() + i0 * st[0] + i1 * st[1] + i2 * st[2];
     if (st[3] == 0) {  // the contiguous row folds into one output
-      A s(0);
-      for (int64_t i3 = 0; i3 < d[3]; ++i3) s += A(px[i3]);
-      *pa += s;
+      *pa += LaneSum<A>(d[3], [px](int64_t i3) { return A(px[i3]); });
     } else {
       for (int64_t i3 = 0; i3 < d[3]; ++i3) pa[i3] += A(px[i3]);
     }
