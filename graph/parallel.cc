@@ -1,6 +1,8 @@
 #include "graph/parallel.h"
 
 #include <algorithm>
+#include <atomic>
+#include <chrono>
 #include <condition_variable>
 #include <cstdlib>
 #include <exception>
@@ -15,8 +17,38 @@ namespace {
 // True on a thread while it runs a ParallelFor chunk: nested calls then run serially.
 thread_local bool in_parallel_region = false;
 
-// Workers sleep on `wake_` until `generation_` changes, run their chunk of the current job and
-// count down `pending_`; the caller runs chunk 0 and waits for the count to reach zero.
+// How long a thread spins on the job counter before it sleeps on a condition variable. Waking a
+// sleeping thread is a futex round trip through the kernel, tens of microseconds on a VM, and a
+// training step issues thousands of ParallelFor calls, most of them a few hundred microseconds
+// long: spinning through the short gaps between them keeps both cores busy. Past this bound the
+// thread sleeps, so an idle pool costs nothing.
+constexpr auto kSpin = std::chrono::microseconds(200);
+
+inline void CpuRelax() {
+#if defined(__x86_64__) || defined(__i386__)
+  __builtin_ia32_pause();
+#elif defined(__aarch64__)
+  asm volatile("yield");
+#endif
+}
+
+// Spins until done() holds or kSpin has passed; returns done().
+template <typename Done>
+bool SpinUntil(const Done& done) {
+  if (done()) return true;
+  const auto deadline = std::chrono::steady_clock::now() + kSpin;
+  for (int i = 1;; ++i) {
+    CpuRelax();
+    if (done()) return true;
+    if (i % 64 == 0 && std::chrono::steady_clock::now() > deadline) return false;
+  }
+}
+
+// A job is published by bumping `generation_` (release) after its fields are written. Each worker
+// spins, then sleeps on `wake_`, until the generation changes, runs its chunk (if the job has one
+// for it) and counts down `pending_`; the caller runs chunk 0 and spins, then sleeps on `done_`,
+// until the count reaches zero. Every worker counts down every job, even one without a chunk
+// for it, so no worker can still be reading a job's fields when the next one is written.
 class ThreadPool {
  public:
   explicit ThreadPool(int num_threads) : num_threads_(std::max(1, num_threads)) {
@@ -25,7 +57,7 @@ class ThreadPool {
   ~ThreadPool() {
     {
       std::lock_guard<std::mutex> lock(mutex_);
-      stop_ = true;
+      stop_.store(true, std::memory_order_release);
     }
     wake_.notify_all();
     for (std::thread& w : workers_) w.join();
@@ -38,18 +70,21 @@ class ThreadPool {
     std::unique_lock<std::mutex> submit(submit_mutex_, std::try_to_lock);
     if (!submit.owns_lock()) return false;
     {
-      std::lock_guard<std::mutex> lock(mutex_);
+      std::lock_guard<std::mutex> lock(mutex_);  // a worker about to sleep sees the new generation
       job_ = &f;
       n_ = n;
       num_chunks_ = num_chunks;
-      pending_ = num_chunks - 1;
       error_ = nullptr;
-      ++generation_;
+      pending_.store(num_threads_ - 1, std::memory_order_relaxed);
+      generation_.fetch_add(1, std::memory_order_release);
     }
     wake_.notify_all();
     RunChunk(0);
-    std::unique_lock<std::mutex> lock(mutex_);
-    done_.wait(lock, [this] { return pending_ == 0; });
+    auto finished = [this] { return pending_.load(std::memory_order_acquire) == 0; };
+    if (!SpinUntil(finished)) {
+      std::unique_lock<std::mutex> lock(mutex_);
+      done_.wait(lock, finished);
+    }
     job_ = nullptr;
     if (error_) std::rethrow_exception(error_);
     return true;
@@ -71,32 +106,38 @@ class ThreadPool {
 
   void WorkerLoop(int t) {
     uint64_t seen = 0;
+    auto ready = [&] {
+      return stop_.load(std::memory_order_acquire) ||
+             generation_.load(std::memory_order_acquire) != seen;
+    };
     for (;;) {
-      {
+      if (!SpinUntil(ready)) {
         std::unique_lock<std::mutex> lock(mutex_);
-        wake_.wait(lock, [&] { return stop_ || generation_ != seen; });
-        if (stop_) return;
-        seen = generation_;
-        if (t >= num_chunks_) continue;  // this job has fewer chunks than threads
+        wake_.wait(lock, ready);
       }
-      RunChunk(t);
-      std::lock_guard<std::mutex> lock(mutex_);
-      if (--pending_ == 0) done_.notify_one();
+      if (stop_.load(std::memory_order_acquire)) return;
+      seen = generation_.load(std::memory_order_acquire);
+      if (t < num_chunks_) RunChunk(t);
+      if (pending_.fetch_sub(1, std::memory_order_acq_rel) == 1) {
+        std::lock_guard<std::mutex> lock(mutex_);  // the caller checks under it before sleeping
+        done_.notify_one();
+      }
     }
   }
 
   const int num_threads_;
   std::vector<std::thread> workers_;
   std::mutex submit_mutex_;  // one job at a time
-  std::mutex mutex_;         // guards everything below
+  std::mutex mutex_;         // guards the sleeping (wake_, done_) and error_
   std::condition_variable wake_, done_;
+  // The current job: written before `generation_` is bumped, read by workers after they see it.
   const std::function<void(int64_t, int64_t)>* job_ = nullptr;
   int64_t n_ = 0;
   int num_chunks_ = 0;
-  int pending_ = 0;
-  uint64_t generation_ = 0;
-  bool stop_ = false;
   std::exception_ptr error_;
+  std::atomic<int> pending_{0};
+  std::atomic<uint64_t> generation_{0};
+  std::atomic<bool> stop_{false};
 };
 
 int DefaultThreads() {
