@@ -3,8 +3,7 @@
 #include <cmath>
 
 #include "graph/ops/elementwise.h"
-#include "graph/ops/pointwise.h"
-#include "graph/ops/reduce.h"
+#include "graph/ops/gaussian.h"
 
 namespace flowclas {
 
@@ -20,24 +19,15 @@ GaussianBase<T>::GaussianBase(int64_t channels) {
 
 template <typename T>
 template <typename X>
-X GaussianBase<T>::Terms(const X& z, const ParamList<X>& p) const {
-  const X& mu = p[0];
-  const X& log_sigma = p[1];
-  const X u = Mul(Sub(z, mu), Exp(MulScalar(log_sigma, -1.0)));
-  return Sub(MulScalar(Square(u), -0.5), log_sigma);
-}
-
-template <typename T>
-template <typename X>
 X GaussianBase<T>::Apply(const X& z, const ParamList<X>& p) const {
   const double channels = static_cast<double>(z.shape()[1]);
-  return AddScalar(Sum(Terms(z, p), {1}, /*keepdim=*/true), -kHalfLog2Pi * channels);
+  return AddScalar(GaussianLogDensity(z, p[0], p[1]), -kHalfLog2Pi * channels);
 }
 
 template <typename T>
 template <typename X>
 X GaussianBase<T>::MeanLogDensity(const X& z, const ParamList<X>& p, bool with_constant) const {
-  const X mean = Mean(Terms(z, p), {1}, /*keepdim=*/true);
+  const X mean = MulScalar(GaussianLogDensity(z, p[0], p[1]), 1.0 / static_cast<double>(z.shape()[1]));
   return with_constant ? AddScalar(mean, -kHalfLog2Pi) : mean;
 }
 

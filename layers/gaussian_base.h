@@ -25,11 +25,6 @@ class GaussianBase : public LayerBase<GaussianBase<T>, T> {
   template <typename X>
   X MeanLogDensity(const X& z, const ParamList<X>& p, bool with_constant) const;
   Tensor<T> MeanLogDensity(const Tensor<T>& z, bool with_constant) const;
-
- private:
-  // -u^2 / 2 - log sigma, per channel and pixel.
-  template <typename X>
-  X Terms(const X& z, const ParamList<X>& p) const;
 };
 
 }  // namespace flowclas

@@ -22,8 +22,8 @@ X ChannelLayerNormLayer<T>::Apply(const X& x, const ParamList<X>& p) const {
 }
 
 template <typename T>
-GroupNormLayer<T>::GroupNormLayer(int64_t channels, int groups, double eps)
-    : groups_(groups), eps_(eps) {
+GroupNormLayer<T>::GroupNormLayer(int64_t channels, int groups, double eps, bool relu)
+    : groups_(groups), eps_(eps), relu_(relu) {
   this->AddParameter("weight", Ones<T>(channels));
   this->AddParameter("bias", Tensor<T>(Shape{channels}));
 }
@@ -31,7 +31,7 @@ GroupNormLayer<T>::GroupNormLayer(int64_t channels, int groups, double eps)
 template <typename T>
 template <typename X>
 X GroupNormLayer<T>::Apply(const X& x, const ParamList<X>& p) const {
-  return GroupNorm(x, p[0], p[1], groups_, eps_);
+  return relu_ ? GroupNormRelu(x, p[0], p[1], groups_, eps_) : GroupNorm(x, p[0], p[1], groups_, eps_);
 }
 
 template <typename T>

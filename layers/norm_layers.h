@@ -30,7 +30,8 @@ class ChannelLayerNormLayer : public LayerBase<ChannelLayerNormLayer<T>, T> {
 template <typename T>
 class GroupNormLayer : public LayerBase<GroupNormLayer<T>, T> {
  public:
-  explicit GroupNormLayer(int64_t channels, int groups = 1, double eps = 1e-5);
+  // relu: the layer is Relu(GroupNorm(x)), fused (GroupNormRelu in graph/ops/norm_layers.h).
+  explicit GroupNormLayer(int64_t channels, int groups = 1, double eps = 1e-5, bool relu = false);
   std::string Name() const override { return "GroupNorm"; }
   template <typename X>
   X Apply(const X& x, const ParamList<X>& p) const;
@@ -38,6 +39,7 @@ class GroupNormLayer : public LayerBase<GroupNormLayer<T>, T> {
  private:
   int groups_;
   double eps_;
+  bool relu_;
 };
 
 template <typename T>

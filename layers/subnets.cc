@@ -16,12 +16,16 @@ ResidualSubnet<T>::ResidualSubnet(int64_t in_channels, int64_t out_channels, std
                            .init = init},
         rng);
   };
+  // Each nK is GroupNorm(1, C) followed by ReLU, fused into one op (GroupNormRelu).
+  auto norm_relu = [](int64_t channels) {
+    return std::make_unique<GroupNormLayer<T>>(channels, /*groups=*/1, /*eps=*/1e-5, /*relu=*/true);
+  };
   // Child order = parameter order = the ParamList slices used in Apply (0..6).
-  n1_ = this->AddChild("n1", std::make_unique<GroupNormLayer<T>>(c));
+  n1_ = this->AddChild("n1", norm_relu(c));
   c1_ = this->AddChild("c1", conv(c, c, 3, ConvInit::kPyTorchDefault));
-  n2_ = this->AddChild("n2", std::make_unique<GroupNormLayer<T>>(c));
+  n2_ = this->AddChild("n2", norm_relu(c));
   c2_ = this->AddChild("c2", conv(c, hidden, 1, ConvInit::kPyTorchDefault));
-  n3_ = this->AddChild("n3", std::make_unique<GroupNormLayer<T>>(hidden));
+  n3_ = this->AddChild("n3", norm_relu(hidden));
   c3_ = this->AddChild("c3", conv(hidden, hidden, 3, ConvInit::kPyTorchDefault));
   out_ = this->AddChild("out", conv(hidden, out_channels, 1, ConvInit::kZero));
 }
@@ -29,9 +33,9 @@ ResidualSubnet<T>::ResidualSubnet(int64_t in_channels, int64_t out_channels, std
 template <typename T>
 template <typename X>
 X ResidualSubnet<T>::Apply(const X& x, const ParamList<X>& p) const {
-  X h = c1_->Forward(Relu(n1_->Forward(x, this->ChildParams(p, 0))), this->ChildParams(p, 1));
-  h = c2_->Forward(Relu(n2_->Forward(h, this->ChildParams(p, 2))), this->ChildParams(p, 3));
-  h = c3_->Forward(Relu(n3_->Forward(h, this->ChildParams(p, 4))), this->ChildParams(p, 5));
+  X h = c1_->Forward(n1_->Forward(x, this->ChildParams(p, 0)), this->ChildParams(p, 1));
+  h = c2_->Forward(n2_->Forward(h, this->ChildParams(p, 2)), this->ChildParams(p, 3));
+  h = c3_->Forward(n3_->Forward(h, this->ChildParams(p, 4)), this->ChildParams(p, 5));
   return out_->Forward(Add(h, x), this->ChildParams(p, 6));
 }
 

@@ -9,6 +9,7 @@
 //   h = 3x3(hid -> hid)( ReLU(GN(h)) )
 //   a = 1x1(hid -> 2 C2)( h + x1 )          zero-initialised: the flow starts as the identity
 // GN = GroupNorm(1 group) with per-channel affine; hid = C1 (hidden ratio 1), so h + x1 is defined.
+// Each ReLU(GN(.)) runs as one fused op (GroupNormRelu, graph/ops/norm_layers.h).
 //
 // SimpleSubnet [FastFlow-style option, "simple"] — with biases:
 //   a = conv_k(2 C2 -> 2 C2)( ReLU(conv_k(C1 -> 2 C2)(x1)) ),  last conv zero-initialised,

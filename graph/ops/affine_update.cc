@@ -6,7 +6,7 @@
 #include <cstring>
 #include <string>
 
-#include "graph/parallel.h"
+#include "graph/ops/axis_util.h"
 
 namespace flowclas {
 
@@ -61,18 +61,6 @@ Params ParamsOf(const AffineUpdateOptions& o) {
   return {k, o.clamp, o.inverse ? -1.0 : 1.0, o.clamp * k};
 }
 
-// Calls block(b, p0, n) for every block of at most kBlock pixels of every image, on the pool.
-template <typename F>
-void ForEachPixelBlock(const Dims& d, const F& block) {
-  const int64_t per_image = (d.pixels + kBlock - 1) / kBlock;
-  ParallelFor(d.batch * per_image, [&](int64_t begin, int64_t end) {
-    for (int64_t task = begin; task < end; ++task) {
-      const int64_t b = task / per_image, p0 = task % per_image * kBlock;
-      block(b, p0, std::min(kBlock, d.pixels - p0));
-    }
-  });
-}
-
 template <typename S>
 std::pair<Tensor<S>, Tensor<S>> Forward(const Tensor<S>& x, const Tensor<S>& a,
                                         const AffineUpdateOptions& o) {
@@ -81,7 +69,7 @@ std::pair<Tensor<S>, Tensor<S>> Forward(const Tensor<S>& x, const Tensor<S>& a,
   auto y = Tensor<S>::Uninitialized(x.shape());
   auto logdet = Tensor<S>::Uninitialized(Shape{d.batch, 1, x.shape()[2], x.shape()[3]});
   const int64_t P = d.pixels, C = d.c1 + d.c2;
-  ForEachPixelBlock(d, [&](int64_t b, int64_t p0, int64_t n) {
+  ParallelForPixelBlocks(d.batch, d.pixels, kBlock, [&](int64_t b, int64_t p0, int64_t n) {
     S th[kBlock], e[kBlock];
     const S* xb = x.data() + b * C * P + p0;
     const S* ab = a.data() + b * 2 * d.c2 * P + p0;
@@ -116,7 +104,7 @@ std::pair<Tensor<T>, Tensor<T>> Backward(const Tensor<T>& x, const Tensor<T>& a,
   auto g_a = Tensor<T>::Uninitialized(a.shape());
   const int64_t P = d.pixels, C = d.c1 + d.c2;
   const bool has_gy = g_y.defined(), has_gld = g_ld.defined();
-  ForEachPixelBlock(d, [&](int64_t b, int64_t p0, int64_t n) {
+  ParallelForPixelBlocks(d.batch, d.pixels, kBlock, [&](int64_t b, int64_t p0, int64_t n) {
     T th[kBlock], e[kBlock];
     const T* xb = x.data() + b * C * P + p0;
     const T* ab = a.data() + b * 2 * d.c2 * P + p0;

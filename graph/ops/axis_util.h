@@ -16,6 +16,7 @@
 // Float sums are accumulated in double: a FlowCLAS BatchNorm reduces 8 * 32 * 64 = 16384 values
 // per channel, where float accumulation would lose about four digits in the worst case.
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <vector>
@@ -74,6 +75,21 @@ void ParallelForRows(const AxisView& v, const F& row) {
         for (int64_t r = begin; r < end; ++r) row(r / v.n, r % v.n, r * v.inner);
       },
       MinChunkRows(v.inner));
+}
+
+// Calls block(b, p0, n) for every block of at most `block_size` pixels [p0, p0 + n) of every
+// image b of a B x C x H x W tensor (pixels = H W), sharing the blocks out over the pool. For
+// kernels that combine the channels of a pixel (a channel sum, a coupling's log-det) in one task,
+// in channel order: the result never depends on the thread count.
+template <typename F>
+void ParallelForPixelBlocks(int64_t batch, int64_t pixels, int64_t block_size, const F& block) {
+  const int64_t per_image = (pixels + block_size - 1) / block_size;
+  ParallelFor(batch * per_image, [&](int64_t begin, int64_t end) {
+    for (int64_t task = begin; task < end; ++task) {
+      const int64_t b = task / per_image, p0 = task % per_image * block_size;
+      block(b, p0, std::min(block_size, pixels - p0));
+    }
+  });
 }
 
 // The two halves of a stable log-sum-exp along the axis of `v`, one value per slice ([outer *

@@ -111,8 +111,8 @@ void ComputeStats(const Tensor<S>& x, const NormLayout& L, double eps, Tensor<S>
   }
 }
 
-// y = (x - mean) * rstd * weight[c] + bias[c].
-template <bool kPerPixel, typename S>
+// y = (x - mean) * rstd * weight[c] + bias[c], then max(y, 0) when kRelu (NaN passes, as in Relu).
+template <bool kPerPixel, typename S, bool kRelu = false>
 Tensor<S> ApplyNorm(const Tensor<S>& x, const NormLayout& L, const Tensor<S>& mean,
                     const Tensor<S>& rstd, const Tensor<S>& weight, const Tensor<S>& bias) {
   const AxisView& v = L.v;
@@ -127,20 +127,39 @@ Tensor<S> ApplyNorm(const Tensor<S>& x, const NormLayout& L, const Tensor<S>& me
       for (int64_t i = 0; i < v.inner; ++i) py[i] = (px[i] - pm[i]) * (pr[i] * wk) + bk;
     } else {
       const S m = pm[0], a = pr[0] * wk;
-      for (int64_t i = 0; i < v.inner; ++i) py[i] = (px[i] - m) * a + bk;
+      for (int64_t i = 0; i < v.inner; ++i) {
+        const S value = (px[i] - m) * a + bk;
+        py[i] = kRelu && RealPart(value) <= 0 ? S(0) : value;
+      }
     }
   });
   return y;
+}
+
+// g[i], or 0 where ApplyNorm's value (x[i] - m) a + b (a = rstd * weight) is <= 0 when kRelu.
+template <bool kRelu, typename T>
+auto ReluMasked(const T* g, const T* x, T m, T a, T b) {
+  return [=](int64_t i) -> T {
+    if constexpr (kRelu) {
+      return RealPart((x[i] - m) * a + b) <= 0 ? T(0) : g[i];
+    } else {
+      return g[i];
+    }
+  };
 }
 
 // The vector-Jacobian product of ApplyNorm(ComputeStats(x)). With batch_stats false the
 // statistics are constants (BatchNorm in inference) and g_x = r * g_xhat. Outputs left null are
 // not computed. The sums are taken plane by plane and then added in plane order, as in
 // ComputeStats.
-template <bool kPerPixel, typename T>
+// With kRelu (a per-plane statistic only) it is the product of Relu(ApplyNorm(..)): g is first
+// masked where the normalised value, recomputed from x exactly as ApplyNorm computes it, is <= 0.
+template <bool kPerPixel, typename T, bool kRelu = false>
 void NormBackward(const Tensor<T>& g, const Tensor<T>& x, const NormLayout& L,
                   const Tensor<T>& mean, const Tensor<T>& rstd, const Tensor<T>& weight,
-                  bool batch_stats, Tensor<T>* g_x, Tensor<T>* g_weight, Tensor<T>* g_bias) {
+                  const Tensor<T>& bias, bool batch_stats, Tensor<T>* g_x, Tensor<T>* g_weight,
+                  Tensor<T>* g_bias) {
+  static_assert(!(kRelu && kPerPixel), "the fused ReLU is for per-plane statistics");
   using A = Accumulator<T>;
   const AxisView& v = L.v;
   // s1 = sum_S g_xhat, s2 = sum_S g_xhat * xhat per statistic; gw, gb per channel; sg, sgx the
@@ -168,9 +187,10 @@ void NormBackward(const Tensor<T>& g, const Tensor<T>& x, const NormLayout& L,
       }
     } else {  // one statistic per plane: two vectorised sums (the plane stays in L1 between them)
       const A m(pm[0]), r(pr[0]);
-      sum_g = LaneSum<A>(v.inner, [pg](int64_t i) { return A(pg[i]); });
+      const auto gi = ReluMasked<kRelu>(pg, px, pm[0], pr[0] * weight[k], bias[k]);
+      sum_g = LaneSum<A>(v.inner, [gi](int64_t i) { return A(gi(i)); });
       sum_gx = LaneSum<A>(v.inner,
-                          [pg, px, m, r](int64_t i) { return A(pg[i]) * ((A(px[i]) - m) * r); });
+                          [gi, px, m, r](int64_t i) { return A(gi(i)) * ((A(px[i]) - m) * r); });
     }
     sg[o * v.n + k] = sum_g;
     sgx[o * v.n + k] = sum_gx;
@@ -218,23 +238,25 @@ void NormBackward(const Tensor<T>& g, const Tensor<T>& x, const NormLayout& L,
       }
     } else {
       const T m = pm[0], r = pr[0], a1 = q1[0], a2 = q2[0];
+      const auto gi = ReluMasked<kRelu>(pg, px, m, r * wk, bias[k]);
       for (int64_t i = 0; i < v.inner; ++i) {
         const T xhat = (px[i] - m) * r;
-        po[i] = r * (pg[i] * wk - a1 - xhat * a2);
+        po[i] = r * (gi(i) * wk - a1 - xhat * a2);
       }
     }
   });
 }
 
 // Records the backward of a normalisation layer whose statistics are `mean` and `rstd`.
-template <bool kPerPixel, typename T>
+template <bool kPerPixel, typename T, bool kRelu = false>
 Var<T> TapedNorm(const Var<T>& x, const Var<T>& weight, const Var<T>& bias, const NormLayout& L,
                  const Tensor<T>& mean, const Tensor<T>& rstd, bool batch_stats) {
-  Var<T> y(ApplyNorm<kPerPixel>(x.value(), L, mean, rstd, weight.value(), bias.value()));
+  Var<T> y(ApplyNorm<kPerPixel, T, kRelu>(x.value(), L, mean, rstd, weight.value(), bias.value()));
   if (NeedsGrad(x, weight, bias)) {
     Record(y, [x, weight, bias, L, mean, rstd, batch_stats](const Tensor<T>& g) {
       Tensor<T> g_x, g_w, g_b;
-      NormBackward<kPerPixel>(g, x.value(), L, mean, rstd, weight.value(), batch_stats,
+      NormBackward<kPerPixel, T, kRelu>(g, x.value(), L, mean, rstd, weight.value(),
+                              bias.value(), batch_stats,
                               x.requires_grad() ? &g_x : nullptr,
                               weight.requires_grad() ? &g_w : nullptr,
                               bias.requires_grad() ? &g_b : nullptr);
@@ -294,14 +316,41 @@ Tensor<S> ChannelLayerNorm(const Tensor<S>& x, const Tensor<S>& weight, const Te
   return ApplyNorm<true>(x, L, mean, rstd, weight, bias);
 }
 
+namespace {
+
+template <bool kRelu, typename S>
+Tensor<S> GroupNormKernel(const Tensor<S>& x, const Tensor<S>& weight, const Tensor<S>& bias,
+                          int groups, double eps) {
+  const char* op = kRelu ? "GroupNormRelu" : "GroupNorm";
+  const NormLayout L =
+      GroupNormLayout(ChannelView(x.shape(), weight.shape(), bias.shape(), op), groups, x.shape());
+  Tensor<S> mean, rstd;
+  ComputeStats<false>(x, L, eps, &mean, &rstd, nullptr);
+  return ApplyNorm<false, S, kRelu>(x, L, mean, rstd, weight, bias);
+}
+
+template <bool kRelu, typename T>
+Var<T> TapedGroupNorm(const Var<T>& x, const Var<T>& weight, const Var<T>& bias, int groups,
+                      double eps) {
+  const char* op = kRelu ? "GroupNormRelu" : "GroupNorm";
+  const NormLayout L =
+      GroupNormLayout(ChannelView(x.shape(), weight.shape(), bias.shape(), op), groups, x.shape());
+  Tensor<T> mean, rstd;
+  ComputeStats<false>(x.value(), L, eps, &mean, &rstd, nullptr);
+  return TapedNorm<false, T, kRelu>(x, weight, bias, L, mean, rstd, /*batch_stats=*/true);
+}
+
+}  // namespace
+
 template <typename S>
 Tensor<S> GroupNorm(const Tensor<S>& x, const Tensor<S>& weight, const Tensor<S>& bias, int groups,
                     double eps) {
-  const NormLayout L = GroupNormLayout(
-      ChannelView(x.shape(), weight.shape(), bias.shape(), "GroupNorm"), groups, x.shape());
-  Tensor<S> mean, rstd;
-  ComputeStats<false>(x, L, eps, &mean, &rstd, nullptr);
-  return ApplyNorm<false>(x, L, mean, rstd, weight, bias);
+  return GroupNormKernel<false>(x, weight, bias, groups, eps);
+}
+template <typename S>
+Tensor<S> GroupNormRelu(const Tensor<S>& x, const Tensor<S>& weight, const Tensor<S>& bias,
+                        int groups, double eps) {
+  return GroupNormKernel<true>(x, weight, bias, groups, eps);
 }
 
 template <typename S>
@@ -326,11 +375,12 @@ Var<T> ChannelLayerNorm(const Var<T>& x, const Var<T>& weight, const Var<T>& bia
 template <typename T>
 Var<T> GroupNorm(const Var<T>& x, const Var<T>& weight, const Var<T>& bias, int groups,
                  double eps) {
-  const NormLayout L = GroupNormLayout(
-      ChannelView(x.shape(), weight.shape(), bias.shape(), "GroupNorm"), groups, x.shape());
-  Tensor<T> mean, rstd;
-  ComputeStats<false>(x.value(), L, eps, &mean, &rstd, nullptr);
-  return TapedNorm<false>(x, weight, bias, L, mean, rstd, /*batch_stats=*/true);
+  return TapedGroupNorm<false>(x, weight, bias, groups, eps);
+}
+template <typename T>
+Var<T> GroupNormRelu(const Var<T>& x, const Var<T>& weight, const Var<T>& bias, int groups,
+                     double eps) {
+  return TapedGroupNorm<true>(x, weight, bias, groups, eps);
 }
 
 template <typename T>
@@ -347,12 +397,15 @@ Var<T> BatchNorm(const Var<T>& x, const Var<T>& weight, const Var<T>& bias,
   template Tensor<S> ChannelLayerNorm(const Tensor<S>&, const Tensor<S>&, const Tensor<S>&,        \
                                       double);                                                     \
   template Tensor<S> GroupNorm(const Tensor<S>&, const Tensor<S>&, const Tensor<S>&, int, double); \
+  template Tensor<S> GroupNormRelu(const Tensor<S>&, const Tensor<S>&, const Tensor<S>&, int,      \
+                                   double);                                                        \
   template Tensor<S> BatchNorm(const Tensor<S>&, const Tensor<S>&, const Tensor<S>&,               \
                                BatchNormState<RealScalar<S>>*, const BatchNormOptions&);
 FLOWCLAS_FOR_EACH_SCALAR(FLOWCLAS_INSTANTIATE_KERNELS)
 #define FLOWCLAS_INSTANTIATE_OPS(T)                                                      \
   template Var<T> ChannelLayerNorm(const Var<T>&, const Var<T>&, const Var<T>&, double); \
   template Var<T> GroupNorm(const Var<T>&, const Var<T>&, const Var<T>&, int, double);   \
+  template Var<T> GroupNormRelu(const Var<T>&, const Var<T>&, const Var<T>&, int, double); \
   template Var<T> BatchNorm(const Var<T>&, const Var<T>&, const Var<T>&,                 \
                             BatchNormState<RealScalar<T>>*, const BatchNormOptions&);
 FLOWCLAS_FOR_EACH_REAL(FLOWCLAS_INSTANTIATE_OPS)

@@ -63,6 +63,12 @@ Tensor<S> ChannelLayerNorm(const Tensor<S>& x, const Tensor<S>& weight, const Te
 template <typename S>
 Tensor<S> GroupNorm(const Tensor<S>& x, const Tensor<S>& weight, const Tensor<S>& bias,
                     int groups = 1, double eps = 1e-5);
+// Relu(GroupNorm(x)) in one pass each way (the residual subnet's norm -> ReLU pairs): the ReLU's
+// mask is recomputed in the backward from x and the statistics, so neither the normalised
+// tensor nor the mask is stored.
+template <typename S>
+Tensor<S> GroupNormRelu(const Tensor<S>& x, const Tensor<S>& weight, const Tensor<S>& bias,
+                        int groups = 1, double eps = 1e-5);
 // `state` may be null in training mode (no running averages are kept: PyTorch's
 // track_running_stats=False); inference mode needs it. Jets update it with their real parts.
 template <typename S>
@@ -75,6 +81,9 @@ Var<T> ChannelLayerNorm(const Var<T>& x, const Var<T>& weight, const Var<T>& bia
 template <typename T>
 Var<T> GroupNorm(const Var<T>& x, const Var<T>& weight, const Var<T>& bias, int groups = 1,
                  double eps = 1e-5);
+template <typename T>
+Var<T> GroupNormRelu(const Var<T>& x, const Var<T>& weight, const Var<T>& bias, int groups = 1,
+                     double eps = 1e-5);
 // (RealScalar<T> is T itself; spelling it so keeps `state` out of template deduction, so that
 // nullptr can be passed.)
 template <typename T>

@@ -11,6 +11,8 @@
 #include <type_traits>
 #include <vector>
 
+#include "graph/ops/pointwise.h"
+#include "graph/ops/reduce.h"
 #include "tests/gradcheck.h"
 #include "tests/graph/thread_count.h"
 
@@ -101,6 +103,36 @@ TEST(GroupNorm, PassesGradcheckWithOneAndTwoGroups) {
     EXPECT_TRUE(GradCheck(f, in)) << groups << " groups";
     EXPECT_TRUE(FloatMatchesDouble(f, in)) << groups << " groups";
   }
+}
+
+TEST(GroupNormRelu, PassesGradcheckAndEqualsReluOfGroupNorm) {
+  // Random inputs: no normalised value of these seeds lies within the finite-difference step of
+  // ReLU's kink at 0.
+  const std::vector<Tensor<double>> in{RandomNormal(Shape{2, 4, 3, 3}, 21, -0.5, 1.5),
+                                       Weight(4, 22), Bias(4, 23)};
+  for (int groups : {1, 2}) {
+    auto f = [groups](const auto& v) { return GroupNormRelu(v[0], v[1], v[2], groups); };
+    EXPECT_TRUE(GradCheck(f, in)) << groups << " groups";
+    EXPECT_TRUE(FloatMatchesDouble(f, in)) << groups << " groups";
+    const Tensor<double> fused = f(in), composed = Relu(GroupNorm(in[0], in[1], in[2], groups));
+    int zeros = 0;
+    for (int64_t i = 0; i < fused.numel(); ++i) {
+      EXPECT_EQ(fused[i], composed[i]) << i;
+      zeros += fused[i] == 0;
+    }
+    EXPECT_GT(zeros, 10) << "the ReLU must cut somewhere for the check to mean anything";
+  }
+  // The taped gradients equal those of the two separate ops.
+  auto grads = [&](bool fused) {
+    std::vector<Var<double>> v;
+    for (const auto& t : in) v.emplace_back(t.Clone(), true);
+    const Var<double> y =
+        fused ? GroupNormRelu(v[0], v[1], v[2]) : Relu(GroupNorm(v[0], v[1], v[2]));
+    Backward(Sum(Square(y)));
+    return std::vector<Tensor<double>>{v[0].grad(), v[1].grad(), v[2].grad()};
+  };
+  const auto a = grads(true), b = grads(false);
+  for (int k = 0; k < 3; ++k) ExpectNear(a[k], b[k], 1e-12);
 }
 
 TEST(GroupNorm, NormalisesEachSampleOverItsGroup) {
@@ -292,6 +324,9 @@ TEST(NormLayers, SameResultForAnyThreadCount) {
                return ChannelLayerNorm(in[0], in[1], in[2]);
              },
              [](const std::vector<Var<float>>& in) { return GroupNorm(in[0], in[1], in[2], 4); },
+             [](const std::vector<Var<float>>& in) {
+               return GroupNormRelu(in[0], in[1], in[2], 1);
+             },
              [&](const std::vector<Var<float>>& in) {
                return BatchNorm(in[0], in[1], in[2], &state);
              }})
