@@ -136,30 +136,14 @@ Tensor<S> ApplyNorm(const Tensor<S>& x, const NormLayout& L, const Tensor<S>& me
   return y;
 }
 
-// g[i], or 0 where ApplyNorm's value (x[i] - m) a + b (a = rstd * weight) is <= 0 when kRelu.
-template <bool kRelu, typename T>
-auto ReluMasked(const T* g, const T* x, T m, T a, T b) {
-  return [=](int64_t i) -> T {
-    if constexpr (kRelu) {
-      return RealPart((x[i] - m) * a + b) <= 0 ? T(0) : g[i];
-    } else {
-      return g[i];
-    }
-  };
-}
-
 // The vector-Jacobian product of ApplyNorm(ComputeStats(x)). With batch_stats false the
 // statistics are constants (BatchNorm in inference) and g_x = r * g_xhat. Outputs left null are
 // not computed. The sums are taken plane by plane and then added in plane order, as in
 // ComputeStats.
-// With kRelu (a per-plane statistic only) it is the product of Relu(ApplyNorm(..)): g is first
-// masked where the normalised value, recomputed from x exactly as ApplyNorm computes it, is <= 0.
-template <bool kPerPixel, typename T, bool kRelu = false>
+template <bool kPerPixel, typename T>
 void NormBackward(const Tensor<T>& g, const Tensor<T>& x, const NormLayout& L,
                   const Tensor<T>& mean, const Tensor<T>& rstd, const Tensor<T>& weight,
-                  const Tensor<T>& bias, bool batch_stats, Tensor<T>* g_x, Tensor<T>* g_weight,
-                  Tensor<T>* g_bias) {
-  static_assert(!(kRelu && kPerPixel), "the fused ReLU is for per-plane statistics");
+                  bool batch_stats, Tensor<T>* g_x, Tensor<T>* g_weight, Tensor<T>* g_bias) {
   using A = Accumulator<T>;
   const AxisView& v = L.v;
   // s1 = sum_S g_xhat, s2 = sum_S g_xhat * xhat per statistic; gw, gb per channel; sg, sgx the
@@ -187,10 +171,9 @@ void NormBackward(const Tensor<T>& g, const Tensor<T>& x, const NormLayout& L,
       }
     } else {  // one statistic per plane: two vectorised sums (the plane stays in L1 between them)
       const A m(pm[0]), r(pr[0]);
-      const auto gi = ReluMasked<kRelu>(pg, px, pm[0], pr[0] * weight[k], bias[k]);
-      sum_g = LaneSum<A>(v.inner, [gi](int64_t i) { return A(gi(i)); });
+      sum_g = LaneSum<A>(v.inner, [pg](int64_t i) { return A(pg[i]); });
       sum_gx = LaneSum<A>(v.inner,
-                          [gi, px, m, r](int64_t i) { return A(gi(i)) * ((A(px[i]) - m) * r); });
+                          [pg, px, m, r](int64_t i) { return A(pg[i]) * ((A(px[i]) - m) * r); });
     }
     sg[o * v.n + k] = sum_g;
     sgx[o * v.n + k] = sum_gx;
@@ -238,16 +221,40 @@ void NormBackward(const Tensor<T>& g, const Tensor<T>& x, const NormLayout& L,
       }
     } else {
       const T m = pm[0], r = pr[0], a1 = q1[0], a2 = q2[0];
-      const auto gi = ReluMasked<kRelu>(pg, px, m, r * wk, bias[k]);
       for (int64_t i = 0; i < v.inner; ++i) {
         const T xhat = (px[i] - m) * r;
-        po[i] = r * (gi(i) * wk - a1 - xhat * a2);
+        po[i] = r * (pg[i] * wk - a1 - xhat * a2);
       }
     }
   });
 }
 
-// Records the backward of a normalisation layer whose statistics are `mean` and `rstd`.
+// Relu's backward behind ApplyNorm (per-plane statistics): g where ApplyNorm's value, recomputed
+// from x exactly as ApplyNorm computes it, is > 0 (or NaN), else 0 — the product g * dRelu, as
+// Relu's own backward forms it (a product, not a branch: the mask is random, a branch on it
+// mispredicts half the time and keeps the loop from vectorising).
+template <typename T>
+Tensor<T> ReluBackward(const Tensor<T>& g, const Tensor<T>& x, const NormLayout& L,
+                       const Tensor<T>& mean, const Tensor<T>& rstd, const Tensor<T>& weight,
+                       const Tensor<T>& bias) {
+  const AxisView& v = L.v;
+  auto out = Tensor<T>::Uninitialized(g.shape());
+  ParallelForRows(v, [&](int64_t o, int64_t k, int64_t offset) {
+    const T* px = x.data() + offset;
+    const T* pg = g.data() + offset;
+    T* po = out.data() + offset;
+    const int64_t b = L.Base(o, k);
+    const T m = mean[b], a = rstd[b] * weight[k], bk = bias[k];
+    for (int64_t i = 0; i < v.inner; ++i) {
+      const T keep = RealPart((px[i] - m) * a + bk) <= 0 ? T(0) : T(1);  // a select, vectorised
+      po[i] = pg[i] * keep;
+    }
+  });
+  return out;
+}
+
+// Records the backward of a normalisation layer whose statistics are `mean` and `rstd`; kRelu
+// (per-plane statistics only) records Relu(ApplyNorm(..)) as one op.
 template <bool kPerPixel, typename T, bool kRelu = false>
 Var<T> TapedNorm(const Var<T>& x, const Var<T>& weight, const Var<T>& bias, const NormLayout& L,
                  const Tensor<T>& mean, const Tensor<T>& rstd, bool batch_stats) {
@@ -255,8 +262,9 @@ Var<T> TapedNorm(const Var<T>& x, const Var<T>& weight, const Var<T>& bias, cons
   if (NeedsGrad(x, weight, bias)) {
     Record(y, [x, weight, bias, L, mean, rstd, batch_stats](const Tensor<T>& g) {
       Tensor<T> g_x, g_w, g_b;
-      NormBackward<kPerPixel, T, kRelu>(g, x.value(), L, mean, rstd, weight.value(),
-                              bias.value(), batch_stats,
+      const Tensor<T> g_norm =
+          kRelu ? ReluBackward(g, x.value(), L, mean, rstd, weight.value(), bias.value()) : g;
+      NormBackward<kPerPixel>(g_norm, x.value(), L, mean, rstd, weight.value(), batch_stats,
                               x.requires_grad() ? &g_x : nullptr,
                               weight.requires_grad() ? &g_w : nullptr,
                               bias.requires_grad() ? &g_b : nullptr);
