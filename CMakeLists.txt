@@ -14,7 +14,11 @@ set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
-option(FLOWCLAS_NATIVE "Compile for this machine's CPU (-march=native)" OFF)
+# On by default: the memory-bound kernels (element-wise ops, norms, the fused coupling update with
+# Eigen's vectorised tanh/exp) then use the CPU's widest vectors (AVX-512 here) instead of SSE2,
+# about 10 % of a training step (docs/performance.md). Turn it off for binaries that must run on
+# other CPUs than the one that builds them.
+option(FLOWCLAS_NATIVE "Compile for this machine's CPU (-march=native)" ON)
 option(FLOWCLAS_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(FLOWCLAS_BUILD_BENCH "Build the Google Benchmark programs" ON)
 
@@ -22,6 +26,11 @@ option(FLOWCLAS_BUILD_BENCH "Build the Google Benchmark programs" ON)
 add_compile_options(-Wall -Wextra -Wno-unused-parameter -Wno-missing-field-initializers)
 if(FLOWCLAS_NATIVE)
   add_compile_options(-march=native)
+  # GCC 12's AVX-512 intrinsics header trips its own -Wmaybe-uninitialized on the _mm512_undefined_*
+  # values Eigen's packet math passes through (GCC bug 105593, fixed in GCC 13).
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+    add_compile_options(-Wno-maybe-uninitialized)
+  endif()
 endif()
 
 find_package(Threads REQUIRED)
