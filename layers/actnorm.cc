@@ -4,8 +4,8 @@
 
 #include <cmath>
 
+#include "graph/ops/channel_affine.h"
 #include "graph/ops/elementwise.h"
-#include "graph/ops/pointwise.h"
 #include "graph/ops/reduce.h"
 
 namespace flowclas {
@@ -59,7 +59,7 @@ template <typename X>
 FlowResult<X> Actnorm<T>::ApplyForward(const X& x, const ParamList<X>& p) const {
   const X& b = p[0];
   const X& log_s = p[1];
-  const X y = Mul(Sub(x, b), Exp(MulScalar(log_s, -1.0)));
+  const X y = ChannelAffine(x, b, log_s, /*inverse=*/false);
   // logdet = -sum_c log_s, the same at every pixel: broadcast onto a zero map.
   const X logdet = Sub(ZeroLogdetMap(x), Sum(log_s, {1}, /*keepdim=*/true));
   return {y, logdet};
@@ -70,7 +70,7 @@ template <typename X>
 FlowResult<X> Actnorm<T>::ApplyInverse(const X& y, const ParamList<X>& p) const {
   const X& b = p[0];
   const X& log_s = p[1];
-  const X x = Add(Mul(y, Exp(log_s)), b);
+  const X x = ChannelAffine(y, b, log_s, /*inverse=*/true);
   const X logdet = Add(ZeroLogdetMap(y), Sum(log_s, {1}, /*keepdim=*/true));
   return {x, logdet};
 }

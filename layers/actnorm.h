@@ -3,7 +3,7 @@
 
 // Actnorm (Glow): a per-channel affine normalisation with data-dependent initialisation.
 //
-//   y = (x - b) * exp(-log_s)            b, log_s: 1 x C x 1 x 1
+//   y = (x - b) * exp(-log_s)            b, log_s: 1 x C x 1 x 1   (ChannelAffine, one fused op)
 //   logdet per pixel = -sum_c log_s_c    inverse: x = y * exp(log_s) + b
 //
 // InitializeFromData(x) sets, from the first training batch (in FlowCLAS the B mix and the B
