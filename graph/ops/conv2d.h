@@ -20,7 +20,7 @@
 //           no copy at all;
 //   k > 1   im2col: the k*k shifted copies of the block's input rows, Cin k k x n, in a reused
 //           per-thread buffer, then y_blk = w (Cout x Cin k k) @ cols.
-// The GEMM (graph/ops/gemm.h) is OpenBLAS for float/double when available and Eigen otherwise —
+// The GEMM (graph/ops/gemm.h) is oneDNN (float) or OpenBLAS (double) when installed, Eigen otherwise —
 // Eigen always for jets, so jets run the very same code. g_w keeps one partial sum per task and
 // adds them in task order: results are bit-identical from run to run for a given thread count.
 //
