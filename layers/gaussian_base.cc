@@ -27,7 +27,8 @@ X GaussianBase<T>::Apply(const X& z, const ParamList<X>& p) const {
 template <typename T>
 template <typename X>
 X GaussianBase<T>::MeanLogDensity(const X& z, const ParamList<X>& p, bool with_constant) const {
-  const X mean = MulScalar(GaussianLogDensity(z, p[0], p[1]), 1.0 / static_cast<double>(z.shape()[1]));
+  const X mean =
+      MulScalar(GaussianLogDensity(z, p[0], p[1]), 1.0 / static_cast<double>(z.shape()[1]));
   return with_constant ? AddScalar(mean, -kHalfLog2Pi) : mean;
 }
 

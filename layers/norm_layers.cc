@@ -31,7 +31,8 @@ GroupNormLayer<T>::GroupNormLayer(int64_t channels, int groups, double eps, bool
 template <typename T>
 template <typename X>
 X GroupNormLayer<T>::Apply(const X& x, const ParamList<X>& p) const {
-  return relu_ ? GroupNormRelu(x, p[0], p[1], groups_, eps_) : GroupNorm(x, p[0], p[1], groups_, eps_);
+  return relu_ ? GroupNormRelu(x, p[0], p[1], groups_, eps_)
+               : GroupNorm(x, p[0], p[1], groups_, eps_);
 }
 
 template <typename T>

@@ -165,13 +165,12 @@ std::pair<Var<T>, Var<T>> AffineUpdate(const Var<T>& x, const Var<T>& a,
   return out;
 }
 
-#define FLOWCLAS_INSTANTIATE_KERNEL(S)                                         \
-  template std::pair<Tensor<S>, Tensor<S>> AffineUpdate(const Tensor<S>&,      \
-                                                        const Tensor<S>&,      \
+#define FLOWCLAS_INSTANTIATE_KERNEL(S)                                                      \
+  template std::pair<Tensor<S>, Tensor<S>> AffineUpdate(const Tensor<S>&, const Tensor<S>&, \
                                                         const AffineUpdateOptions&);
 FLOWCLAS_FOR_EACH_SCALAR(FLOWCLAS_INSTANTIATE_KERNEL)
-#define FLOWCLAS_INSTANTIATE_OP(T)                                                            \
-  template std::pair<Var<T>, Var<T>> AffineUpdate(const Var<T>&, const Var<T>&,               \
+#define FLOWCLAS_INSTANTIATE_OP(T)                                              \
+  template std::pair<Var<T>, Var<T>> AffineUpdate(const Var<T>&, const Var<T>&, \
                                                   const AffineUpdateOptions&);
 FLOWCLAS_FOR_EACH_REAL(FLOWCLAS_INSTANTIATE_OP)
 

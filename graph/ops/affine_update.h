@@ -4,7 +4,8 @@
 // The affine coupling's update of the second half, fused into one pass (forward and backward).
 //
 //   x: B x C x H x W, C = C1 + C2       a: B x 2 C2 x H x W, the subnet's coefficients of x1
-//   r = a[:, :C2],  t = a[:, C2:]       s = c tanh(r)      [SoftClampKind::kTanh, the official code]
+//   r = a[:, :C2],  t = a[:, C2:]       s = c tanh(r)      [SoftClampKind::kTanh, the official
+//   code]
 //                                       s = c tanh(r / c)  [SoftClampKind::kTanhScaled, FrEIA]
 //   forward:  y = [x1, x2 exp(s) + t]          logdet[b, 0, h, w] =  sum_k s[b, k, h, w]
 //   inverse:  y = [x1, (x2 - t) exp(-s)]       logdet[b, 0, h, w] = -sum_k s[b, k, h, w]
@@ -41,7 +42,8 @@ struct AffineUpdateOptions {
   bool inverse = false;
 };
 
-// {y, logdet}. Throws (naming "AffineUpdate") unless x is 4-D with C >= 2 and a is B x 2 C2 x H x W.
+// {y, logdet}. Throws (naming "AffineUpdate") unless x is 4-D with C >= 2 and a is B x 2 C2 x H x
+// W.
 template <typename S>
 std::pair<Tensor<S>, Tensor<S>> AffineUpdate(const Tensor<S>& x, const Tensor<S>& a,
                                              const AffineUpdateOptions& options);

@@ -19,6 +19,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "graph/parallel.h"
@@ -75,6 +76,17 @@ void ParallelForRows(const AxisView& v, const F& row) {
         for (int64_t r = begin; r < end; ++r) row(r / v.n, r % v.n, r * v.inner);
       },
       MinChunkRows(v.inner));
+}
+
+// Shape checks of the fused per-channel ops: x is B x C x H x W, a parameter is 1 x C x 1 x 1.
+// They throw "<op>: <name> must be ..." with the shapes.
+inline void CheckImages(const char* op, const char* name, const Shape& x) {
+  if (x.rank() != 4) ThrowShapeError(op, std::string(name) + " must be B x C x H x W", x);
+}
+inline void CheckChannelParameter(const char* op, const char* name, const Shape& p,
+                                  const Shape& x) {
+  if (p != Shape{1, x[1], 1, 1})
+    ThrowShapeError(op, std::string(name) + " must be 1 x C x 1 x 1", p, x);
 }
 
 // Calls block(b, p0, n) for every block of at most `block_size` pixels [p0, p0 + n) of every

@@ -11,11 +11,9 @@ namespace flowclas {
 namespace {
 
 void CheckShapes(const Shape& x, const Shape& shift, const Shape& log_scale) {
-  if (x.rank() != 4) ThrowShapeError("ChannelAffine", "x must be B x C x H x W", x);
-  const Shape param{1, x[1], 1, 1};
-  if (shift != param) ThrowShapeError("ChannelAffine", "shift must be 1 x C x 1 x 1", shift, x);
-  if (log_scale != param)
-    ThrowShapeError("ChannelAffine", "log_scale must be 1 x C x 1 x 1", log_scale, x);
+  CheckImages("ChannelAffine", "x", x);
+  CheckChannelParameter("ChannelAffine", "shift", shift, x);
+  CheckChannelParameter("ChannelAffine", "log_scale", log_scale, x);
 }
 
 // e_c = exp(-log_scale_c) forward, exp(log_scale_c) inverse.
@@ -23,7 +21,8 @@ template <typename S>
 std::vector<S> Scales(const Tensor<S>& log_scale, bool inverse) {
   using std::exp;
   std::vector<S> e(log_scale.numel());
-  for (int64_t c = 0; c < log_scale.numel(); ++c) e[c] = exp(inverse ? log_scale[c] : -log_scale[c]);
+  for (int64_t c = 0; c < log_scale.numel(); ++c)
+    e[c] = exp(inverse ? log_scale[c] : -log_scale[c]);
   return e;
 }
 
@@ -94,7 +93,7 @@ Var<T> ChannelAffine(const Var<T>& x, const Var<T>& shift, const Var<T>& log_sca
   return y;
 }
 
-#define FLOWCLAS_INSTANTIATE_KERNEL(S)                                                        \
+#define FLOWCLAS_INSTANTIATE_KERNEL(S) \
   template Tensor<S> ChannelAffine(const Tensor<S>&, const Tensor<S>&, const Tensor<S>&, bool);
 FLOWCLAS_FOR_EACH_SCALAR(FLOWCLAS_INSTANTIATE_KERNEL)
 #define FLOWCLAS_INSTANTIATE_OP(T) \

@@ -13,11 +13,9 @@ namespace {
 constexpr int64_t kBlock = 512;  // pixels per task: the block's accumulators stay in L1
 
 void CheckShapes(const Shape& z, const Shape& mu, const Shape& log_sigma) {
-  if (z.rank() != 4) ThrowShapeError("GaussianLogDensity", "z must be B x C x H x W", z);
-  const Shape param{1, z[1], 1, 1};
-  if (mu != param) ThrowShapeError("GaussianLogDensity", "mu must be 1 x C x 1 x 1", mu, z);
-  if (log_sigma != param)
-    ThrowShapeError("GaussianLogDensity", "log_sigma must be 1 x C x 1 x 1", log_sigma, z);
+  CheckImages("GaussianLogDensity", "z", z);
+  CheckChannelParameter("GaussianLogDensity", "mu", mu, z);
+  CheckChannelParameter("GaussianLogDensity", "log_sigma", log_sigma, z);
 }
 
 // exp(-2 log_sigma_c), per channel.

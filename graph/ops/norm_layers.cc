@@ -87,12 +87,12 @@ void ComputeStats(const Tensor<S>& x, const NormLayout& L, double eps, Tensor<S>
         }
       } else {
         const A m = pm[0];
-        plane_sum[o * v.n + k] =
-            pass == 0 ? LaneSum<A>(v.inner, [px](int64_t i) { return A(px[i]); })
-                      : LaneSum<A>(v.inner, [px, m](int64_t i) {
-                          const A d = A(px[i]) - m;
-                          return d * d;
-                        });
+        plane_sum[o * v.n + k] = pass == 0
+                                     ? LaneSum<A>(v.inner, [px](int64_t i) { return A(px[i]); })
+                                     : LaneSum<A>(v.inner, [px, m](int64_t i) {
+                                         const A d = A(px[i]) - m;
+                                         return d * d;
+                                       });
       }
     });
     for (int64_t r = 0; r < static_cast<int64_t>(plane_sum.size()); ++r)
@@ -410,11 +410,11 @@ Var<T> BatchNorm(const Var<T>& x, const Var<T>& weight, const Var<T>& bias,
   template Tensor<S> BatchNorm(const Tensor<S>&, const Tensor<S>&, const Tensor<S>&,               \
                                BatchNormState<RealScalar<S>>*, const BatchNormOptions&);
 FLOWCLAS_FOR_EACH_SCALAR(FLOWCLAS_INSTANTIATE_KERNELS)
-#define FLOWCLAS_INSTANTIATE_OPS(T)                                                      \
-  template Var<T> ChannelLayerNorm(const Var<T>&, const Var<T>&, const Var<T>&, double); \
-  template Var<T> GroupNorm(const Var<T>&, const Var<T>&, const Var<T>&, int, double);   \
+#define FLOWCLAS_INSTANTIATE_OPS(T)                                                        \
+  template Var<T> ChannelLayerNorm(const Var<T>&, const Var<T>&, const Var<T>&, double);   \
+  template Var<T> GroupNorm(const Var<T>&, const Var<T>&, const Var<T>&, int, double);     \
   template Var<T> GroupNormRelu(const Var<T>&, const Var<T>&, const Var<T>&, int, double); \
-  template Var<T> BatchNorm(const Var<T>&, const Var<T>&, const Var<T>&,                 \
+  template Var<T> BatchNorm(const Var<T>&, const Var<T>&, const Var<T>&,                   \
                             BatchNormState<RealScalar<T>>*, const BatchNormOptions&);
 FLOWCLAS_FOR_EACH_REAL(FLOWCLAS_INSTANTIATE_OPS)
 

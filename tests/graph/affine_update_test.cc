@@ -13,6 +13,7 @@
 #include "graph/ops/elementwise.h"
 #include "graph/ops/pointwise.h"
 #include "graph/ops/reduce.h"
+#include "tests/error_of.h"
 #include "tests/gradcheck.h"
 #include "tests/graph/thread_count.h"
 
@@ -128,12 +129,8 @@ TEST(AffineUpdate, SameResultForAnyThreadCount) {
 
 TEST(AffineUpdate, ShapeErrorsNameTheOpAndTheShapes) {
   auto message = [](const Shape& x, const Shape& a) {
-    try {
-      AffineUpdate(Tensor<float>(x), Tensor<float>(a), AffineUpdateOptions{});
-    } catch (const std::invalid_argument& e) {
-      return std::string(e.what());
-    }
-    return std::string("no error");
+    return testing::ErrorOf<std::invalid_argument>(
+        [&] { AffineUpdate(Tensor<float>(x), Tensor<float>(a), AffineUpdateOptions{}); });
   };
   std::string m = message(Shape{2, 5, 3, 3}, Shape{2, 5, 3, 3});
   EXPECT_NE(m.find("AffineUpdate: coefficients must be B x 2*C2 x H x W, C2 = 2"),

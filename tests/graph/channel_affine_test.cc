@@ -11,6 +11,7 @@
 
 #include "graph/ops/elementwise.h"
 #include "graph/ops/pointwise.h"
+#include "tests/error_of.h"
 #include "tests/gradcheck.h"
 #include "tests/graph/thread_count.h"
 
@@ -45,8 +46,7 @@ TEST(ChannelAffine, EqualsTheComposedOpsAndTheInverseUndoesTheForward) {
   const Tensor<double> round_trip = ChannelAffine(forward, b, ls, true);
   for (int64_t i = 0; i < x.numel(); ++i) {
     ASSERT_NEAR(forward[i], composed[i], 1e-14 * (1 + std::abs(composed[i]))) << i;
-    ASSERT_NEAR(inverse[i], inverse_composed[i], 1e-14 * (1 + std::abs(inverse_composed[i])))
-        << i;
+    ASSERT_NEAR(inverse[i], inverse_composed[i], 1e-14 * (1 + std::abs(inverse_composed[i]))) << i;
     ASSERT_NEAR(round_trip[i], x[i], 1e-13) << i;
   }
 }
@@ -67,12 +67,8 @@ TEST(ChannelAffine, SameResultForAnyThreadCount) {
 
 TEST(ChannelAffine, ShapeErrorsNameTheOpAndTheShapes) {
   auto message = [](const Shape& x, const Shape& b, const Shape& ls) {
-    try {
-      ChannelAffine(Tensor<float>(x), Tensor<float>(b), Tensor<float>(ls), false);
-    } catch (const std::invalid_argument& e) {
-      return std::string(e.what());
-    }
-    return std::string("no error");
+    return testing::ErrorOf<std::invalid_argument>(
+        [&] { ChannelAffine(Tensor<float>(x), Tensor<float>(b), Tensor<float>(ls), false); });
   };
   std::string m = message(Shape{2, 3, 4, 4}, Shape{1, 4, 1, 1}, Shape{1, 3, 1, 1});
   EXPECT_NE(m.find("ChannelAffine: shift must be 1 x C x 1 x 1"), std::string::npos) << m;

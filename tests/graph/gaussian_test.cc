@@ -12,6 +12,7 @@
 #include "graph/ops/elementwise.h"
 #include "graph/ops/pointwise.h"
 #include "graph/ops/reduce.h"
+#include "tests/error_of.h"
 #include "tests/gradcheck.h"
 #include "tests/graph/thread_count.h"
 
@@ -58,12 +59,8 @@ TEST(GaussianLogDensity, SameResultForAnyThreadCount) {
 
 TEST(GaussianLogDensity, ShapeErrorsNameTheOpAndTheShapes) {
   auto message = [](const Shape& z, const Shape& mu, const Shape& ls) {
-    try {
-      GaussianLogDensity(Tensor<float>(z), Tensor<float>(mu), Tensor<float>(ls));
-    } catch (const std::invalid_argument& e) {
-      return std::string(e.what());
-    }
-    return std::string("no error");
+    return testing::ErrorOf<std::invalid_argument>(
+        [&] { GaussianLogDensity(Tensor<float>(z), Tensor<float>(mu), Tensor<float>(ls)); });
   };
   std::string m = message(Shape{2, 3, 4, 4}, Shape{1, 4, 1, 1}, Shape{1, 3, 1, 1});
   EXPECT_NE(m.find("GaussianLogDensity: mu must be 1 x C x 1 x 1"), std::string::npos) << m;

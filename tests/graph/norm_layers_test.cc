@@ -13,6 +13,7 @@
 
 #include "graph/ops/pointwise.h"
 #include "graph/ops/reduce.h"
+#include "tests/error_of.h"
 #include "tests/gradcheck.h"
 #include "tests/graph/thread_count.h"
 
@@ -276,12 +277,7 @@ TEST(BatchNorm, TapedFloatOpUpdatesTheStateOncePerCall) {
 // Errors
 
 std::string ErrorOf(const std::function<void()>& fn) {
-  try {
-    fn();
-  } catch (const std::invalid_argument& e) {
-    return e.what();
-  }
-  return "(no error)";
+  return testing::ErrorOf<std::invalid_argument>(fn);
 }
 
 TEST(NormLayers, ShapeErrorsNameTheOpAndBothShapes) {
