@@ -1,6 +1,5 @@
 #include "layers/flow.h"
 
-#include "graph/ops/channels.h"
 #include "graph/ops/elementwise.h"
 #include "graph/ops/reduce.h"
 #include "layers/actnorm.h"
@@ -78,25 +77,26 @@ FlowResult<Var<T>> Flow<T>::ForwardWithInvertibleBackward(const Var<T>& x,
   std::vector<Tensor<T>> values = ParamsAs<Tensor<T>>(params);
   const FlowResult<Tensor<T>> out = this->ApplyForward(x.value(), ParamList<Tensor<T>>(values));
 
-  // One taped node holds [z, logdet] stacked along the channels, so a single backward closure
-  // receives both gradients; the two outputs are slices of it.
-  const int64_t C = out.y.shape()[1];
-  Var<T> joint(ConcatChannels({out.y, out.logdet}));
-  Record(joint, [this, x, params = std::move(params), values = std::move(values), z = out.y,
-                 C](const Tensor<T>& g_joint) {
-    const ParamList<Var<T>> p(params);
-    const ParamList<Tensor<T>> pv(values);
-    const Tensor<T> g_logdet = SliceChannels(g_joint, C, C + 1);  // the same for every layer
-    Tensor<T> g_y = SliceChannels(g_joint, 0, C);
-    Tensor<T> y = z;
-    for (size_t i = layers_.size(); i-- > 0;) {
-      const Tensor<T> layer_x = layers_[i]->Inverse(y, this->ChildParams(pv, i)).y;
-      g_y = LayerBackward(i, layer_x, p, g_y, g_logdet);
-      y = layer_x;
-    }
-    if (x.requires_grad()) x.AccumulateGrad(g_y);
-  });
-  return {SliceChannels(joint, 0, C), SliceChannels(joint, C, C + 1)};
+  // z and the log-det are recorded as a pair, so that one backward closure receives both
+  // gradients (an output that received none contributes zeros).
+  Var<T> z(out.y), logdet(out.logdet);
+  RecordPair<T>(z, logdet,
+                [this, x, params = std::move(params), values = std::move(values), z_value = out.y,
+                 logdet_shape = out.logdet.shape()](const Tensor<T>& g_z, const Tensor<T>& g_ld) {
+                  const ParamList<Var<T>> p(params);
+                  const ParamList<Tensor<T>> pv(values);
+                  // the same for every layer
+                  const Tensor<T> g_logdet = g_ld.defined() ? g_ld : Tensor<T>(logdet_shape);
+                  Tensor<T> g_y = g_z.defined() ? g_z : Tensor<T>(z_value.shape());
+                  Tensor<T> y = z_value;
+                  for (size_t i = layers_.size(); i-- > 0;) {
+                    const Tensor<T> layer_x = layers_[i]->Inverse(y, this->ChildParams(pv, i)).y;
+                    g_y = LayerBackward(i, layer_x, p, g_y, g_logdet);
+                    y = layer_x;
+                  }
+                  if (x.requires_grad()) x.AccumulateGrad(g_y);
+                });
+  return {z, logdet};
 }
 
 template <typename T>

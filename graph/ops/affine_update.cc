@@ -11,9 +11,6 @@ namespace flowclas {
 
 namespace {
 
-// Pixels per task and per vectorised block: a block's temporaries stay in L1.
-constexpr int64_t kBlock = 512;
-
 struct Dims {
   int64_t batch, c1, c2, pixels;
 };
@@ -68,8 +65,8 @@ std::pair<Tensor<S>, Tensor<S>> Forward(const Tensor<S>& x, const Tensor<S>& a,
   auto y = Tensor<S>::Uninitialized(x.shape());
   auto logdet = Tensor<S>::Uninitialized(Shape{d.batch, 1, x.shape()[2], x.shape()[3]});
   const int64_t P = d.pixels, C = d.c1 + d.c2;
-  ParallelForPixelBlocks(d.batch, d.pixels, kBlock, [&](int64_t b, int64_t p0, int64_t n) {
-    S th[kBlock], e[kBlock];
+  ParallelForPixelBlocks(d.batch, d.pixels, [&](int64_t b, int64_t p0, int64_t n) {
+    S th[kPixelBlock], e[kPixelBlock];
     const S* xb = x.data() + b * C * P + p0;
     const S* ab = a.data() + b * 2 * d.c2 * P + p0;
     S* yb = y.data() + b * C * P + p0;
@@ -103,8 +100,8 @@ std::pair<Tensor<T>, Tensor<T>> Backward(const Tensor<T>& x, const Tensor<T>& a,
   auto g_a = Tensor<T>::Uninitialized(a.shape());
   const int64_t P = d.pixels, C = d.c1 + d.c2;
   const bool has_gy = g_y.defined(), has_gld = g_ld.defined();
-  ParallelForPixelBlocks(d.batch, d.pixels, kBlock, [&](int64_t b, int64_t p0, int64_t n) {
-    T th[kBlock], e[kBlock];
+  ParallelForPixelBlocks(d.batch, d.pixels, [&](int64_t b, int64_t p0, int64_t n) {
+    T th[kPixelBlock], e[kPixelBlock];
     const T* xb = x.data() + b * C * P + p0;
     const T* ab = a.data() + b * 2 * d.c2 * P + p0;
     const T* gyb = has_gy ? g_y.data() + b * C * P + p0 : nullptr;

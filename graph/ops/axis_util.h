@@ -89,17 +89,19 @@ inline void CheckChannelParameter(const char* op, const char* name, const Shape&
     ThrowShapeError(op, std::string(name) + " must be 1 x C x 1 x 1", p, x);
 }
 
-// Calls block(b, p0, n) for every block of at most `block_size` pixels [p0, p0 + n) of every
-// image b of a B x C x H x W tensor (pixels = H W), sharing the blocks out over the pool. For
-// kernels that combine the channels of a pixel (a channel sum, a coupling's log-det) in one task,
-// in channel order: the result never depends on the thread count.
+// Calls block(b, p0, n) for every block of at most kPixelBlock pixels [p0, p0 + n) of every image
+// b of a B x C x H x W tensor (pixels = H W), sharing the blocks out over the pool. For kernels
+// that combine the channels of a pixel (a channel sum, a coupling's log-det) in one task, in
+// channel order: the result never depends on the thread count. A block's per-pixel temporaries
+// (kPixelBlock entries, on the stack) stay in L1.
+inline constexpr int64_t kPixelBlock = 512;
 template <typename F>
-void ParallelForPixelBlocks(int64_t batch, int64_t pixels, int64_t block_size, const F& block) {
-  const int64_t per_image = (pixels + block_size - 1) / block_size;
+void ParallelForPixelBlocks(int64_t batch, int64_t pixels, const F& block) {
+  const int64_t per_image = (pixels + kPixelBlock - 1) / kPixelBlock;
   ParallelFor(batch * per_image, [&](int64_t begin, int64_t end) {
     for (int64_t task = begin; task < end; ++task) {
-      const int64_t b = task / per_image, p0 = task % per_image * block_size;
-      block(b, p0, std::min(block_size, pixels - p0));
+      const int64_t b = task / per_image, p0 = task % per_image * kPixelBlock;
+      block(b, p0, std::min(kPixelBlock, pixels - p0));
     }
   });
 }

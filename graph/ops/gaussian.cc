@@ -10,8 +10,6 @@ namespace flowclas {
 
 namespace {
 
-constexpr int64_t kBlock = 512;  // pixels per task: the block's accumulators stay in L1
-
 void CheckShapes(const Shape& z, const Shape& mu, const Shape& log_sigma) {
   CheckImages("GaussianLogDensity", "z", z);
   CheckChannelParameter("GaussianLogDensity", "mu", mu, z);
@@ -36,8 +34,8 @@ Tensor<S> GaussianLogDensity(const Tensor<S>& z, const Tensor<S>& mu, const Tens
   const int64_t B = z.shape()[0], C = z.shape()[1], P = z.shape()[2] * z.shape()[3];
   const std::vector<S> s2 = InverseVariances(log_sigma);
   auto y = Tensor<S>::Uninitialized(Shape{B, 1, z.shape()[2], z.shape()[3]});
-  ParallelForPixelBlocks(B, P, kBlock, [&](int64_t b, int64_t p0, int64_t n) {
-    A acc[kBlock];
+  ParallelForPixelBlocks(B, P, [&](int64_t b, int64_t p0, int64_t n) {
+    A acc[kPixelBlock];
     for (int64_t i = 0; i < n; ++i) acc[i] = A(0);
     for (int64_t c = 0; c < C; ++c) {
       const S* pz = z.data() + (b * C + c) * P + p0;

@@ -106,7 +106,7 @@ TEST(FlowMemoryMode, TapeDoesNotGrowWithTheNumberOfBlocks) {
     Tape<float>::Current().Clear();
     flow->set_invertible_backward(true);
     flow->Forward(Var<float>(x, true));
-    EXPECT_EQ(Tape<float>::Current().size(), 3u) << "one node and the two slices of it";
+    EXPECT_EQ(Tape<float>::Current().size(), 2u) << "the pair z, logdet (RecordPair), for any L";
     EXPECT_GT(stored, 3u * blocks);
     Tape<float>::Current().Clear();
   }
