@@ -89,6 +89,16 @@ inline void CheckChannelParameter(const char* op, const char* name, const Shape&
     ThrowShapeError(op, std::string(name) + " must be 1 x C x 1 x 1", p, x);
 }
 
+// exp(k * p[c]) for every entry of a per-channel parameter held as a log (a log-scale, a
+// log-sigma), e.g. k = -2 for the inverse variances of log_sigma.
+template <typename S>
+std::vector<S> ExpOfScaled(const Tensor<S>& p, double k) {
+  using std::exp;
+  std::vector<S> e(p.numel());
+  for (int64_t c = 0; c < p.numel(); ++c) e[c] = exp(S(k) * p[c]);
+  return e;
+}
+
 // Calls block(b, p0, n) for every block of at most kPixelBlock pixels [p0, p0 + n) of every image
 // b of a B x C x H x W tensor (pixels = H W), sharing the blocks out over the pool. For kernels
 // that combine the channels of a pixel (a channel sum, a coupling's log-det) in one task, in

@@ -1,6 +1,5 @@
 #include "graph/ops/channel_affine.h"
 
-#include <cmath>
 #include <vector>
 
 #include "graph/ops/axis_util.h"
@@ -19,11 +18,7 @@ void CheckShapes(const Shape& x, const Shape& shift, const Shape& log_scale) {
 // e_c = exp(-log_scale_c) forward, exp(log_scale_c) inverse.
 template <typename S>
 std::vector<S> Scales(const Tensor<S>& log_scale, bool inverse) {
-  using std::exp;
-  std::vector<S> e(log_scale.numel());
-  for (int64_t c = 0; c < log_scale.numel(); ++c)
-    e[c] = exp(inverse ? log_scale[c] : -log_scale[c]);
-  return e;
+  return ExpOfScaled(log_scale, inverse ? 1.0 : -1.0);
 }
 
 }  // namespace

@@ -1,6 +1,5 @@
 #include "graph/ops/gaussian.h"
 
-#include <cmath>
 #include <vector>
 
 #include "graph/ops/axis_util.h"
@@ -16,15 +15,6 @@ void CheckShapes(const Shape& z, const Shape& mu, const Shape& log_sigma) {
   CheckChannelParameter("GaussianLogDensity", "log_sigma", log_sigma, z);
 }
 
-// exp(-2 log_sigma_c), per channel.
-template <typename S>
-std::vector<S> InverseVariances(const Tensor<S>& log_sigma) {
-  using std::exp;
-  std::vector<S> s2(log_sigma.numel());
-  for (int64_t c = 0; c < log_sigma.numel(); ++c) s2[c] = exp(S(-2) * log_sigma[c]);
-  return s2;
-}
-
 }  // namespace
 
 template <typename S>
@@ -32,7 +22,7 @@ Tensor<S> GaussianLogDensity(const Tensor<S>& z, const Tensor<S>& mu, const Tens
   using A = Accumulator<S>;
   CheckShapes(z.shape(), mu.shape(), log_sigma.shape());
   const int64_t B = z.shape()[0], C = z.shape()[1], P = z.shape()[2] * z.shape()[3];
-  const std::vector<S> s2 = InverseVariances(log_sigma);
+  const std::vector<S> s2 = ExpOfScaled(log_sigma, -2.0);  // the inverse variances
   auto y = Tensor<S>::Uninitialized(Shape{B, 1, z.shape()[2], z.shape()[3]});
   ParallelForPixelBlocks(B, P, [&](int64_t b, int64_t p0, int64_t n) {
     A acc[kPixelBlock];
@@ -59,7 +49,7 @@ Var<T> GaussianLogDensity(const Var<T>& z, const Var<T>& mu, const Var<T>& log_s
     using A = Accumulator<T>;
     const Tensor<T>& zv = z.value();
     const int64_t B = zv.shape()[0], C = zv.shape()[1], P = zv.shape()[2] * zv.shape()[3];
-    const std::vector<T> s2 = InverseVariances(log_sigma.value());
+    const std::vector<T> s2 = ExpOfScaled(log_sigma.value(), -2.0);
     const bool want_z = z.requires_grad();
     Tensor<T> g_z = want_z ? Tensor<T>::Uninitialized(zv.shape()) : Tensor<T>();
     // Per (image, channel) plane: sum g (z - mu) and sum g (z - mu)^2; added over images below.
