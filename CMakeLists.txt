@@ -3,7 +3,7 @@ project(flowclas_cpp VERSION 0.1.0 LANGUAGES CXX)
 
 # FlowCLAS in C++: a define-by-run graph (graph/), the flow and its heads (layers/), the hybrid
 # objective (losses/), AdamW (optim/), data and frozen encoders (data/), metrics (eval/), the
-# gflags binaries (apps/), GoogleTest suites (tests/) and Google Benchmark programs (bench/).
+# training loop, mode table and run configuration (train/), the gflags binaries (apps/), GoogleTest suites (tests/) and Google Benchmark programs (bench/).
 # Every dependency comes from Debian 12 through find_package; nothing is downloaded.
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
@@ -43,7 +43,7 @@ find_path(CERES_JET_INCLUDE_DIR ceres/jet.h PATHS /usr/include REQUIRED)
 include(cmake/project_helpers.cmake)
 
 # Libraries, in dependency order (each folder's CMakeLists.txt defines flowclas_<folder>).
-foreach(dir graph layers losses optim data eval apps)
+foreach(dir graph layers losses optim data eval train apps)
   if(EXISTS ${PROJECT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()

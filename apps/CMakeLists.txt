@@ -1,8 +1,8 @@
-# The flowclas_* binaries and the support they share (run folders, progress, the trainer).
+# The flowclas_* binaries and the support they share (start-up and help, progress, scoring).
 find_package(nlohmann_json REQUIRED)
 add_project_library(flowclas_app_support
-  SOURCES app_main.cc run_folder.cc progress.cc trainer.cc scoring.cc image_inputs.cc
-  DEPS flowclas_losses flowclas_optim flowclas_data flowclas_eval nlohmann_json::nlohmann_json)
+  SOURCES app_main.cc progress.cc scoring.cc image_inputs.cc
+  DEPS flowclas_train flowclas_eval gflags nlohmann_json::nlohmann_json)
 
 # Targets are app_<name> (flowclas_eval is also the eval library's target); the binaries keep
 # their names: build/apps/flowclas_train, ...

@@ -26,7 +26,6 @@
 #include "apps/app_main.h"
 #include "apps/image_inputs.h"
 #include "apps/progress.h"
-#include "apps/run_folder.h"
 #include "apps/scoring.h"
 #include "eval/benchmark_export.h"
 #include "eval/binned_metrics.h"
@@ -38,6 +37,7 @@
 #include "eval/rgb_png.h"
 #include "eval/score_histogram.h"
 #include "graph/parallel.h"
+#include "train/run_folder.h"
 
 DEFINE_string(checkpoint, "", "run folder or checkpoint.bin from flowclas_train (required)");
 DEFINE_string(benchmarks, "synthetic:test",
@@ -58,6 +58,13 @@ DEFINE_int32(threads, 0, "compute threads (0: all cores)");
 
 namespace flowclas::apps {
 namespace {
+
+const AppInfo kInfo = {
+    "flowclas_eval",
+    "benchmark metrics (AUPRC, AP, FPR95, AUROC) of a trained FlowCLAS checkpoint",
+    {{"input", {"checkpoint", "benchmarks", "encoder"}},
+     {"scoring", {"formula", "smooth", "masks", "mode", "threads"}},
+     {"output", {"out", "examples", "threshold", "write_masks", "export_smiyc", "export_fishyscapes"}}}};
 
 namespace fs = std::filesystem;
 
@@ -168,7 +175,7 @@ int Run() {
   }
   eval::WriteMetricsReport(out + "/metrics.md", out + "/metrics.json", rows);
   if (!curves.empty()) eval::WriteRgbPng(out + "/pr_curves.png", eval::RenderPrCurves(curves));
-  WriteJsonFile(out + "/threshold.json", thresholds);
+  train::WriteJsonFile(out + "/threshold.json", thresholds);
   std::cout << eval::MetricsMarkdown(rows);
   std::cerr << "flowclas_eval: metrics, PR curves, histograms and examples in " << out << "\n";
   return 0;
@@ -178,5 +185,5 @@ int Run() {
 }  // namespace flowclas::apps
 
 int main(int argc, char** argv) {
-  return flowclas::apps::AppMain(argc, argv, "flowclas_eval", "benchmark metrics of a FlowCLAS checkpoint; see --help", flowclas::apps::Run);
+  return flowclas::apps::AppMain(argc, argv, flowclas::apps::kInfo, flowclas::apps::Run);
 }

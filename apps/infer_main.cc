@@ -37,6 +37,13 @@ DEFINE_int32(threads, 0, "compute threads (0: all cores)");
 namespace flowclas::apps {
 namespace {
 
+const AppInfo kInfo = {"flowclas_infer",
+                       "per-pixel anomaly scores, log-likelihoods and heatmaps of images from a "
+                       "trained FlowCLAS checkpoint",
+                       {{"input", {"checkpoint", "images", "encoder"}},
+                        {"scoring", {"formula", "smooth", "masks", "threads"}},
+                        {"output", {"out", "heatmaps"}}}};
+
 int Run() {
   if (FLAGS_threads > 0) SetNumThreads(FLAGS_threads);
   const TrainedScorer trained(FLAGS_checkpoint, FLAGS_encoder, FLAGS_formula);
@@ -71,5 +78,5 @@ int Run() {
 }  // namespace flowclas::apps
 
 int main(int argc, char** argv) {
-  return flowclas::apps::AppMain(argc, argv, "flowclas_infer", "anomaly score maps from a FlowCLAS checkpoint; see --help", flowclas::apps::Run);
+  return flowclas::apps::AppMain(argc, argv, flowclas::apps::kInfo, flowclas::apps::Run);
 }

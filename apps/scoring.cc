@@ -3,19 +3,19 @@
 #include <filesystem>
 #include <stdexcept>
 
-#include "apps/trainer.h"
 #include "data/encoder_factory.h"
-
+#include "graph/enum_names.h"
+#include "train/trainer.h"
 
 namespace flowclas::apps {
 
 Scorer::Scorer(const FlowClasModel<float>& model, const data::Encoder& encoder, ScoreFormula formula)
     : model_(model), encoder_(encoder), formula_(formula) {
-  if (encoder.channels() != model.options().channels)
+  if (encoder.channels() != model.options().flow.channels)
     throw std::invalid_argument("encoder " + encoder.name() + " gives " +
                                 std::to_string(encoder.channels()) +
                                 " channels, the model was trained on " +
-                                std::to_string(model.options().channels));
+                                std::to_string(model.options().flow.channels));
 }
 
 ScoredImage Scorer::Score(const cv::Mat& rgb) const {
@@ -36,15 +36,17 @@ ScoredImage Scorer::Score(const cv::Mat& rgb) const {
 
 TrainedScorer::TrainedScorer(const std::string& checkpoint, const std::string& encoder_spec,
                              const std::string& formula) {
-  if (formula != "official" && formula != "paper")
-    throw std::invalid_argument("--formula: unknown value '" + formula +
-                                "' (expected official or paper)");
+  ScoreFormula score_formula;
+  try {
+    score_formula = ParseEnum<ScoreFormula>(formula);
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(std::string("--formula: ") + e.what());
+  }
   checkpoint_path_ = CheckpointPath(checkpoint);
   const Archive archive = Archive::Load(checkpoint_path_);
-  model_ = ModelFromCheckpoint(archive);
+  model_ = train::ModelFromCheckpoint(archive);
   encoder_ = data::OpenEncoder(CheckpointEncoder(archive, encoder_spec));
-  scorer_ = std::make_unique<Scorer>(
-      *model_, *encoder_, formula == "paper" ? ScoreFormula::kPaper : ScoreFormula::kOfficial);
+  scorer_ = std::make_unique<Scorer>(*model_, *encoder_, score_formula);
 }
 
 std::string MaskPathFor(const std::string& root, const std::string& name) {

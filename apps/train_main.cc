@@ -3,11 +3,12 @@
 //   flowclas_train                                  # synthetic scenes, built-in encoder, minutes
 //   flowclas_train --preset=cityscapes --data=cityscapes:DIR --outliers=coco:DIR
 //                  --encoder=espnetv2_s2.0_cityscapes                 (one command line)
-//   flowclas_train --resume=runs/latest             # continues bit-for-bit
+//   flowclas_train --resume=runs/latest             # continues bit-for-bit, its own settings
 //
 // Every hyperparameter of the method is a flag whose default is the official value; a preset
 // (synthetic, cityscapes, allo) changes the flags not given on the command line. With no flags
 // the "synthetic" preset applies: a short, small run that finishes in minutes on 2 cores.
+// This file turns flags into a train::RunConfig and hands it to train::TrainingRun.
 
 #include <gflags/gflags.h>
 
@@ -16,14 +17,13 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <set>
 
 #include "apps/app_main.h"
 #include "apps/progress.h"
-#include "apps/run_folder.h"
-#include "apps/trainer.h"
-#include "data/dataset_spec.h"
-#include "data/encoder_factory.h"
+#include "graph/enum_names.h"
 #include "graph/parallel.h"
+#include "train/training_run.h"
 
 DEFINE_string(preset, "", "synthetic | cityscapes | allo; empty: synthetic when --data is synthetic");
 // Data
@@ -65,7 +65,9 @@ DEFINE_double(clip_norm, 0, "global gradient-norm clip; 0 = off [official]");
 // Run
 DEFINE_string(run_dir, "", "run folder; empty: a new runs/<date>-<time>-<preset>");
 DEFINE_string(runs_root, "runs", "where new run folders go");
-DEFINE_string(resume, "", "run folder (or its checkpoint.bin) to continue");
+DEFINE_string(resume, "", "run folder (or its checkpoint.bin) to continue with its saved settings; "
+              "only --steps/--epochs, --threads, --loader_threads, --log_every, --checkpoint_every "
+              "and --stop_after may be given with it");
 DEFINE_int32(checkpoint_every, 200, "steps between checkpoints (and one at the end)");
 DEFINE_int64(stop_after, 0, "stop with a checkpoint after this many steps of this invocation "
              "(as an interruption would; continue with --resume); 0 = run to the end");
@@ -73,6 +75,28 @@ DEFINE_int32(log_every, 10, "steps between log lines when not on a terminal");
 
 namespace flowclas::apps {
 namespace {
+
+const AppInfo kInfo = {
+    "flowclas_train",
+    "trains FlowCLAS on frozen encoder features with Outlier Exposure; every flag's default is "
+    "the official value",
+    {{"presets", {"preset"}},
+     {"data", {"data", "outliers", "encoder", "crop_height", "crop_width", "batch", "loader_threads",
+               "seed"}},
+     {"model", {"blocks", "subnet", "clamp", "clamp_kind", "proj_dim", "num_classes",
+                "invertible_backward"}},
+     {"objective", {"mode", "alpha", "tau", "max_views", "ce_weight", "lovasz_weight", "lovasz_norm",
+                    "nll"}},
+     {"optimisation", {"lr", "steps", "epochs", "warmup", "weight_decay", "clip_norm"}},
+     {"run", {"run_dir", "runs_root", "resume", "checkpoint_every", "stop_after", "log_every",
+              "threads"}}}};
+
+// What may be given with --resume: the step count, compute, logging and where to stop.
+const std::set<std::string> kResumeFlags = {"resume", "run_dir", "runs_root", "steps", "epochs",
+                                            "threads", "loader_threads", "log_every",
+                                            "checkpoint_every", "stop_after"};
+// Of those, the ones that belong to one invocation and are never taken from the saved run.
+const std::set<std::string> kInvocationFlags = {"resume", "run_dir", "runs_root", "stop_after"};
 
 std::atomic<bool> g_interrupted{false};
 void OnSignal(int) { g_interrupted = true; }
@@ -116,157 +140,193 @@ std::string ApplyPreset() {
   return preset;
 }
 
+// An enum flag through the enum's name table.
 template <typename E>
-E Choose(const char* flag, const std::string& value,
-         const std::vector<std::pair<std::string, E>>& choices) {
-  std::string names;
-  for (const auto& [name, e] : choices) {
-    if (name == value) return e;
-    names += (names.empty() ? "" : ", ") + name;
+E EnumFlag(const char* flag, const std::string& value) {
+  try {
+    return ParseEnum<E>(value);
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(std::string("--") + flag + ": " + e.what());
   }
-  throw std::invalid_argument(std::string("--") + flag + ": unknown value '" + value +
-                              "' (expected " + names + ")");
 }
 
-void Positive(const char* flag, double value) {
-  if (!(value > 0))
-    throw std::invalid_argument(std::string("--") + flag + " must be positive, got " +
-                                std::to_string(value));
-}
-
-int Run() {
-  const std::string preset = ApplyPreset();
+void CheckPositive() {
   for (auto [flag, v] : {std::pair{"crop_height", double(FLAGS_crop_height)},
                          {"crop_width", double(FLAGS_crop_width)}, {"batch", double(FLAGS_batch)},
                          {"blocks", double(FLAGS_blocks)}, {"lr", FLAGS_lr}, {"tau", FLAGS_tau},
                          {"clamp", FLAGS_clamp}, {"checkpoint_every", double(FLAGS_checkpoint_every)}})
-    Positive(flag, v);
-  if (FLAGS_threads > 0) SetNumThreads(FLAGS_threads);
+    if (!(v > 0))
+      throw std::invalid_argument(std::string("--") + flag + " must be positive, got " +
+                                  std::to_string(v));
+}
 
-  std::shared_ptr<const data::Dataset> inliers = data::OpenDataset(FLAGS_data);
-  std::shared_ptr<const data::OutlierBank> outliers = data::OpenOutlierBank(FLAGS_outliers);
-  std::shared_ptr<const data::Encoder> encoder = data::OpenEncoder(FLAGS_encoder);
-
-  TrainerOptions t;
-  t.seed = FLAGS_seed;
-  t.model.channels = encoder->channels();
-  t.model.blocks = FLAGS_blocks;
-  t.model.subnet = Choose<std::string>("subnet", FLAGS_subnet, {{"residual", "residual"}, {"simple", "simple"}});
-  t.model.coupling.clamp = FLAGS_clamp;
-  t.model.coupling.clamp_kind = Choose<SoftClampKind>(
-      "clamp_kind", FLAGS_clamp_kind, {{"tanh", SoftClampKind::kTanh}, {"tanh_scaled", SoftClampKind::kTanhScaled}});
-  t.model.projection_channels = FLAGS_proj_dim;
-  t.model.seed = FLAGS_seed;
-  t.model.invertible_backward = FLAGS_invertible_backward;
-  try {
-    t.objective.mode = ParseObjectiveMode(FLAGS_mode);
-  } catch (const std::invalid_argument& e) {
-    throw std::invalid_argument(std::string("--mode: ") + e.what());
-  }
-  const int k = FLAGS_num_classes > 0 ? FLAGS_num_classes : inliers->num_classes();
-  switch (t.objective.mode) {
-    case ObjectiveMode::kBaseline: case ObjectiveMode::kOutlierMinOE: case ObjectiveMode::kCLOnly:
-      t.model.num_classes = 0; break;
-    case ObjectiveMode::kBinarySegOE: t.model.num_classes = 2; break;
-    case ObjectiveMode::kKPlus1SegOE: t.model.num_classes = k + 1; break;
-    default: t.model.num_classes = k;
-  }
-  // Only the contrastive modes use the projection head.
-  if (t.objective.mode != ObjectiveMode::kCLOnly && t.objective.mode != ObjectiveMode::kFull)
-    t.model.projection_channels = 0;
-  t.objective.alpha = FLAGS_alpha;
-  t.objective.ce_weight = FLAGS_ce_weight;
-  t.objective.lovasz_weight = FLAGS_lovasz_weight;
-  t.objective.contrastive.tau = FLAGS_tau;
-  t.objective.contrastive.max_views = FLAGS_max_views;
-  t.objective.lovasz.normalization = Choose<LovaszNormalization>(
-      "lovasz_norm", FLAGS_lovasz_norm,
-      {{"classes", LovaszNormalization::kNumClasses}, {"present", LovaszNormalization::kPresentClasses}});
-  t.objective.nll.logdet = Choose<NllLogDet>("nll", FLAGS_nll,
-                                             {{"official", NllLogDet::kOfficial}, {"exact", NllLogDet::kExactMasked}});
-  t.weight_decay = FLAGS_weight_decay;
-  t.clip_norm = FLAGS_clip_norm;
-
-  data::TrainLoaderOptions lo;
+// The run configuration the flags describe (C, K and the step count resolved later).
+train::RunConfig ConfigFromFlags(const std::string& preset) {
+  train::RunConfig c;
+  c.preset = preset;
+  c.data.inliers = FLAGS_data;
+  c.data.outliers = FLAGS_outliers;
+  c.data.encoder = FLAGS_encoder;
+  data::TrainLoaderOptions& lo = c.data.loader;
   lo.batch_size = FLAGS_batch;
   lo.seed = FLAGS_seed;
   lo.num_threads = FLAGS_loader_threads;
   lo.mix = preset == "allo" ? data::CopyPasteOptions::Allo() : data::CopyPasteOptions();
   lo.mix.height = FLAGS_crop_height;
   lo.mix.width = FLAGS_crop_width;
-  const int64_t steps_per_epoch = std::max<int64_t>(1, inliers->size() / FLAGS_batch);
+
+  train::TrainerOptions& t = c.trainer;
+  t.model.flow.blocks = FLAGS_blocks;
+  t.model.flow.subnet = EnumFlag<SubnetKind>("subnet", FLAGS_subnet);
+  t.model.flow.coupling.clamp = FLAGS_clamp;
+  t.model.flow.coupling.clamp_kind = EnumFlag<SoftClampKind>("clamp_kind", FLAGS_clamp_kind);
+  t.model.flow.seed = FLAGS_seed;
+  t.model.flow.invertible_backward = FLAGS_invertible_backward;
+  t.model.projection_channels = FLAGS_proj_dim;
+  t.mode = EnumFlag<train::ObjectiveMode>("mode", FLAGS_mode);
+  t.objective.alpha = FLAGS_alpha;
+  t.objective.ce_weight = FLAGS_ce_weight;
+  t.objective.lovasz_weight = FLAGS_lovasz_weight;
+  t.objective.contrastive.tau = FLAGS_tau;
+  t.objective.contrastive.max_views = FLAGS_max_views;
+  t.objective.lovasz.normalization = EnumFlag<LovaszNormalization>("lovasz_norm", FLAGS_lovasz_norm);
+  t.objective.nll.logdet = EnumFlag<NllLogDet>("nll", FLAGS_nll);
   t.schedule.max_lr = FLAGS_lr;
-  t.schedule.total_steps = FLAGS_steps > 0 ? FLAGS_steps : int64_t(FLAGS_epochs) * steps_per_epoch;
+  t.schedule.total_steps = FLAGS_steps;  // 0: from --epochs, in ResolveRunConfig
   t.schedule.warmup_fraction = FLAGS_warmup;
+  t.weight_decay = FLAGS_weight_decay;
+  t.clip_norm = FLAGS_clip_norm;
+  t.seed = FLAGS_seed;
 
-  // Run folder: the resumed one, or a new one.
-  std::string run_dir = FLAGS_run_dir;
-  std::string resume_from;
-  if (!FLAGS_resume.empty()) {
-    namespace fs = std::filesystem;
-    const bool is_dir = fs::is_directory(FLAGS_resume);
-    resume_from = is_dir ? (fs::path(FLAGS_resume) / "checkpoint.bin").string() : FLAGS_resume;
-    if (run_dir.empty()) run_dir = is_dir ? FLAGS_resume : fs::path(FLAGS_resume).parent_path().string();
+  c.threads = FLAGS_threads;
+  c.checkpoint_every = FLAGS_checkpoint_every;
+  c.log_every = FLAGS_log_every;
+  return c;
+}
+
+// Every flag of this binary with its value: the record of how a run was started.
+nlohmann::json FlagValues() {
+  nlohmann::json flags = nlohmann::json::object();
+  for (const std::string& name : OwnFlags()) flags[name] = gflags::GetCommandLineFlagInfoOrDie(name.c_str()).current_value;
+  return flags;
+}
+
+// --resume: the run's saved flags stand in for every flag not given now; a given flag outside
+// kResumeFlags must agree with the run.
+void AdoptSavedFlags(const std::string& run_dir) {
+  const std::string path = run_dir + "/config.json";
+  const nlohmann::json record = train::ReadJsonFile(path);
+  if (!record.contains("command") || !record["command"].contains("flags"))
+    throw std::invalid_argument(path + ": holds no flags of the command that started the run");
+  const nlohmann::json& saved = record["command"]["flags"];
+  for (const auto& [name, value] : saved.items()) {
+    gflags::CommandLineFlagInfo now;
+    if (!gflags::GetCommandLineFlagInfo(name.c_str(), &now) || !value.is_string())
+      throw std::invalid_argument(path + ": unknown flag '" + name + "' in the saved command");
+    const std::string was = value.get<std::string>();
+    if (!now.is_default && !kResumeFlags.count(name) && now.current_value != was)
+      throw std::invalid_argument("--" + name + "=" + now.current_value + " disagrees with the run in " +
+                                  run_dir + " (--" + name + "=" + was +
+                                  "); with --resume only --steps, --epochs, --threads, "
+                                  "--loader_threads, --log_every, --checkpoint_every and "
+                                  "--stop_after may change");
+    if (now.is_default && !kInvocationFlags.count(name))
+      gflags::SetCommandLineOption(name.c_str(), was.c_str());
   }
-  Trainer trainer(t);
-  if (!resume_from.empty()) trainer.Restore(Archive::Load(resume_from));
-  run_dir = MakeRunFolder(run_dir, FLAGS_runs_root, preset);
-  const std::string checkpoint_path = run_dir + "/checkpoint.bin";
+}
 
-  nlohmann::json config;
-  std::vector<gflags::CommandLineFlagInfo> flags;
-  gflags::GetAllFlags(&flags);
-  for (const auto& f : flags)
-    if (f.filename.find("train_main.cc") != std::string::npos) config[f.name] = f.current_value;
-  config["preset"] = preset;
-  config["resolved"] = {{"channels", t.model.channels}, {"num_classes", t.model.num_classes},
-                        {"total_steps", t.schedule.total_steps}, {"steps_per_epoch", steps_per_epoch},
-                        {"encoder_stride", encoder->stride()}};
-  WriteJsonFile(run_dir + "/config.json", config);
-  JsonlLog log(run_dir + "/log.jsonl");
+struct RunPaths {
+  std::string run_dir;      // where this invocation writes
+  std::string resume_from;  // the checkpoint to continue; empty for a new run
+};
 
-  std::cerr << "flowclas_train: " << inliers->Describe() << "; outliers " << FLAGS_outliers
-            << "; encoder " << encoder->name() << " (C = " << encoder->channels() << ", stride "
-            << encoder->stride() << "); " << t.schedule.total_steps << " steps of batch "
-            << FLAGS_batch << "; mode " << FLAGS_mode << "; run folder " << run_dir << "\n";
+RunPaths ResolvePaths(const std::string& preset) {
+  namespace fs = std::filesystem;
+  RunPaths p;
+  p.run_dir = FLAGS_run_dir;
+  if (!FLAGS_resume.empty()) {
+    const bool is_dir = fs::is_directory(FLAGS_resume);
+    p.resume_from = is_dir ? (fs::path(FLAGS_resume) / "checkpoint.bin").string() : FLAGS_resume;
+    if (p.run_dir.empty()) p.run_dir = is_dir ? FLAGS_resume : fs::path(FLAGS_resume).parent_path().string();
+  }
+  p.run_dir = train::MakeRunFolder(p.run_dir, FLAGS_runs_root, preset);
+  return p;
+}
 
-  lo.start_step = trainer.step();
-  data::TrainLoader loader(inliers, outliers, encoder, lo);
+// The resumed configuration may differ from the saved one only in what may change mid-run.
+void CheckResumable(const train::RunConfig& config, const std::string& resume_from) {
+  const std::string run_dir = std::filesystem::path(resume_from).parent_path().string();
+  const std::vector<std::string> changed = train::ChangedOnResume(train::LoadRunConfig(run_dir), config);
+  if (changed.empty()) return;
+  std::string list;
+  for (const std::string& c : changed) list += (list.empty() ? "" : ", ") + c;
+  throw std::invalid_argument(run_dir + "/config.json: resuming would change " + list +
+                              " (the data, encoder or flags differ from the run's)");
+}
+
+void PrintStart(const train::TrainingRun& run, const train::RunInputs& in) {
+  const train::RunConfig& c = run.config();
+  std::cerr << "flowclas_train: " << in.inliers->Describe() << "; outliers " << c.data.outliers
+            << "; encoder " << in.encoder->name() << " (C = " << in.encoder->channels() << ", stride "
+            << in.encoder->stride() << "); " << c.trainer.schedule.total_steps << " steps of batch "
+            << c.data.loader.batch_size << "; mode " << NameOf(c.trainer.mode) << "; run folder "
+            << run.run_dir() << "\n";
+}
+
+// The preset of a new run (applied to the flags), or of the run being resumed (whose saved flags
+// already hold its values).
+std::string SettleFlags() {
+  if (FLAGS_resume.empty()) return ApplyPreset();
+  namespace fs = std::filesystem;
+  const std::string saved = fs::is_directory(FLAGS_resume) ? FLAGS_resume
+                                                           : fs::path(FLAGS_resume).parent_path().string();
+  AdoptSavedFlags(saved);
+  return train::LoadRunConfig(saved).preset;
+}
+
+int Run() {
+  const std::string preset = SettleFlags();
+  const nlohmann::json command = {{"flags", FlagValues()}};
+  CheckPositive();
+  if (FLAGS_threads > 0) SetNumThreads(FLAGS_threads);
+
+  train::RunConfig config = ConfigFromFlags(preset);
+  const train::RunInputs inputs = train::OpenRunInputs(config.data);
+  train::ResolveRunConfig(&config, inputs, {.num_classes = FLAGS_num_classes, .epochs = FLAGS_epochs});
+  const RunPaths paths = ResolvePaths(config.preset);
+  if (!paths.resume_from.empty()) CheckResumable(config, paths.resume_from);
+
+  train::TrainingRun run(config, inputs, paths.run_dir, paths.resume_from, command);
+  PrintStart(run, inputs);
+  const int64_t first_step = run.trainer().step();
+  const int64_t total = config.trainer.schedule.total_steps;
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
-  Progress progress(trainer.step(), t.schedule.total_steps, FLAGS_log_every);
-  auto save = [&] {
-    Archive checkpoint = trainer.Checkpoint();
-    checkpoint.PutString("config.encoder", FLAGS_encoder);  // what flowclas_infer / _eval encode with
-    checkpoint.Save(checkpoint_path);
-  };
-  while (trainer.step() < t.schedule.total_steps) {
-    const data::TrainBatch batch = loader.Next();
-    const StepReport r = trainer.Step(batch);
-    const ObjectiveResult<float>& e = r.terms;
-    log.Write({{"step", r.step}, {"loss", e.total}, {"ml", e.ml}, {"nats_per_dim", e.nats_per_dim},
-               {"con", e.con}, {"ce", e.ce}, {"lovasz", e.lovasz}, {"n", e.contrastive_n},
-               {"lr", r.lr}, {"grad_norm", r.grad_norm}, {"it_per_s", progress.iterations_per_second()}});
-    progress.Update(r.step, {{"loss", e.total}, {"ml", e.ml}, {"con", e.con}, {"ce", e.ce},
-                             {"lov", e.lovasz}, {"lr", r.lr}});
-    if (trainer.step() % FLAGS_checkpoint_every == 0 || trainer.step() == t.schedule.total_steps) save();
-    const bool stop = FLAGS_stop_after > 0 && trainer.step() - lo.start_step >= FLAGS_stop_after;
-    if ((g_interrupted || stop) && trainer.step() < t.schedule.total_steps) {
-      save();
-      progress.Finish();
-      std::cerr << "flowclas_train: " << (g_interrupted ? "interrupted" : "stopped") << " at step "
-                << trainer.step()
-                << "; checkpoint written to " << checkpoint_path << " (continue with --resume="
-                << run_dir << ")\n";
-      return 0;
-    }
-  }
+  Progress progress(first_step, total, FLAGS_log_every);
+  const bool complete = run.Train(
+      {.on_step =
+           [&](const train::StepReport& r) {
+             const HybridResult<float>& e = r.terms;
+             progress.Update(r.step, {{"loss", e.total}, {"ml", e.ml}, {"con", e.con}, {"ce", e.ce},
+                                      {"lov", e.lovasz}, {"lr", r.lr}});
+           },
+       .should_stop =
+           [&] {
+             return g_interrupted ||
+                    (FLAGS_stop_after > 0 && run.trainer().step() - first_step >= FLAGS_stop_after);
+           }});
   progress.Finish();
-  if (trainer.skipped_contrastive_steps() > 0)
-    std::cerr << "flowclas_train: " << trainer.skipped_contrastive_steps()
+  if (!complete) {
+    std::cerr << "flowclas_train: " << (g_interrupted ? "interrupted" : "stopped") << " at step "
+              << run.trainer().step() << "; checkpoint written to " << run.checkpoint_path()
+              << " (continue with --resume=" << run.run_dir() << ")\n";
+    return 0;
+  }
+  if (run.trainer().skipped_contrastive_steps() > 0)
+    std::cerr << "flowclas_train: " << run.trainer().skipped_contrastive_steps()
               << " steps had no contrastive pairs (N = 0)\n";
-  std::cerr << "flowclas_train: done; checkpoint " << checkpoint_path << "\n";
-  std::cout << run_dir << "\n";
+  std::cerr << "flowclas_train: done; checkpoint " << run.checkpoint_path() << "\n";
+  std::cout << run.run_dir() << "\n";
   return 0;
 }
 
@@ -274,5 +334,5 @@ int Run() {
 }  // namespace flowclas::apps
 
 int main(int argc, char** argv) {
-  return flowclas::apps::AppMain(argc, argv, "flowclas_train", "trains FlowCLAS; see --help for every flag and its official default", flowclas::apps::Run);
+  return flowclas::apps::AppMain(argc, argv, flowclas::apps::kInfo, flowclas::apps::Run);
 }

@@ -9,7 +9,7 @@ endforeach()
 add_executable(fma_peak fma_peak.cc)
 
 # The PyTorch peer's training-step configuration, timed (plain gflags main; see compare_peer.py).
-if(TARGET flowclas_app_support)
+if(TARGET flowclas_train)
   add_executable(train_step_peer train_step_peer.cc)
-  target_link_libraries(train_step_peer PRIVATE flowclas_app_support gflags)
+  target_link_libraries(train_step_peer PRIVATE flowclas_train gflags)
 endif()

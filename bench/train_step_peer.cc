@@ -12,6 +12,7 @@
 //             the first dropped, median; peak RSS = ru_maxrss / 1024.
 
 #include <gflags/gflags.h>
+#include <malloc.h>
 #include <sys/resource.h>
 
 #include <algorithm>
@@ -22,10 +23,9 @@
 #include <random>
 #include <vector>
 
-#include "apps/app_main.h"
-#include "apps/trainer.h"
 #include "graph/parallel.h"
 #include "layers/flowclas_model.h"
+#include "train/trainer.h"
 
 DEFINE_int32(channels, 384, "C, feature channels");
 DEFINE_int32(height, 32, "H, feature rows");
@@ -46,7 +46,7 @@ namespace {
 
 using flowclas::Shape;
 using flowclas::Tensor;
-namespace apps = flowclas::apps;
+namespace train = flowclas::train;
 
 double Median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
@@ -88,23 +88,23 @@ int Run() {
       }
   batch.content = cv::Rect(0, 0, static_cast<int>(W), static_cast<int>(H));
 
-  apps::TrainerOptions t;
+  train::TrainerOptions t;
   t.seed = FLAGS_seed;
-  t.model.channels = C;
-  t.model.blocks = FLAGS_steps;
-  t.model.subnet = "residual";
+  t.model.flow = {.channels = C,
+                  .blocks = FLAGS_steps,
+                  .subnet = flowclas::SubnetKind::kResidual,
+                  .seed = static_cast<uint64_t>(FLAGS_seed),
+                  .invertible_backward = FLAGS_invertible_backward};
   t.model.projection_channels = FLAGS_proj;
   t.model.num_classes = FLAGS_classes;
-  t.model.seed = FLAGS_seed;
-  t.model.invertible_backward = FLAGS_invertible_backward;
-  t.objective.mode = flowclas::ObjectiveMode::kFull;
+  t.mode = train::ObjectiveMode::kFull;
   t.objective.alpha = 1e-6;
   t.objective.contrastive.tau = 0.13;
   t.schedule.max_lr = 1e-6;
   t.schedule.total_steps = FLAGS_iters + 1;
   t.weight_decay = 1e-5;
   t.clip_norm = 0;
-  apps::Trainer trainer(t);
+  train::Trainer trainer(t);
 
   std::vector<double> steps;
   for (int it = 0; FLAGS_train && it <= FLAGS_iters; ++it) {
@@ -142,6 +142,16 @@ int Run() {
 }  // namespace
 
 int main(int argc, char** argv) {
-  return flowclas::apps::AppMain(argc, argv, "train_step_peer",
-                                 "times the PyTorch peer's FlowCLAS training step and inference", Run);
+  // As the binaries start (apps/app_main.h): large tensors stay out of mmap, so the timed steps do
+  // not fault their pages in afresh.
+  mallopt(M_MMAP_THRESHOLD, 1 << 30);
+  mallopt(M_TRIM_THRESHOLD, 1 << 30);
+  gflags::SetUsageMessage("times the PyTorch peer's FlowCLAS training step and inference");
+  gflags::ParseCommandLineFlags(&argc, &argv, true);
+  try {
+    return Run();
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "train_step_peer: error: %s\n", e.what());
+    return 1;
+  }
 }

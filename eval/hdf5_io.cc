@@ -6,7 +6,7 @@
 
 #include <hdf5.h>
 
-#include "eval/atomic_file.h"
+#include "graph/atomic_file.h"
 
 namespace flowclas::eval {
 

@@ -4,7 +4,7 @@
 #include <cstdio>
 #include <sstream>
 
-#include "eval/atomic_file.h"
+#include "graph/atomic_file.h"
 
 namespace flowclas::eval {
 

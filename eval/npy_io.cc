@@ -9,7 +9,7 @@
 #include <stdexcept>
 #include <vector>
 
-#include "eval/atomic_file.h"
+#include "graph/atomic_file.h"
 
 namespace flowclas::eval {
 

@@ -6,7 +6,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "eval/atomic_file.h"
+#include "graph/atomic_file.h"
 
 namespace flowclas::eval {
 

@@ -6,7 +6,7 @@
 //   WriteRgbPng("report/pr_curve.png", RenderPrCurve(metrics, "FS Static"));
 //
 // CV_8UC3 is taken as RGB (converted to OpenCV's BGR for encoding), CV_8UC1 as gray. The file is
-// written atomically (atomic_file.h); errors are std::runtime_error starting with the path.
+// written atomically (graph/atomic_file.h); errors are std::runtime_error starting with the path.
 
 #include <string>
 

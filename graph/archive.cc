@@ -3,9 +3,11 @@
 #include <array>
 #include <cstdio>
 #include <cstring>
-#include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <string_view>
+
+#include "graph/atomic_file.h"
 
 namespace flowclas {
 
@@ -190,22 +192,10 @@ void Archive::Save(const std::string& path) const {
   const uint32_t crc = Crc32(w.buffer().data(), w.buffer().size());
   w.Put<uint32_t>(crc);
 
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw ArchiveError(path + ": cannot open '" + tmp + "' for writing");
-    out.write(w.buffer().data(), static_cast<std::streamsize>(w.buffer().size()));
-    out.flush();
-    if (!out) {
-      std::remove(tmp.c_str());
-      throw ArchiveError(path + ": write failed (disk full?)");
-    }
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) {
-    std::remove(tmp.c_str());
-    throw ArchiveError(path + ": cannot move the written file into place: " + ec.message());
+  try {
+    WriteFileAtomically(path, std::string_view(w.buffer().data(), w.buffer().size()));
+  } catch (const std::runtime_error& e) {
+    throw ArchiveError(e.what());
   }
 }
 

@@ -2,9 +2,9 @@
 #define FLOWCLAS_GRAPH_NON_FINITE_ERROR_H_
 
 // NonFiniteError: a NaN or Inf where training cannot go on. Thrown by the objective
-// (losses/objective.h, naming the loss term: "L_con is NaN") before any Backward, and by AdamW
+// (losses/hybrid_objective.h, naming the loss term: "L_con is NaN") before any Backward, and by AdamW
 // (optim/adamw.h, naming the parameter) before any update. It lives in graph/ because both
-// libraries throw it and dependencies only point down (graph <- layers <- losses <- optim).
+// libraries throw it and neither may include the other (both stand on graph/ alone).
 
 #include <stdexcept>
 

@@ -28,10 +28,8 @@
 
 namespace flowclas {
 
-struct CouplingOptions {
-  double clamp = 2.0;
-  SoftClampKind clamp_kind = SoftClampKind::kTanh;
-};
+// A coupling's options are those of its soft clamp (graph/ops/affine_update.h).
+using CouplingOptions = SoftClampOptions;
 
 template <typename Derived, typename T>
 class AffineCouplingBase : public FlowLayerBase<Derived, T> {
@@ -66,7 +64,7 @@ FlowResult<X> AffineCouplingBase<Derived, T>::Update(const X& in, const X& cond,
     ThrowShapeError("AffineCoupling", "coefficients need 2*C2 = " + std::to_string(2 * c2_) +
                     " channels", a.shape());
   auto [y, logdet] = AffineUpdate(
-      in, a, AffineUpdateOptions{options_.clamp, options_.clamp_kind, inverse});
+      in, a, AffineUpdateOptions{options_, inverse});
   return {std::move(y), std::move(logdet)};
 }
 

@@ -26,15 +26,16 @@
 #include <vector>
 
 #include "layers/affine_coupling.h"
+#include "layers/subnets.h"
 
 namespace flowclas {
 
 struct FlowOptions {
   int64_t channels = 768;
   int blocks = 16;                   // L
-  std::string subnet = "residual";   // or "simple"
-  CouplingOptions coupling;          // clamp 2, c tanh(s)
-  uint64_t seed = 0;                 // permutations (seed + block) and initial weights
+  SubnetKind subnet = SubnetKind::kResidual;  // [official]
+  CouplingOptions coupling;                   // clamp 2, c tanh(s)
+  uint64_t seed = 0;  // permutations (seed + block) and initial weights (the model's heads too)
   bool invertible_backward = false;  // the memory mode (see above)
 };
 

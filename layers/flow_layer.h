@@ -47,10 +47,7 @@ class FlowLayer : public Module<T> {
 #define FLOWCLAS_FLOW_LAYER_VIRTUALS(X)                                               \
   virtual FlowResult<X> Forward(const X& x, const ParamList<X>& p) const = 0;         \
   virtual FlowResult<X> Inverse(const X& y, const ParamList<X>& p) const = 0;
-  FLOWCLAS_FLOW_LAYER_VIRTUALS(Var<T>)
-  FLOWCLAS_FLOW_LAYER_VIRTUALS(Tensor<T>)
-  FLOWCLAS_FLOW_LAYER_VIRTUALS(Tensor<JetD1>)
-  FLOWCLAS_FLOW_LAYER_VIRTUALS(Tensor<JetD8>)
+  FLOWCLAS_FOR_EACH_VALUE_KIND(FLOWCLAS_FLOW_LAYER_VIRTUALS, T)
 #undef FLOWCLAS_FLOW_LAYER_VIRTUALS
 
   // Channels out for channels in (every layer here keeps the shape).
@@ -85,10 +82,7 @@ class FlowLayerBase : public FlowLayer<T> {
   FlowResult<X> Inverse(const X& y, const ParamList<X>& p) const final {                    \
     return Self().ApplyInverse(y, p);                                                       \
   }
-  FLOWCLAS_FLOW_LAYER_FORWARDS(Var<T>)
-  FLOWCLAS_FLOW_LAYER_FORWARDS(Tensor<T>)
-  FLOWCLAS_FLOW_LAYER_FORWARDS(Tensor<JetD1>)
-  FLOWCLAS_FLOW_LAYER_FORWARDS(Tensor<JetD8>)
+  FLOWCLAS_FOR_EACH_VALUE_KIND(FLOWCLAS_FLOW_LAYER_FORWARDS, T)
 #undef FLOWCLAS_FLOW_LAYER_FORWARDS
 
  private:
@@ -98,21 +92,16 @@ class FlowLayerBase : public FlowLayer<T> {
 }  // namespace flowclas
 
 // In a flow layer's .cc, after the member definitions: instantiates the layer, its FlowLayerBase
-// and its ApplyForward / ApplyInverse for float and double and all four kinds of value.
-#define FLOWCLAS_INSTANTIATE_FLOW_APPLY(Class, T, X)                                            \
-  template ::flowclas::FlowResult<X> Class<T>::ApplyForward<X>(const X&,                        \
-                                                                const ::flowclas::ParamList<X>&) \
-      const;                                                                                    \
-  template ::flowclas::FlowResult<X> Class<T>::ApplyInverse<X>(const X&,                        \
-                                                                const ::flowclas::ParamList<X>&) \
+// and its ApplyForward / ApplyInverse for float and double and every kind of value.
+#define FLOWCLAS_INSTANTIATE_FLOW_APPLY(Layer, X)                                                  \
+  template ::flowclas::FlowResult<X> Layer::ApplyForward<X>(const X&, const ::flowclas::ParamList<X>&) \
+      const;                                                                                       \
+  template ::flowclas::FlowResult<X> Layer::ApplyInverse<X>(const X&, const ::flowclas::ParamList<X>&) \
       const;
-#define FLOWCLAS_INSTANTIATE_FLOW_LAYER_FOR(Class, T)                                 \
-  template class ::flowclas::FlowLayerBase<Class<T>, T>;                             \
-  template class Class<T>;                                                            \
-  FLOWCLAS_INSTANTIATE_FLOW_APPLY(Class, T, ::flowclas::Var<T>)                       \
-  FLOWCLAS_INSTANTIATE_FLOW_APPLY(Class, T, ::flowclas::Tensor<T>)                    \
-  FLOWCLAS_INSTANTIATE_FLOW_APPLY(Class, T, ::flowclas::Tensor<::flowclas::JetD1>)    \
-  FLOWCLAS_INSTANTIATE_FLOW_APPLY(Class, T, ::flowclas::Tensor<::flowclas::JetD8>)
+#define FLOWCLAS_INSTANTIATE_FLOW_LAYER_FOR(Class, T)          \
+  template class ::flowclas::FlowLayerBase<Class<T>, T>;      \
+  template class Class<T>;                                     \
+  FLOWCLAS_FOR_EACH_VALUE_KIND_WITH(FLOWCLAS_INSTANTIATE_FLOW_APPLY, Class<T>, T)
 #define FLOWCLAS_INSTANTIATE_FLOW_LAYER(Class)      \
   FLOWCLAS_INSTANTIATE_FLOW_LAYER_FOR(Class, float) \
   FLOWCLAS_INSTANTIATE_FLOW_LAYER_FOR(Class, double)

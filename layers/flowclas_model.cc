@@ -9,17 +9,12 @@ namespace flowclas {
 
 template <typename T>
 FlowClasModel<T>::FlowClasModel(const FlowClasModelOptions& options) : options_(options) {
-  const int64_t c = options.channels;
+  const int64_t c = options.flow.channels;
   norm_ = this->AddChild("norm", std::make_unique<ChannelLayerNormLayer<T>>(c));
-  flow_ = this->AddChild("flow", std::make_unique<Flow<T>>(FlowOptions{
-                                     .channels = c,
-                                     .blocks = options.blocks,
-                                     .subnet = options.subnet,
-                                     .coupling = options.coupling,
-                                     .seed = options.seed,
-                                     .invertible_backward = options.invertible_backward}));
+  flow_ = this->AddChild("flow", std::make_unique<Flow<T>>(options.flow));
   base_ = this->AddChild("base", std::make_unique<GaussianBase<T>>(c));
-  std::mt19937_64 rng(options.seed ^ 0x9E3779B97F4A7C15ull);  // heads: a stream apart from the flow's
+  // The heads: a stream apart from the flow's.
+  std::mt19937_64 rng(options.flow.seed ^ 0x9E3779B97F4A7C15ull);
   if (options.projection_channels > 0)
     projection_ = this->AddChild(
         "proj", std::make_unique<ProjectionHead<T>>(c, options.projection_channels, &rng));
@@ -44,9 +39,9 @@ bool FlowClasModel<T>::initialised() const {
 
 template <typename T>
 ModelOutput<Var<T>> FlowClasModel<T>::Forward(const Var<T>& features) const {
-  if (features.shape().rank() != 4 || features.shape()[1] != options_.channels)
+  if (features.shape().rank() != 4 || features.shape()[1] != options_.flow.channels)
     ThrowShapeError("FlowClasModel", "expects encoder features B x " +
-                                         std::to_string(options_.channels) + " x H x W",
+                                         std::to_string(options_.flow.channels) + " x H x W",
                     features.shape());
   const FlowResult<Var<T>> r = flow_->Forward((*norm_)(features));
   return {r.y, r.logdet, (*base_)(r.y)};

@@ -21,6 +21,7 @@
 #include <random>
 #include <vector>
 
+#include "graph/enum_names.h"
 #include "layers/flow.h"
 #include "layers/gaussian_base.h"
 #include "layers/heads.h"
@@ -29,17 +30,19 @@ namespace flowclas {
 
 enum class ScoreFormula { kOfficial, kPaper };
 
+template <>
+struct EnumNames<ScoreFormula> {
+  static constexpr NamedValue<ScoreFormula> kTable[] = {{ScoreFormula::kOfficial, "official"},
+                                                        {ScoreFormula::kPaper, "paper"}};
+};
+
 struct FlowClasModelOptions {
-  int64_t channels = 768;           // C, the encoder's feature channels
-  int blocks = 16;                  // L
-  std::string subnet = "residual";  // or "simple"
-  CouplingOptions coupling;         // clamp 2, s = 2 tanh(s_raw)
+  // C (flow.channels, the encoder's feature channels), L, subnet, clamp, seed, and the memory
+  // mode (flow.invertible_backward: a way of computing, not part of the architecture, so
+  // checkpoints neither record nor need it). flow.seed also draws the heads' initial weights.
+  FlowOptions flow;
   int64_t projection_channels = 128;  // C'; 0 = no projection head
   int64_t num_classes = 19;           // K; 0 = no segmentation head
-  uint64_t seed = 0;
-  // The flow's memory mode (layers/flow.h): activations rebuilt by inversion in the backward pass.
-  // A way of computing, not part of the architecture: checkpoints neither record nor need it.
-  bool invertible_backward = false;
 };
 
 template <typename X>

@@ -62,21 +62,19 @@ X SimpleSubnet<T>::Apply(const X& x, const ParamList<X>& p) const {
 }
 
 template <typename T>
-SubnetFactory<T> MakeSubnetFactory(const std::string& kind, std::mt19937_64* rng) {
-  if (kind == "residual")
-    return [rng](int64_t in, int64_t out, int) -> std::unique_ptr<Layer<T>> {
-      return std::make_unique<ResidualSubnet<T>>(in, out, rng);
-    };
-  if (kind == "simple")
+SubnetFactory<T> MakeSubnetFactory(SubnetKind kind, std::mt19937_64* rng) {
+  if (kind == SubnetKind::kSimple)
     return [rng](int64_t in, int64_t out, int block) -> std::unique_ptr<Layer<T>> {
       return std::make_unique<SimpleSubnet<T>>(in, out, block % 2 == 0 ? 3 : 1, rng);
     };
-  throw std::invalid_argument("unknown subnet '" + kind + "' (expected 'residual' or 'simple')");
+  return [rng](int64_t in, int64_t out, int) -> std::unique_ptr<Layer<T>> {
+    return std::make_unique<ResidualSubnet<T>>(in, out, rng);
+  };
 }
 
 FLOWCLAS_INSTANTIATE_LAYER(ResidualSubnet)
 FLOWCLAS_INSTANTIATE_LAYER(SimpleSubnet)
-template SubnetFactory<float> MakeSubnetFactory(const std::string&, std::mt19937_64*);
-template SubnetFactory<double> MakeSubnetFactory(const std::string&, std::mt19937_64*);
+template SubnetFactory<float> MakeSubnetFactory(SubnetKind, std::mt19937_64*);
+template SubnetFactory<double> MakeSubnetFactory(SubnetKind, std::mt19937_64*);
 
 }  // namespace flowclas

@@ -16,13 +16,14 @@
 //   k = 3 on even blocks, 1 on odd blocks.
 //
 // A subnet is injected into a coupling through a SubnetFactory, so a new subnet is one class and a
-// factory; MakeSubnetFactory builds the two here by name.
+// factory; MakeSubnetFactory builds the two here by kind.
 
 #include <functional>
 #include <memory>
 #include <random>
 #include <string>
 
+#include "graph/enum_names.h"
 #include "layers/conv2d_layer.h"
 #include "layers/norm_layers.h"
 
@@ -64,9 +65,17 @@ class SimpleSubnet : public LayerBase<SimpleSubnet<T>, T> {
   Conv2dLayer<T>* c2_;
 };
 
-// "residual" or "simple"; the factory draws initial weights from *rng (which must outlive it).
+enum class SubnetKind { kResidual, kSimple };
+
+template <>
+struct EnumNames<SubnetKind> {
+  static constexpr NamedValue<SubnetKind> kTable[] = {{SubnetKind::kResidual, "residual"},
+                                                      {SubnetKind::kSimple, "simple"}};
+};
+
+// The factory draws initial weights from *rng (which must outlive it).
 template <typename T>
-SubnetFactory<T> MakeSubnetFactory(const std::string& kind, std::mt19937_64* rng);
+SubnetFactory<T> MakeSubnetFactory(SubnetKind kind, std::mt19937_64* rng);
 
 }  // namespace flowclas
 

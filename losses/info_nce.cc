@@ -129,7 +129,7 @@ X ContrastiveLoss(const X& rows, const ContrastiveSets& sets, double tau) {
   template X SupervisedInfoNce<X>(const X&, const std::vector<uint8_t>&, const X&,           \
                                   const std::vector<uint8_t>&, double);                      \
   template X ContrastiveLoss<X>(const X&, const ContrastiveSets&, double);
-FLOWCLAS_LOSSES_FOR_EACH_X(FLOWCLAS_INSTANTIATE)
+FLOWCLAS_FOR_EACH_VALUE(FLOWCLAS_INSTANTIATE)
 #undef FLOWCLAS_INSTANTIATE
 
 }  // namespace flowclas

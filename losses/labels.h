@@ -14,9 +14,9 @@
 //   NLL       NearestMode::kNearestExact  the centre pixel of each cell [official]
 //   InfoNCE   NearestMode::kNearest       the top-left pixel of each cell [official]
 //
-// Losses are written once over X = Var<T> (taped) or Tensor<S> (the bare kernels: float, double
-// and the jets the gradient checks push through), like the layers (layers/generic.h);
-// FLOWCLAS_LOSSES_FOR_EACH_X instantiates a template for all six.
+// Losses are written once over the kinds of value of graph/value_kinds.h (Var<T> taped, Tensor<S>
+// for float, double and the jets the gradient checks push through), like the layers; they are
+// instantiated with FLOWCLAS_FOR_EACH_VALUE.
 
 #include <cstdint>
 #include <vector>
@@ -24,7 +24,7 @@
 #include "graph/ops/resize.h"
 #include "graph/scalar.h"
 #include "graph/tensor.h"
-#include "layers/generic.h"
+#include "graph/value_kinds.h"
 
 namespace flowclas {
 
@@ -51,10 +51,5 @@ X ZeroScalar() {
 }
 
 }  // namespace flowclas
-
-#define FLOWCLAS_LOSSES_FOR_EACH_X(M)                                          \
-  M(::flowclas::Var<float>) M(::flowclas::Var<double>) M(::flowclas::Tensor<float>) \
-  M(::flowclas::Tensor<double>) M(::flowclas::Tensor<::flowclas::JetD1>)     \
-  M(::flowclas::Tensor<::flowclas::JetD8>)
 
 #endif  // FLOWCLAS_LOSSES_LABELS_H_

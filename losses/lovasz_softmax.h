@@ -27,6 +27,7 @@
 #include <cstdint>
 
 #include "graph/scalar.h"
+#include "graph/enum_names.h"
 #include "graph/tape.h"
 #include "losses/labels.h"
 
@@ -35,6 +36,12 @@ namespace flowclas {
 enum class LovaszNormalization {
   kNumClasses,      // sum over present classes / K [official]
   kPresentClasses,  // mean over present classes (Berman et al.)
+};
+
+template <>
+struct EnumNames<LovaszNormalization> {
+  static constexpr NamedValue<LovaszNormalization> kTable[] = {
+      {LovaszNormalization::kNumClasses, "classes"}, {LovaszNormalization::kPresentClasses, "present"}};
 };
 
 struct LovaszOptions {

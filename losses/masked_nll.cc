@@ -52,7 +52,7 @@ NllResult<X> MaskedNll(const X& log_pz, const X& logdet, const Tensor<uint8_t>& 
 #define FLOWCLAS_INSTANTIATE(X)                                                                \
   template NllResult<X> MaskedNll<X>(const X&, const X&, const Tensor<uint8_t>&, int64_t, \
                                      const NllOptions&);
-FLOWCLAS_LOSSES_FOR_EACH_X(FLOWCLAS_INSTANTIATE)
+FLOWCLAS_FOR_EACH_VALUE(FLOWCLAS_INSTANTIATE)
 #undef FLOWCLAS_INSTANTIATE
 
 }  // namespace flowclas

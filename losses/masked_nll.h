@@ -28,6 +28,7 @@
 
 #include <cstdint>
 
+#include "graph/enum_names.h"
 #include "graph/tensor.h"
 #include "losses/labels.h"
 
@@ -41,6 +42,12 @@ enum class NllLogDet {
 enum class NllPixels {
   kInliers,   // label not 254 and not 255: L_ml
   kOutliers,  // label 254: the outliers' NLL, which the Outlier-min. ablation maximises
+};
+
+template <>
+struct EnumNames<NllLogDet> {
+  static constexpr NamedValue<NllLogDet> kTable[] = {{NllLogDet::kOfficial, "official"},
+                                                     {NllLogDet::kExactMasked, "exact"}};
 };
 
 struct NllOptions {

@@ -53,8 +53,9 @@ struct Params {
 };
 
 Params ParamsOf(const AffineUpdateOptions& o) {
-  const double k = o.clamp_kind == SoftClampKind::kTanh ? 1.0 : 1.0 / o.clamp;
-  return {k, o.clamp, o.inverse ? -1.0 : 1.0, o.clamp * k};
+  const SoftClampOptions& c = o.soft_clamp;
+  const double k = c.clamp_kind == SoftClampKind::kTanh ? 1.0 : 1.0 / c.clamp;
+  return {k, c.clamp, o.inverse ? -1.0 : 1.0, c.clamp * k};
 }
 
 template <typename S>

@@ -26,6 +26,7 @@
 
 #include <utility>
 
+#include "graph/enum_names.h"
 #include "graph/scalar.h"
 #include "graph/tape.h"
 
@@ -36,9 +37,20 @@ enum class SoftClampKind {
   kTanhScaled,  // s = c tanh(r / c): current FrEIA
 };
 
-struct AffineUpdateOptions {
-  double clamp = 2.0;
+template <>
+struct EnumNames<SoftClampKind> {
+  static constexpr NamedValue<SoftClampKind> kTable[] = {{SoftClampKind::kTanh, "tanh"},
+                                                         {SoftClampKind::kTanhScaled, "tanh_scaled"}};
+};
+
+// The soft clamp of the log-scale: c and the form (also an affine coupling's options).
+struct SoftClampOptions {
+  double clamp = 2.0;  // c
   SoftClampKind clamp_kind = SoftClampKind::kTanh;
+};
+
+struct AffineUpdateOptions {
+  SoftClampOptions soft_clamp;
   bool inverse = false;
 };
 

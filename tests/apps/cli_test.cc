@@ -1,5 +1,6 @@
 // The flowclas_* binaries on bad input (one-line error naming the problem, non-zero exit, nothing
-// already written lost) and on a resumed run (bit-for-bit the same checkpoint).
+// already written lost), on a resumed run (its saved settings, bit-for-bit the same checkpoint)
+// and asked for --help (their own flags first, grouped by topic).
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
@@ -81,16 +82,84 @@ TEST_F(Cli, ResumedRunEqualsTheStraightRun) {
   r = RunApp("flowclas_train" + kTiny + " --stop_after=2 --run_dir=" + Path("resumed"));
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("stopped at step 2"), std::string::npos) << r.output;
-  r = RunApp("flowclas_train" + kTiny + " --resume=" + Path("resumed"));
+  // --resume alone: the run's own settings, not the flag defaults.
+  r = RunApp("flowclas_train --resume=" + Path("resumed"));
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_EQ(ReadBytes(Path("straight/checkpoint.bin")), ReadBytes(Path("resumed/checkpoint.bin")));
+  // Every step logged once, across the two invocations.
+  std::ifstream log(Path("resumed/log.jsonl"));
+  int lines = 0;
+  for (std::string line; std::getline(log, line);) ++lines;
+  EXPECT_EQ(lines, 4);
+}
+
+TEST_F(Cli, ResumeMayExtendTheRunButNotChangeIt) {
+  Result r = RunApp("flowclas_train" + kTiny + " --run_dir=" + Path("run"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string before = ReadBytes(Path("run/checkpoint.bin"));
+  for (const std::string flag : {"--blocks=2", "--mode=baseline", "--crop_width=64", "--seed=3"}) {
+    r = RunApp("flowclas_train " + flag + " --resume=" + Path("run"));
+    EXPECT_EQ(r.exit_code, 1) << r.output;
+    EXPECT_NE(r.output.find("flowclas_train: error: " + flag + " disagrees with the run"),
+              std::string::npos)
+        << r.output;
+  }
+  EXPECT_EQ(ReadBytes(Path("run/checkpoint.bin")), before);
+  // Repeating a setting as it was is fine; so are the step count, threads and logging.
+  r = RunApp("flowclas_train --blocks=1 --steps=6 --threads=1 --log_every=1 --resume=" + Path("run"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("step 6/6"), std::string::npos) << r.output;
+}
+
+TEST_F(Cli, CorruptSavedConfigurationIsNamed) {
+  Result r = RunApp("flowclas_train" + kTiny + " --stop_after=2 --run_dir=" + Path("run"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  std::string config = ReadBytes(Path("run/config.json"));
+  const std::string from = "\"clamp_kind\": \"tanh\"";
+  // The saved configuration (after the record of the command's flags).
+  ASSERT_NE(config.rfind(from), config.find(from)) << config;
+  config.replace(config.rfind(from), from.size(), "\"clamp_kind\": \"tanh2\"");
+  std::ofstream(Path("run/config.json")) << config;
+  r = RunApp("flowclas_train --resume=" + Path("run"));
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_NE(r.output.find("config.json: model.clamp_kind: unknown value 'tanh2' (valid: tanh, "
+                          "tanh_scaled)"),
+            std::string::npos)
+      << r.output;
+}
+
+TEST_F(Cli, HelpOpensWithTheBinarysOwnFlagsByTopic) {
+  struct App {
+    std::string name, first_topic, own_flag;
+  };
+  for (const App& app : {App{"flowclas_train", "presets", "crop_height"},
+                         App{"flowclas_eval", "input", "benchmarks"},
+                         App{"flowclas_infer", "input", "images"}}) {
+    const Result short_help = RunApp(app.name + " --helpshort");
+    EXPECT_EQ(short_help.exit_code, 0) << short_help.output;
+    EXPECT_EQ(short_help.output.rfind(app.name + ": ", 0), 0u) << short_help.output;
+    EXPECT_NE(short_help.output.find("\n" + app.first_topic + ":\n  --"), std::string::npos);
+    EXPECT_NE(short_help.output.find("--" + app.own_flag + " ("), std::string::npos);
+    EXPECT_EQ(short_help.output.find("logtostderr"), std::string::npos) << "glog's flags stay out";
+    const Result help = RunApp(app.name + " --help");
+    EXPECT_EQ(help.exit_code, 0);
+    EXPECT_EQ(help.output.rfind(short_help.output, 0), 0u) << "--help opens with --helpshort's text";
+    EXPECT_NE(help.output.find("logtostderr"), std::string::npos);
+  }
+  const Result train = RunApp("flowclas_train --helpshort");
+  for (const char* topic : {"data", "model", "objective", "optimisation", "run"})
+    EXPECT_NE(train.output.find("\n" + std::string(topic) + ":\n"), std::string::npos) << topic;
 }
 
 TEST_F(Cli, BadCheckpointsAreRefusedAndLoseNothing) {
   Result r = RunApp("flowclas_train" + kTiny + " --run_dir=" + Path("run"));
   ASSERT_EQ(r.exit_code, 0) << r.output;
   const std::string before = ReadBytes(Path("run/checkpoint.bin"));
-  r = RunApp("flowclas_train" + kTiny + " --blocks=2 --resume=" + Path("run"));
+  // A checkpoint of another architecture in the run folder: refused by the Trainer.
+  r = RunApp("flowclas_train" + kTiny + " --blocks=2 --run_dir=" + Path("other"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  fs::copy_file(Path("other/checkpoint.bin"), Path("run/foreign.bin"));
+  r = RunApp("flowclas_train --resume=" + Path("run/foreign.bin"));
   EXPECT_EQ(r.exit_code, 1) << r.output;
   EXPECT_NE(r.output.find("another configuration"), std::string::npos) << r.output;
   EXPECT_EQ(ReadBytes(Path("run/checkpoint.bin")), before);

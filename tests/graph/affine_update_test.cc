@@ -40,7 +40,7 @@ const Case kCases[] = {{SoftClampKind::kTanh, false},
 // y and logdet side by side along the channels, so that one cotangent checks both.
 template <typename X>
 X Joint(const X& x, const X& a, const Case& c) {
-  auto [y, logdet] = AffineUpdate(x, a, AffineUpdateOptions{1.5, c.kind, c.inverse});
+  auto [y, logdet] = AffineUpdate(x, a, AffineUpdateOptions{{1.5, c.kind}, c.inverse});
   return ConcatChannels({y, logdet});
 }
 
@@ -94,7 +94,7 @@ TEST(AffineUpdate, EitherOutputAloneGetsItsGradient) {
         Var<double> vx(x.Clone(), true), va(a.Clone(), true);
         Var<double> y, logdet;
         if (fused) {
-          std::tie(y, logdet) = AffineUpdate(vx, va, AffineUpdateOptions{1.5, c.kind, c.inverse});
+          std::tie(y, logdet) = AffineUpdate(vx, va, AffineUpdateOptions{{1.5, c.kind}, c.inverse});
         } else {
           const Var<double> joint = Composed(vx, va, c);
           y = SliceChannels(joint, 0, 4);

@@ -89,8 +89,16 @@ TEST(Archive, FailedSaveKeepsThePreviousFile) {
   const std::string path = TempPath("kept.bin");
   Sample().Save(path);
   const auto size = std::filesystem::file_size(path);
-  // Saving into a directory that does not exist fails before touching anything.
-  EXPECT_THROW(Sample().Save(TempPath("no_such_dir/x.bin")), ArchiveError);
+  // The temporary file cannot be made (a folder stands in its place): the save fails naming the
+  // file, and the previous checkpoint is untouched.
+  std::filesystem::create_directories(path + ".tmp/blocker");
+  try {
+    Sample().Save(path);
+    FAIL() << "expected ArchiveError";
+  } catch (const ArchiveError& e) {
+    EXPECT_EQ(std::string(e.what()).rfind(path + ": cannot open", 0), 0u) << e.what();
+  }
+  std::filesystem::remove_all(path + ".tmp");
   EXPECT_EQ(std::filesystem::file_size(path), size);
   EXPECT_NO_THROW(Archive::Load(path));
 }

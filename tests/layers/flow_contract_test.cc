@@ -35,7 +35,7 @@ std::mt19937_64& InitRng() {
   return rng;
 }
 
-std::unique_ptr<FlowLayer<double>> MakeCoupling(int64_t c, const std::string& subnet,
+std::unique_ptr<FlowLayer<double>> MakeCoupling(int64_t c, SubnetKind subnet,
                                                 CouplingOptions options = {}) {
   return std::make_unique<AffineCoupling<double>>(c, MakeSubnetFactory<double>(subnet, &InitRng()),
                                                   0, options);
@@ -44,12 +44,12 @@ std::unique_ptr<FlowLayer<double>> MakeCoupling(int64_t c, const std::string& su
 const FlowLayerCase kCases[] = {
     {"Actnorm", 4, [](int64_t c) { return std::make_unique<Actnorm<double>>(c); }},
     {"Permutation", 5, [](int64_t c) { return std::make_unique<Permutation<double>>(c, 3); }},
-    {"CouplingResidual", 4, [](int64_t c) { return MakeCoupling(c, "residual"); }},
-    {"CouplingResidualOddChannels", 5, [](int64_t c) { return MakeCoupling(c, "residual"); }},
-    {"CouplingSimple", 4, [](int64_t c) { return MakeCoupling(c, "simple"); }},
+    {"CouplingResidual", 4, [](int64_t c) { return MakeCoupling(c, SubnetKind::kResidual); }},
+    {"CouplingResidualOddChannels", 5, [](int64_t c) { return MakeCoupling(c, SubnetKind::kResidual); }},
+    {"CouplingSimple", 4, [](int64_t c) { return MakeCoupling(c, SubnetKind::kSimple); }},
     {"CouplingScaledClamp", 4,
      [](int64_t c) {
-       return MakeCoupling(c, "residual", {.clamp = 2.0, .clamp_kind = SoftClampKind::kTanhScaled});
+       return MakeCoupling(c, SubnetKind::kResidual, {.clamp = 2.0, .clamp_kind = SoftClampKind::kTanhScaled});
      }},
     {"FlowTwoBlocksResidual", 4,
      [](int64_t c) -> std::unique_ptr<FlowLayer<double>> {
@@ -58,7 +58,7 @@ const FlowLayerCase kCases[] = {
     {"FlowTwoBlocksSimple", 4,
      [](int64_t c) -> std::unique_ptr<FlowLayer<double>> {
        return std::make_unique<Flow<double>>(
-           FlowOptions{.channels = c, .blocks = 2, .subnet = "simple", .seed = 6});
+           FlowOptions{.channels = c, .blocks = 2, .subnet = SubnetKind::kSimple, .seed = 6});
      }},
 };
 

@@ -17,7 +17,7 @@ namespace {
 using testing::RandomNormal;
 
 template <typename T>
-std::unique_ptr<Flow<T>> RandomFlow(int blocks, const std::string& subnet) {
+std::unique_ptr<Flow<T>> RandomFlow(int blocks, SubnetKind subnet) {
   auto flow = std::make_unique<Flow<T>>(
       FlowOptions{.channels = 6, .blocks = blocks, .subnet = subnet, .seed = 3});
   uint64_t seed = 10;  // random weights everywhere: no coupling is the identity
@@ -66,7 +66,7 @@ double RelativeDiff(const Tensor<T>& a, const Tensor<T>& b) {
 }
 
 template <typename T>
-void ExpectSameGradients(const std::string& subnet, Uses uses, double tolerance) {
+void ExpectSameGradients(SubnetKind subnet, Uses uses, double tolerance) {
   auto flow = RandomFlow<T>(3, subnet);
   const Tensor<T> x = Cast<T>(RandomNormal(Shape{2, 6, 3, 5}, 1));
   const Gradients<T> stored = Run(*flow, x, uses);
@@ -83,22 +83,22 @@ void ExpectSameGradients(const std::string& subnet, Uses uses, double tolerance)
 }
 
 TEST(FlowMemoryMode, SameGradientsAsStoredModeDouble) {
-  ExpectSameGradients<double>("residual", Uses::kBoth, 1e-9);
-  ExpectSameGradients<double>("simple", Uses::kBoth, 1e-9);
+  ExpectSameGradients<double>(SubnetKind::kResidual, Uses::kBoth, 1e-9);
+  ExpectSameGradients<double>(SubnetKind::kSimple, Uses::kBoth, 1e-9);
 }
 
 TEST(FlowMemoryMode, SameGradientsAsStoredModeFloat) {
-  ExpectSameGradients<float>("residual", Uses::kBoth, 2e-4);
+  ExpectSameGradients<float>(SubnetKind::kResidual, Uses::kBoth, 2e-4);
 }
 
 TEST(FlowMemoryMode, EitherOutputAloneCarriesItsGradient) {
-  ExpectSameGradients<double>("residual", Uses::kZOnly, 1e-9);
-  ExpectSameGradients<double>("residual", Uses::kLogdetOnly, 1e-9);
+  ExpectSameGradients<double>(SubnetKind::kResidual, Uses::kZOnly, 1e-9);
+  ExpectSameGradients<double>(SubnetKind::kResidual, Uses::kLogdetOnly, 1e-9);
 }
 
 TEST(FlowMemoryMode, TapeDoesNotGrowWithTheNumberOfBlocks) {
   for (int blocks : {1, 4}) {
-    auto flow = RandomFlow<float>(blocks, "residual");
+    auto flow = RandomFlow<float>(blocks, SubnetKind::kResidual);
     const Tensor<float> x = Cast<float>(RandomNormal(Shape{1, 6, 2, 2}, 1));
     Tape<float>::Current().Clear();
     flow->Forward(Var<float>(x, true));
@@ -113,7 +113,7 @@ TEST(FlowMemoryMode, TapeDoesNotGrowWithTheNumberOfBlocks) {
 }
 
 TEST(FlowMemoryMode, ForwardValuesAreTheStoredModes) {
-  auto flow = RandomFlow<double>(2, "residual");
+  auto flow = RandomFlow<double>(2, SubnetKind::kResidual);
   const Tensor<double> x = RandomNormal(Shape{2, 6, 3, 5}, 1);
   const FlowResult<Var<double>> stored = flow->Forward(Var<double>(x, true));
   flow->set_invertible_backward(true);

@@ -16,7 +16,7 @@ using testing::RandomNormal;
 TEST(FlowClasModel, PaperConfigurationParameterCount) {
   // C = 768, L = 16, residual subnet, C' = 128, K = 19: the PyTorch peer counts 49,606,656 for the
   // flow and 52,370,835 with LayerNorm, base and both heads. The paper reports 49.8M for the flow.
-  const FlowClasModel<float> model({.channels = 768, .blocks = 16, .num_classes = 19});
+  const FlowClasModel<float> model({.flow = {.channels = 768, .blocks = 16}, .num_classes = 19});
   EXPECT_EQ(model.flow().NumParameters(), 49606656);
   EXPECT_EQ(model.NumParameters(), 52370835);
   std::cout << "[ params   ] flow " << model.flow().NumParameters() << ", whole model "
@@ -24,8 +24,7 @@ TEST(FlowClasModel, PaperConfigurationParameterCount) {
 }
 
 TEST(FlowClasModel, WeightDecayOnlyOnHeadWeightsAndTheBase) {
-  const FlowClasModel<float> model({.channels = 8, .blocks = 2, .projection_channels = 4,
-                                    .num_classes = 3});
+  const FlowClasModel<float> model({.flow = {.channels = 8, .blocks = 2}, .projection_channels = 4, .num_classes = 3});
   const std::vector<Var<float>> decayed = model.DecayedParameters();
   // mu, log_sigma, proj conv weight, seg conv1 weight, seg conv2 weight
   ASSERT_EQ(decayed.size(), 5u);
@@ -36,8 +35,7 @@ TEST(FlowClasModel, WeightDecayOnlyOnHeadWeightsAndTheBase) {
 }
 
 TEST(FlowClasModel, FlowStartsAsTheIdentityAfterLayerNormAndActnorm) {
-  FlowClasModel<double> model({.channels = 6, .blocks = 3, .projection_channels = 0,
-                               .num_classes = 0});
+  FlowClasModel<double> model({.flow = {.channels = 6, .blocks = 3}, .projection_channels = 0, .num_classes = 0});
   const Tensor<double> f = RandomNormal(Shape{2, 6, 4, 5}, 5, 0.5, 3.0);
   model.InitializeFromData(f);
   EXPECT_TRUE(model.initialised());
@@ -54,8 +52,7 @@ TEST(FlowClasModel, FlowStartsAsTheIdentityAfterLayerNormAndActnorm) {
 }
 
 TEST(FlowClasModel, AnomalyScoreFormulas) {
-  FlowClasModel<double> model({.channels = 4, .blocks = 1, .projection_channels = 0,
-                               .num_classes = 0});
+  FlowClasModel<double> model({.flow = {.channels = 4, .blocks = 1}, .projection_channels = 0, .num_classes = 0});
   const Tensor<double> f = RandomNormal(Shape{1, 4, 3, 3}, 6);
   model.InitializeFromData(f);
   const Tensor<double> official = model.AnomalyScore(f, 3, 3, ScoreFormula::kOfficial);
@@ -73,23 +70,21 @@ TEST(FlowClasModel, AnomalyScoreFormulas) {
 }
 
 TEST(FlowClasModel, SaveLoadRoundTripAndWrongConfigurationRefused) {
-  FlowClasModel<float> a({.channels = 6, .blocks = 2, .projection_channels = 4, .num_classes = 3,
-                          .seed = 1});
+  FlowClasModel<float> a({.flow = {.channels = 6, .blocks = 2, .seed = 1}, .projection_channels = 4, .num_classes = 3});
   a.InitializeFromData(Cast<float>(RandomNormal(Shape{2, 6, 4, 4}, 7)));
   Archive archive;
   a.Save(&archive);
-  FlowClasModel<float> b({.channels = 6, .blocks = 2, .projection_channels = 4, .num_classes = 3,
-                          .seed = 2});
+  FlowClasModel<float> b({.flow = {.channels = 6, .blocks = 2, .seed = 2}, .projection_channels = 4, .num_classes = 3});
   b.Load(archive);
   const Tensor<float> f = Cast<float>(RandomNormal(Shape{1, 6, 4, 4}, 8));
   const Tensor<float> sa = a.AnomalyScore(f, 4, 4), sb = b.AnomalyScore(f, 4, 4);
   for (int64_t i = 0; i < sa.numel(); ++i) EXPECT_EQ(sa[i], sb[i]);
-  FlowClasModel<float> other({.channels = 6, .blocks = 3, .projection_channels = 4, .num_classes = 3});
+  FlowClasModel<float> other({.flow = {.channels = 6, .blocks = 3}, .projection_channels = 4, .num_classes = 3});
   EXPECT_THROW(other.Load(archive), ArchiveError);
 }
 
 TEST(FlowClasModel, WrongFeatureShapeIsAClearError) {
-  const FlowClasModel<float> model({.channels = 8, .blocks = 1});
+  const FlowClasModel<float> model({.flow = {.channels = 8, .blocks = 1}});
   try {
     model.Forward(Var<float>(Tensor<float>(Shape{1, 6, 4, 4})));
     FAIL();

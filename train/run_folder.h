@@ -1,11 +1,12 @@
-#ifndef FLOWCLAS_APPS_RUN_FOLDER_H_
-#define FLOWCLAS_APPS_RUN_FOLDER_H_
+#ifndef FLOWCLAS_TRAIN_RUN_FOLDER_H_
+#define FLOWCLAS_TRAIN_RUN_FOLDER_H_
 
 // Where a run writes: one folder per run, with its resolved configuration, a JSONL log and the
 // checkpoints.
 //
 //   runs/20261213-211500-synthetic/
-//     config.json        every setting the run used (flags resolved with presets and defaults)
+//     config.json        every setting the run used (train/run_config.h), and the flags
+//                        of the command that started it
 //     log.jsonl          one JSON object per logged step
 //     checkpoint.bin     model + optimizer + step + RNG state (written atomically)
 //   runs/latest -> 20261213-211500-synthetic
@@ -16,13 +17,13 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
-namespace flowclas::apps {
+namespace flowclas::train {
 
 // Creates `dir`, or when empty a new folder runs/<date>-<time>-<tag> under `root`, and points
 // <root>/latest at it. Returns the folder. Throws std::runtime_error naming the path on failure.
 std::string MakeRunFolder(const std::string& dir, const std::string& root, const std::string& tag);
 
-// Writes `value` (pretty-printed) to `path` atomically (temporary file + rename).
+// Writes `value` (pretty-printed) to `path` atomically (graph/atomic_file.h).
 void WriteJsonFile(const std::string& path, const nlohmann::json& value);
 nlohmann::json ReadJsonFile(const std::string& path);
 
@@ -36,6 +37,6 @@ class JsonlLog {
   std::ofstream out_;
 };
 
-}  // namespace flowclas::apps
+}  // namespace flowclas::train
 
-#endif  // FLOWCLAS_APPS_RUN_FOLDER_H_
+#endif  // FLOWCLAS_TRAIN_RUN_FOLDER_H_

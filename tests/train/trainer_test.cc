@@ -4,7 +4,7 @@
 // (the pasted objects and x_out's objects), and a background mixture (x_out's background). A few
 // hundred steps must drive the objective down and separate held-out outliers from inliers by the
 // anomaly score; the likelihood-only baseline is trained and reported beside it.
-#include "apps/trainer.h"
+#include "train/trainer.h"
 
 #include <gtest/gtest.h>
 
@@ -12,7 +12,7 @@
 
 #include "eval/exact_metrics.h"
 
-namespace flowclas::apps {
+namespace flowclas::train {
 namespace {
 
 constexpr int64_t kC = 8, kH = 8, kW = 16, kB = 4, kK = 3;
@@ -76,10 +76,9 @@ data::TrainBatch MakeBatch(const Mixtures& m, int64_t step) {
 
 TrainerOptions SmallRun(ObjectiveMode mode, int64_t steps) {
   TrainerOptions t;
-  t.model = {.channels = kC, .blocks = 2, .projection_channels = 8, .num_classes = kK, .seed = 3};
-  if (mode != ObjectiveMode::kFull) t.model.projection_channels = 0;
-  if (mode == ObjectiveMode::kBaseline) t.model.num_classes = 0;
-  t.objective.mode = mode;
+  t.model = ModelForMode({.flow = {.channels = kC, .blocks = 2, .seed = 3}, .projection_channels = 8},
+                         mode, kK);
+  t.mode = mode;
   // alpha scales a sum over C x H x W dimensions: the official 1e-6 is for 768 x 37 x 74.
   t.objective.alpha = 1e-3;
   t.objective.contrastive.tau = 0.1;
@@ -162,7 +161,7 @@ TEST(Trainer, InvertibleBackwardTrainsLikeTheStoredMode) {
   const Mixtures m;
   TrainerOptions options = SmallRun(ObjectiveMode::kFull, 4);
   Trainer stored(options);
-  options.model.invertible_backward = true;
+  options.model.flow.invertible_backward = true;
   Trainer rebuilt(options);
   for (int64_t s = 0; s < 4; ++s) {
     const StepReport a = stored.Step(MakeBatch(m, s));
@@ -186,7 +185,7 @@ TEST(Trainer, CheckpointFromAnotherConfigurationIsRefused) {
   Trainer small(SmallRun(ObjectiveMode::kFull, 4));
   small.Step(MakeBatch(m, 0));
   TrainerOptions other = SmallRun(ObjectiveMode::kFull, 4);
-  other.model.blocks = 3;
+  other.model.flow.blocks = 3;
   Trainer deeper(other);
   try {
     deeper.Restore(small.Checkpoint());
@@ -213,5 +212,39 @@ TEST(Trainer, NonFiniteFeaturesStopTheStepWithoutTouchingParameters) {
       ASSERT_EQ(params[i].value()[j], before[i][j]);
 }
 
+TEST(Trainer, ModelHeadsMustBeTheModes) {
+  TrainerOptions options = SmallRun(ObjectiveMode::kFull, 4);
+  options.mode = ObjectiveMode::kBaseline;  // the model still has both heads
+  try {
+    Trainer trainer(options);
+    FAIL() << "expected std::invalid_argument";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("baseline trains no projection head"), std::string::npos)
+        << e.what();
+  }
+  options = SmallRun(ObjectiveMode::kCLOnly, 4);
+  EXPECT_EQ(options.model.num_classes, 0);
+  EXPECT_EQ(options.model.projection_channels, 8);
+  options.model.projection_channels = 0;
+  EXPECT_THROW(Trainer{options}, std::invalid_argument);
+}
+
+TEST(Trainer, SkippedContrastiveStepsAreCountedAndSurviveResume) {
+  // Mix images without pasted pixels: N = 0 every step.
+  const Mixtures m;
+  const TrainerOptions options = SmallRun(ObjectiveMode::kFull, 4);
+  Trainer trainer(options);
+  for (int64_t s = 0; s < 2; ++s) {
+    data::TrainBatch b = MakeBatch(m, s);
+    for (int64_t i = 0; i < b.labels_mix.numel(); ++i)
+      if (b.labels_mix[i] == 254) b.labels_mix[i] = 0;
+    EXPECT_TRUE(trainer.Step(b).terms.contrastive_skipped);
+  }
+  EXPECT_EQ(trainer.skipped_contrastive_steps(), 2);
+  Trainer resumed(options);
+  resumed.Restore(trainer.Checkpoint());
+  EXPECT_EQ(resumed.skipped_contrastive_steps(), 2);
+}
+
 }  // namespace
-}  // namespace flowclas::apps
+}  // namespace flowclas::train

@@ -1,7 +1,7 @@
-// The hybrid objective on a tiny model: the total is the weighted sum of independently computed
-// terms, each ablation mode uses exactly its terms and heads, N = 0 is flagged and counted, and a
-// non-finite term throws NonFiniteError naming it before any Backward.
-#include "losses/objective.h"
+// The training step's objective on a tiny model: the total is the weighted sum of independently
+// computed terms, each ablation mode uses exactly its terms and heads, N = 0 is flagged, and a
+// non-finite term throws NonFiniteError naming it and leaves the tape empty.
+#include "train/training_step.h"
 
 #include <gtest/gtest.h>
 
@@ -13,8 +13,9 @@
 #include "graph/ops/layout.h"
 #include "graph/ops/resize.h"
 #include "tests/gradcheck.h"
+#include "train/trainer.h"
 
-namespace flowclas {
+namespace flowclas::train {
 namespace {
 
 using testing::RandomNormal;
@@ -23,11 +24,11 @@ constexpr int64_t kB = 2, kC = 4, kH = 3, kW = 4, kImgH = 6, kImgW = 8;
 
 FlowClasModelOptions TinyModel(int64_t classes) {
   FlowClasModelOptions o;
-  o.channels = kC;
-  o.blocks = 2;
+  o.flow.channels = kC;
+  o.flow.blocks = 2;
+  o.flow.seed = 1;
   o.projection_channels = 3;
   o.num_classes = classes;
-  o.seed = 1;
   return o;
 }
 
@@ -60,13 +61,13 @@ std::unique_ptr<FlowClasModel<T>> InitialisedModel(int64_t classes, const Batch&
   return model;
 }
 
-TEST(FlowClasObjective, FullTotalIsTheWeightedSumOfIndependentlyComputedTerms) {
+TEST(ObjectiveOnBatch, FullTotalIsTheWeightedSumOfIndependentlyComputedTerms) {
   const Batch b = MakeBatch();
   const auto model_ptr = InitialisedModel<double>(3, b);
   const FlowClasModel<double>& model = *model_ptr;
-  FlowClasObjective<double> objective({});
   std::mt19937_64 rng(7);
-  const ObjectiveResult<double> r = objective(model, b.mix, b.mix_labels, b.out, b.out_labels, &rng);
+  const HybridResult<double> r =
+      ObjectiveOnBatch(model, ObjectiveMode::kFull, {}, b.mix, b.mix_labels, b.out, b.out_labels, &rng);
   Tape<double>::Current().Clear();
 
   // The same terms by hand from one forward pass of the stacked batch.
@@ -101,14 +102,14 @@ TEST(FlowClasObjective, FullTotalIsTheWeightedSumOfIndependentlyComputedTerms) {
   EXPECT_NEAR(r.loss.value()[0], r.total, 0);
 }
 
-TEST(FlowClasObjective, BackwardReachesTheFlowAndBothHeads) {
+TEST(ObjectiveOnBatch, BackwardReachesTheFlowAndBothHeads) {
   const Batch b = MakeBatch();
   const auto model_ptr = InitialisedModel<float>(3, b);
   const FlowClasModel<float>& model = *model_ptr;
-  FlowClasObjective<float> objective({});
   std::mt19937_64 rng(7);
   const Var<float> mix(Cast<float>(b.mix.value())), out(Cast<float>(b.out.value()));
-  const ObjectiveResult<float> r = objective(model, mix, b.mix_labels, out, b.out_labels, &rng);
+  const HybridResult<float> r =
+      ObjectiveOnBatch(model, ObjectiveMode::kFull, {}, mix, b.mix_labels, out, b.out_labels, &rng);
   ASSERT_TRUE(std::isfinite(r.total));
   Backward(r.loss);
   int with_grad = 0;
@@ -118,7 +119,7 @@ TEST(FlowClasObjective, BackwardReachesTheFlowAndBothHeads) {
   for (const Var<float>& p : params) p.ZeroGrad();
 }
 
-TEST(FlowClasObjective, EachModeUsesItsTerms) {
+TEST(ObjectiveOnBatch, EachModeUsesItsTerms) {
   const Batch b = MakeBatch();
   struct Case {
     ObjectiveMode mode;
@@ -132,12 +133,15 @@ TEST(FlowClasObjective, EachModeUsesItsTerms) {
                         Case{ObjectiveMode::kOutlierMinOE, 0, false, false, true},
                         Case{ObjectiveMode::kCLOnly, 0, true, false, false},
                         Case{ObjectiveMode::kFull, 3, true, true, false}}) {
-    SCOPED_TRACE(ObjectiveModeName(c.mode));
-    const auto model_ptr = InitialisedModel<double>(c.classes, b);
-  const FlowClasModel<double>& model = *model_ptr;
-    FlowClasObjective<double> objective({.mode = c.mode, .ce_weight = 1.0, .lovasz_weight = 1.0});
+    SCOPED_TRACE(NameOf(c.mode));
+    auto model_ptr = std::make_unique<FlowClasModel<double>>(ModelForMode(TinyModel(3), c.mode, 3));
+    model_ptr->InitializeFromData(ConcatBatch({b.mix.value(), b.out.value()}));
+    const FlowClasModel<double>& model = *model_ptr;
+    EXPECT_EQ(model.options().num_classes, c.classes);
+    EXPECT_EQ(model.has_projection_head(), c.con);
     std::mt19937_64 rng(1);
-    const ObjectiveResult<double> r = objective(model, b.mix, b.mix_labels, b.out, b.out_labels, &rng);
+    const HybridResult<double> r = ObjectiveOnBatch(
+        model, c.mode, {.ce_weight = 1.0, .lovasz_weight = 1.0}, b.mix, b.mix_labels, b.out, b.out_labels, &rng);
     Tape<double>::Current().Clear();
     EXPECT_EQ(r.con != 0, c.con);
     EXPECT_EQ(r.ce != 0, c.seg);
@@ -147,85 +151,77 @@ TEST(FlowClasObjective, EachModeUsesItsTerms) {
   }
 }
 
-TEST(FlowClasObjective, ModesWithoutOutliersRunOnTheMixImagesAlone) {
+TEST(ObjectiveOnBatch, ModesWithoutOutliersRunOnTheMixImagesAlone) {
   // Baseline on the mix batch alone equals L_ml of a forward pass of the mix features only.
   const Batch b = MakeBatch(/*with_outliers=*/false);
   const auto model_ptr = InitialisedModel<double>(0, b);
   const FlowClasModel<double>& model = *model_ptr;
-  FlowClasObjective<double> objective({.mode = ObjectiveMode::kBaseline});
-  const ObjectiveResult<double> r = objective(model, b.mix, b.mix_labels, Var<double>(), Tensor<uint8_t>(), nullptr);
+  const HybridResult<double> r = ObjectiveOnBatch(model, ObjectiveMode::kBaseline, {}, b.mix, b.mix_labels,
+                                                  Var<double>(), Tensor<uint8_t>(), nullptr);
   const ModelOutput<Var<double>> out = model.Forward(b.mix);
   EXPECT_NEAR(r.ml, MaskedNll(out.log_pz, out.logdet, b.mix_labels, kC).loss.value()[0], 1e-12);
   EXPECT_NEAR(r.total, 1e-6 * r.ml, 1e-18);
   Tape<double>::Current().Clear();
-  FlowClasObjective<double> oe({.mode = ObjectiveMode::kCLOnly});
-  EXPECT_THROW(oe(model, b.mix, b.mix_labels, Var<double>(), Tensor<uint8_t>(), nullptr),
+  const auto with_heads = InitialisedModel<double>(3, b);
+  EXPECT_THROW(ObjectiveOnBatch(*with_heads, ObjectiveMode::kCLOnly, {}, b.mix, b.mix_labels,
+                                Var<double>(), Tensor<uint8_t>(), nullptr),
                std::invalid_argument);
 }
 
-TEST(FlowClasObjective, SegmentationHeadSizeMustFitTheMode) {
+TEST(ObjectiveOnBatch, SegmentationHeadSizeMustFitTheMode) {
   const Batch b = MakeBatch();
   const auto model_ptr = InitialisedModel<double>(3, b);
   const FlowClasModel<double>& model = *model_ptr;
   std::mt19937_64 rng(1);
-  FlowClasObjective<double> binary({.mode = ObjectiveMode::kBinarySegOE});
-  EXPECT_THROW(binary(model, b.mix, b.mix_labels, b.out, b.out_labels, &rng), std::invalid_argument);
-  FlowClasObjective<double> k_plus_1({.mode = ObjectiveMode::kKPlus1SegOE});  // class 2 is an inlier
-  EXPECT_THROW(k_plus_1(model, b.mix, b.mix_labels, b.out, b.out_labels, &rng), std::invalid_argument);
-  Tape<double>::Current().Clear();
+  EXPECT_THROW(ObjectiveOnBatch(model, ObjectiveMode::kBinarySegOE, {}, b.mix, b.mix_labels, b.out,
+                                b.out_labels, &rng),
+               std::invalid_argument);
+  // class 2 is an inlier
+  EXPECT_THROW(ObjectiveOnBatch(model, ObjectiveMode::kKPlus1SegOE, {}, b.mix, b.mix_labels, b.out,
+                                b.out_labels, &rng),
+               std::invalid_argument);
+  EXPECT_EQ(Tape<double>::Current().size(), 0u) << "an error leaves nothing on the tape";
 }
 
-TEST(FlowClasObjective, NoOutlierPixelsFlagAndCountTheStep) {
+TEST(ObjectiveOnBatch, NoOutlierPixelsFlagTheStep) {
   const Batch b = MakeBatch(/*with_outliers=*/false);
   const auto model_ptr = InitialisedModel<double>(3, b);
   const FlowClasModel<double>& model = *model_ptr;
-  FlowClasObjective<double> objective({});
   std::mt19937_64 rng(1);
-  for (int step = 1; step <= 2; ++step) {
-    const ObjectiveResult<double> r = objective(model, b.mix, b.mix_labels, b.out, b.out_labels, &rng);
-    Tape<double>::Current().Clear();
-    EXPECT_TRUE(r.contrastive_skipped);
-    EXPECT_EQ(r.contrastive_n, 0);
-    EXPECT_EQ(r.con, 0.0);
-    EXPECT_TRUE(std::isfinite(r.total));
-    EXPECT_EQ(objective.skipped_contrastive_steps(), step);
-  }
+  const HybridResult<double> r =
+      ObjectiveOnBatch(model, ObjectiveMode::kFull, {}, b.mix, b.mix_labels, b.out, b.out_labels, &rng);
+  Tape<double>::Current().Clear();
+  EXPECT_TRUE(r.contrastive_skipped);
+  EXPECT_EQ(r.contrastive_n, 0);
+  EXPECT_EQ(r.con, 0.0);
+  EXPECT_TRUE(std::isfinite(r.total));
 }
 
-TEST(FlowClasObjective, NonFiniteTermThrowsNamingItAndLeavesTheTapeEmpty) {
+TEST(ObjectiveOnBatch, NonFiniteTermThrowsNamingItAndLeavesTheTapeEmpty) {
   Batch b = MakeBatch();
   const auto model_ptr = InitialisedModel<double>(3, b);
   const FlowClasModel<double>& model = *model_ptr;
   // NaN x_out features: the mix images' L_ml never sees them (the flow is per image), the
   // contrastive rows of x_out do.
   Tensor<double> out(b.out.value().shape(), std::nan(""));
-  FlowClasObjective<double> objective({});
   std::mt19937_64 rng(1);
   try {
-    objective(model, b.mix, b.mix_labels, Var<double>(out), b.out_labels, &rng);
+    ObjectiveOnBatch(model, ObjectiveMode::kFull, {}, b.mix, b.mix_labels, Var<double>(out), b.out_labels, &rng);
     FAIL() << "expected NonFiniteError";
   } catch (const NonFiniteError& e) {
-    EXPECT_EQ(std::string(e.what()).rfind("L_con is NaN", 0), 0u) << e.what();
+    EXPECT_EQ(std::string(e.what()), "L_con is NaN (objective mode full)");
   }
   EXPECT_EQ(Tape<double>::Current().size(), 0u);
   // A NaN in the mix features makes L_ml itself NaN, the first term checked.
   Tensor<double> mix = b.mix.value().Clone();
   mix.at(1, 2, 1, 1) = std::nan("");
   try {
-    objective(model, Var<double>(mix), b.mix_labels, b.out, b.out_labels, &rng);
+    ObjectiveOnBatch(model, ObjectiveMode::kFull, {}, Var<double>(mix), b.mix_labels, b.out, b.out_labels, &rng);
     FAIL() << "expected NonFiniteError";
   } catch (const NonFiniteError& e) {
     EXPECT_EQ(std::string(e.what()).rfind("L_ml is NaN", 0), 0u) << e.what();
   }
 }
 
-TEST(FlowClasObjective, ParsesModeNames) {
-  for (ObjectiveMode m : {ObjectiveMode::kBaseline, ObjectiveMode::kSegmentation,
-                          ObjectiveMode::kBinarySegOE, ObjectiveMode::kKPlus1SegOE,
-                          ObjectiveMode::kOutlierMinOE, ObjectiveMode::kCLOnly, ObjectiveMode::kFull})
-    EXPECT_EQ(ParseObjectiveMode(ObjectiveModeName(m)), m);
-  EXPECT_THROW(ParseObjectiveMode("fulll"), std::invalid_argument);
-}
-
 }  // namespace
-}  // namespace flowclas
+}  // namespace flowclas::train

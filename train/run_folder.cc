@@ -1,11 +1,13 @@
-#include "apps/run_folder.h"
+#include "train/run_folder.h"
 
 #include <chrono>
 #include <ctime>
 #include <filesystem>
 #include <stdexcept>
 
-namespace flowclas::apps {
+#include "graph/atomic_file.h"
+
+namespace flowclas::train {
 
 namespace fs = std::filesystem;
 
@@ -33,16 +35,7 @@ std::string MakeRunFolder(const std::string& dir, const std::string& root, const
 }
 
 void WriteJsonFile(const std::string& path, const nlohmann::json& value) {
-  const std::string tmp = path + ".tmp";
-  {
-    std::ofstream out(tmp);
-    if (!out) throw std::runtime_error(path + ": cannot open for writing");
-    out << value.dump(2) << "\n";
-    if (!out.flush()) throw std::runtime_error(path + ": write failed");
-  }
-  std::error_code ec;
-  fs::rename(tmp, path, ec);
-  if (ec) throw std::runtime_error(path + ": cannot move into place: " + ec.message());
+  WriteFileAtomically(path, value.dump(2) + "\n");
 }
 
 nlohmann::json ReadJsonFile(const std::string& path) {
@@ -65,4 +58,4 @@ void JsonlLog::Write(const nlohmann::json& record) {
   if (!out_) throw std::runtime_error(path_ + ": log write failed");
 }
 
-}  // namespace flowclas::apps
+}  // namespace flowclas::train

@@ -1,0 +1,106 @@
+// The dependency rule of ../shared/docs/architecture.md and docs/design-notes.md, enforced on every
+// `#include` of the tree:
+//
+//   graph/    nothing of ours
+//   layers/   graph/                 losses/  graph/            optim/  graph/
+//   data/     graph/ (+ OpenCV)
+//   eval/     graph/'s thread helpers and its atomic file writer, nothing else of ours
+//   train/    graph/ layers/ losses/ optim/ data/ eval/
+//   apps/     everything;  nothing outside apps/ includes apps/ (tests and benchmarks use train/)
+//   gflags    in apps/ and bench/ only
+//
+// kRule below is that table, the one place the test reads it from. The test walks the source
+// tree, so a new file is checked the moment it exists; the second test shows that a forbidden
+// edge is caught, on a small tree of its own.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <regex>
+#include <set>
+#include <string>
+#include <vector>
+
+namespace flowclas {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct FolderRule {
+  std::set<std::string> folders;  // whole folders of ours it may include
+  std::set<std::string> headers;  // single headers beyond those ("graph/parallel.h")
+  bool gflags = false;
+};
+
+const std::map<std::string, FolderRule> kRule = {
+    {"graph", {{"graph"}, {}}},
+    {"layers", {{"graph", "layers"}, {}}},
+    {"losses", {{"graph", "losses"}, {}}},
+    {"optim", {{"graph", "optim"}, {}}},
+    {"data", {{"graph", "data"}, {}}},
+    {"eval", {{"eval"}, {"graph/parallel.h", "graph/atomic_file.h"}}},
+    {"train", {{"graph", "layers", "losses", "optim", "data", "eval", "train"}, {}}},
+    {"apps", {{"graph", "layers", "losses", "optim", "data", "eval", "train", "apps"}, {}, true}},
+    {"tests", {{"graph", "layers", "losses", "optim", "data", "eval", "train", "tests"}, {}}},
+    {"bench", {{"graph", "layers", "losses", "optim", "data", "eval", "train", "bench"}, {}, true}},
+};
+
+// "file:line: what" for every include of `root`'s sources that the rule forbids.
+std::vector<std::string> Violations(const fs::path& root) {
+  static const std::regex ours(R"(^\s*#\s*include\s+"([a-z_]+)/([^"]+)\")");
+  static const std::regex gflags(R"(^\s*#\s*include\s+<gflags/)");
+  std::vector<std::string> out;
+  for (const auto& [folder, rule] : kRule) {
+    if (!fs::is_directory(root / folder)) continue;
+    for (const auto& entry : fs::recursive_directory_iterator(root / folder)) {
+      const std::string ext = entry.path().extension().string();
+      if (!entry.is_regular_file() || (ext != ".h" && ext != ".cc")) continue;
+      std::ifstream in(entry.path());
+      int line_no = 0;
+      for (std::string line; std::getline(in, line);) {
+        ++line_no;
+        const std::string where =
+            fs::relative(entry.path(), root).string() + ":" + std::to_string(line_no) + ": ";
+        std::smatch m;
+        if (std::regex_search(line, m, ours)) {
+          const std::string target = m[1].str() + "/" + m[2].str();
+          if (!kRule.count(m[1].str())) continue;  // not one of our folders
+          if (!rule.folders.count(m[1].str()) && !rule.headers.count(target))
+            out.push_back(where + folder + "/ may not include \"" + target + "\"");
+        } else if (std::regex_search(line, gflags) && !rule.gflags) {
+          out.push_back(where + "gflags belongs in apps/ and bench/ only");
+        }
+      }
+    }
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+TEST(DependencyRule, NoIncludeCrossesTheRule) {
+  const std::vector<std::string> violations = Violations(FLOWCLAS_SOURCE_DIR);
+  std::string list;
+  for (const std::string& v : violations) list += "  " + v + "\n";
+  EXPECT_TRUE(violations.empty()) << "forbidden includes:\n" << list;
+}
+
+TEST(DependencyRule, AForbiddenEdgeIsCaught) {
+  const fs::path root = fs::path(::testing::TempDir()) / "dependency_rule_tree";
+  fs::remove_all(root);
+  for (const char* d : {"graph", "losses", "eval", "data"}) fs::create_directories(root / d);
+  std::ofstream(root / "graph/tensor.h") << "#include \"graph/shape.h\"\n";
+  std::ofstream(root / "losses/nll.cc") << "#include \"losses/nll.h\"\n#include \"layers/flow.h\"\n";
+  std::ofstream(root / "eval/metrics.cc") << "#include \"graph/parallel.h\"\n#include \"graph/tensor.h\"\n";
+  std::ofstream(root / "data/reader.cc") << "#include <gflags/gflags.h>\n#include \"apps/run.h\"\n";
+  const std::vector<std::string> v = Violations(root);
+  EXPECT_EQ(v, (std::vector<std::string>{
+                   "data/reader.cc:1: gflags belongs in apps/ and bench/ only",
+                   "data/reader.cc:2: data/ may not include \"apps/run.h\"",
+                   "eval/metrics.cc:2: eval/ may not include \"graph/tensor.h\"",
+                   "losses/nll.cc:2: losses/ may not include \"layers/flow.h\""}));
+}
+
+}  // namespace
+}  // namespace flowclas

@@ -1,0 +1,6 @@
+# Tests of flowclas_train: the mode table, the training step on a tiny model, the Trainer (an
+# end-to-end run on synthetic feature maps, bit-for-bit resume), the run configuration's strict
+# JSON and the training loop in a run folder.
+foreach(t mode_spec_test training_step_test trainer_test run_config_test training_run_test)
+  add_project_test(${t} DEPS flowclas_train flowclas_eval)
+endforeach()

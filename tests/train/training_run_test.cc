@@ -1,0 +1,99 @@
+// The training loop in a run folder, on the built-in synthetic scenes and encoder: it writes the
+// configuration (which reads back), one log line per step and checkpoints, and a run stopped
+// half-way and resumed from its checkpoint ends with the same checkpoint bytes as a straight run.
+#include "train/training_run.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+namespace flowclas::train {
+namespace {
+
+std::string ReadBytes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+int CountLines(const std::string& path) {
+  std::ifstream in(path);
+  int n = 0;
+  for (std::string line; std::getline(in, line);) n += !line.empty();
+  return n;
+}
+
+RunConfig TinyRun() {
+  RunConfig c;
+  c.data.inliers = "synthetic,size=8,height=64,width=128:train";
+  c.data.outliers = "synthetic,size=8,height=64,width=128";
+  c.data.loader.batch_size = 2;
+  c.data.loader.mix.height = 64;
+  c.data.loader.mix.width = 128;
+  c.trainer.model.flow.blocks = 2;
+  c.trainer.model.projection_channels = 8;
+  c.trainer.objective.alpha = 1e-4;
+  c.trainer.schedule = {.max_lr = 1e-3, .total_steps = 4};
+  c.checkpoint_every = 2;
+  return c;
+}
+
+std::string FreshDir(const std::string& name) {
+  const std::string dir = ::testing::TempDir() + "/training_run_test_" + name;
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  return dir;
+}
+
+TEST(TrainingRun, WritesConfigLogAndCheckpoints) {
+  RunConfig config = TinyRun();
+  const RunInputs inputs = OpenRunInputs(config.data);
+  ResolveRunConfig(&config, inputs, {});
+  EXPECT_EQ(config.trainer.model.flow.channels, inputs.encoder->channels());
+  EXPECT_EQ(config.trainer.model.num_classes, inputs.inliers->num_classes());
+  const std::string dir = FreshDir("plain");
+  TrainingRun run(config, inputs, dir, "", {{"flags", {{"steps", "4"}}}});
+  int calls = 0;
+  EXPECT_TRUE(run.Train({.on_step = [&](const StepReport&) { ++calls; }}));
+  EXPECT_EQ(calls, 4);
+  EXPECT_EQ(CountLines(dir + "/log.jsonl"), 4);
+  EXPECT_EQ(ToJson(LoadRunConfig(dir)), ToJson(config));
+  EXPECT_EQ(ReadJsonFile(dir + "/config.json")["command"]["flags"]["steps"], "4");
+  const Archive checkpoint = Archive::Load(run.checkpoint_path());
+  EXPECT_EQ(checkpoint.GetInts("step")[0], 4);
+  EXPECT_EQ(checkpoint.GetString("config.encoder"), "builtin");
+  EXPECT_FALSE(std::filesystem::exists(run.checkpoint_path() + ".tmp"));
+}
+
+TEST(TrainingRun, StoppedAndResumedEndsWithTheStraightRunsCheckpoint) {
+  RunConfig config = TinyRun();
+  const RunInputs inputs = OpenRunInputs(config.data);
+  ResolveRunConfig(&config, inputs, {});
+  const std::string straight = FreshDir("straight"), halves = FreshDir("halves");
+  TrainingRun(config, inputs, straight).Train();
+  {
+    TrainingRun first(config, inputs, halves);
+    EXPECT_FALSE(first.Train({.should_stop = [&] { return first.trainer().step() >= 1; }}));
+    EXPECT_EQ(first.trainer().step(), 1);
+  }
+  // As a run killed after logging step 1 (but before its next checkpoint) and while writing the
+  // line of step 2 leaves its log.
+  std::ofstream(halves + "/log.jsonl", std::ios::app) << "{\"step\": 1, \"loss\": 0}\n{\"step\": 2, \"lo";
+  TrainingRun second(LoadRunConfig(halves), inputs, halves, halves + "/checkpoint.bin");
+  EXPECT_EQ(second.trainer().step(), 1);
+  EXPECT_TRUE(second.Train());
+  EXPECT_EQ(ReadBytes(straight + "/checkpoint.bin"), ReadBytes(halves + "/checkpoint.bin"));
+  EXPECT_EQ(ReadJsonFile(halves + "/config.json")["resumed"].size(), 1u);
+  std::ifstream log(halves + "/log.jsonl");
+  int64_t expected = 0;
+  for (std::string line; std::getline(log, line); ++expected)
+    EXPECT_EQ(nlohmann::json::parse(line)["step"], expected) << "each step once, in order";
+  EXPECT_EQ(expected, 4);
+}
+
+}  // namespace
+}  // namespace flowclas::train

@@ -1,0 +1,78 @@
+#ifndef FLOWCLAS_TRAIN_RUN_CONFIG_H_
+#define FLOWCLAS_TRAIN_RUN_CONFIG_H_
+
+// The configuration of a training run, complete: what it reads (data, outliers, encoder, loader
+// and copy-paste settings), what it trains (model, mode, objective, schedule, optimiser) and how
+// it runs (threads, checkpoint and log intervals). A run folder's config.json holds it, and
+// resuming a run reads it back, so `flowclas_train --resume=RUN` needs nothing else.
+//
+// JSON round trips are strict: reading a configuration refuses a missing key, a key it does not
+// know, a value of the wrong type and an enum name outside the enum's name table, with an error
+// that names the key's path and, for an enum, the valid names:
+//   "runs/a/config.json: model.clamp_kind: unknown value 'tanh2' (valid: tanh, tanh_scaled)"
+// Each struct's fields are listed once (run_config.cc) and walked by the writer and the reader.
+//
+// On resume only the settings that cannot change a finished step may differ from the saved run
+// (MutableOnResume): the step count (to extend a run), compute and loader threads, the log and
+// checkpoint intervals. ChangedOnResume lists every other setting that differs.
+//
+//   RunConfig c = RunConfigFromJson(ReadJsonFile(dir + "/config.json"), dir + "/config.json");
+//   WriteJsonFile(dir + "/config.json", ToJson(c));
+
+#include <cstdint>
+#include <nlohmann/json.hpp>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "data/train_loader.h"
+#include "graph/archive.h"
+#include "layers/flowclas_model.h"
+#include "train/trainer.h"
+
+namespace flowclas::train {
+
+class ConfigError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+struct DataConfig {
+  std::string inliers = "synthetic:train";  // anomaly-free training set (data/dataset_spec.h)
+  std::string outliers = "synthetic";       // outlier bank for Outlier Exposure
+  std::string encoder = "builtin";          // frozen encoder (data/encoder_factory.h)
+  // Batch size, seed, threads, prefetch, shuffle and the copy-paste options (crop size, scale
+  // factors, flips, ALLO options). keep_images and start_step are not configuration.
+  data::TrainLoaderOptions loader;
+};
+
+struct RunConfig {
+  std::string preset = "custom";  // the preset the settings came from (a record, not a setting)
+  DataConfig data;
+  TrainerOptions trainer;         // model (C and K resolved), mode, objective, schedule, AdamW
+  int threads = 0;                // compute threads; 0 = all cores
+  int64_t checkpoint_every = 200;
+  int log_every = 10;             // steps between log lines when not on a terminal
+};
+
+nlohmann::json ToJson(const RunConfig& config);
+// `source` names where the JSON came from in errors. Throws ConfigError.
+RunConfig RunConfigFromJson(const nlohmann::json& json, const std::string& source);
+
+// The key paths that may differ between a saved run and its resumption.
+const std::vector<std::string>& MutableOnResume();
+// The key paths ("model.blocks", "data.loader.mix.height") whose values differ between `saved`
+// and `resumed`, leaving out MutableOnResume(); empty when the resumption may go on.
+std::vector<std::string> ChangedOnResume(const RunConfig& saved, const RunConfig& resumed);
+
+// The model's architecture as a checkpoint records it ("config.model"): channels, blocks, subnet,
+// clamp, clamp_kind, projection_channels, num_classes, seed.
+nlohmann::json ArchitectureJson(const FlowClasModelOptions& model);
+// Throws ConfigError naming `source`.
+FlowClasModelOptions ArchitectureFromJson(const nlohmann::json& json, const std::string& source);
+// The architecture of a checkpoint; throws ArchiveError naming the file.
+FlowClasModelOptions ArchitectureFromCheckpoint(const Archive& checkpoint);
+
+}  // namespace flowclas::train
+
+#endif  // FLOWCLAS_TRAIN_RUN_CONFIG_H_

@@ -1,0 +1,155 @@
+#include "train/trainer.h"
+
+#include <glog/logging.h>
+
+#include <sstream>
+#include <stdexcept>
+#include <string>
+
+#include "graph/ops/channels.h"
+#include "optim/clip.h"
+#include "train/run_config.h"
+#include "train/training_step.h"
+
+namespace flowclas::train {
+
+namespace {
+
+std::vector<ParamGroup<float>> Groups(const FlowClasModel<float>& model, double weight_decay) {
+  return {{model.DecayedParameters(), weight_decay}, {model.UndecayedParameters(), 0.0}};
+}
+
+// The heads of options.model must be those the mode trains.
+const TrainerOptions& CheckHeads(const TrainerOptions& options) {
+  const ModeSpec& spec = SpecOf(options.mode);
+  const FlowClasModelOptions& m = options.model;
+  const bool projection = m.projection_channels > 0;
+  if (projection != spec.projection_head())
+    throw std::invalid_argument(std::string("Trainer: mode ") + NameOf(options.mode) +
+                                (spec.projection_head() ? " needs a projection head"
+                                                        : " trains no projection head") +
+                                ", the model has " + (projection ? "one" : "none") +
+                                " (build the model options with ModelForMode)");
+  const bool segmentation = m.num_classes > 0;
+  const bool wants_segmentation = spec.terms.segmentation != SegmentationTarget::kNone;
+  if (segmentation != wants_segmentation)
+    throw std::invalid_argument(std::string("Trainer: mode ") + NameOf(options.mode) +
+                                (wants_segmentation ? " needs a segmentation head"
+                                                    : " trains no segmentation head") +
+                                ", the model has " + (segmentation ? "one" : "none") +
+                                " (build the model options with ModelForMode)");
+  return options;
+}
+
+// The architecture fields that must agree between a checkpoint and the model loading it (the
+// seed need not: permutations and weights are in the checkpoint).
+nlohmann::json WithoutSeed(nlohmann::json model) {
+  model.erase("seed");
+  return model;
+}
+
+}  // namespace
+
+FlowClasModelOptions ModelForMode(FlowClasModelOptions model, ObjectiveMode mode, int64_t k) {
+  const ModeSpec& spec = SpecOf(mode);
+  if (!spec.projection_head()) model.projection_channels = 0;
+  model.num_classes = spec.head_classes(k);
+  return model;
+}
+
+Trainer::Trainer(const TrainerOptions& options)
+    : options_(CheckHeads(options)),
+      model_(options.model),
+      optimizer_(Groups(model_, options.weight_decay)),
+      schedule_(options.schedule),
+      rng_(options.seed) {}
+
+StepReport Trainer::Step(const data::TrainBatch& batch) {
+  if (step_ >= options_.schedule.total_steps)
+    throw std::out_of_range("Trainer: all " + std::to_string(options_.schedule.total_steps) +
+                            " steps are done");
+  const bool uses_outliers = SpecOf(options_.mode).uses_outliers;
+  if (!model_.initialised()) {
+    // Official: the first batch, mix and outlier features together.
+    model_.InitializeFromData(uses_outliers ? Concat({batch.features_mix, batch.features_out}, 0)
+                                            : batch.features_mix);
+  }
+  StepReport report;
+  report.step = step_;
+  report.lr = schedule_.LearningRate(step_);
+  optimizer_.set_lr(report.lr);
+  optimizer_.set_beta1(schedule_.Beta1(step_));
+  model_.set_training(true);
+  report.terms = ObjectiveOnBatch(model_, options_.mode, options_.objective,
+                                  Var<float>(batch.features_mix), batch.labels_mix,
+                                  Var<float>(batch.features_out), batch.labels_out, &rng_);
+  Backward(report.terms.loss);
+  const std::vector<Var<float>> params = model_.Parameters();
+  report.grad_norm =
+      options_.clip_norm > 0 ? ClipGradNorm(params, options_.clip_norm) : GradNorm(params);
+  try {
+    optimizer_.Step();
+  } catch (...) {
+    optimizer_.ZeroGrad();
+    throw;
+  }
+  optimizer_.ZeroGrad();
+  if (report.terms.contrastive_skipped) {
+    ++skipped_contrastive_steps_;
+    LOG(WARNING) << "Trainer: no contrastive pairs at step " << step_ << " (N = 0, L_con = 0); "
+                 << skipped_contrastive_steps_ << " such steps so far";
+  }
+  ++step_;
+  return report;
+}
+
+Archive Trainer::Checkpoint() const {
+  Archive a;
+  Archive model;
+  model_.Save(&model);
+  a.Merge("model", model);
+  a.Merge("optim", optimizer_.State());
+  a.PutInts("step", {step_, skipped_contrastive_steps_});
+  std::ostringstream rng;
+  rng << rng_;
+  a.PutString("rng", rng.str());
+  a.PutString("config.model", ArchitectureJson(options_.model).dump());
+  a.PutString("config.objective", NameOf(options_.mode));
+  return a;
+}
+
+void Trainer::Restore(const Archive& checkpoint) {
+  const nlohmann::json theirs =
+      ArchitectureJson(ArchitectureFromCheckpoint(checkpoint));
+  const nlohmann::json ours = ArchitectureJson(options_.model);
+  if (WithoutSeed(theirs) != WithoutSeed(ours))
+    throw ArchiveError(checkpoint.source() + ": checkpoint from another configuration: model " +
+                       WithoutSeed(theirs).dump() + ", this run " + WithoutSeed(ours).dump());
+  if (checkpoint.GetString("config.objective") != NameOf(options_.mode))
+    throw ArchiveError(checkpoint.source() + ": checkpoint trained with mode '" +
+                       checkpoint.GetString("config.objective") + "', this run uses '" +
+                       NameOf(options_.mode) + "'");
+  const std::vector<int64_t>& step = checkpoint.GetInts("step");
+  if (step.size() != 2 || step[0] < 0 || step[0] > options_.schedule.total_steps || step[1] < 0)
+    throw ArchiveError(checkpoint.source() + ": bad step entry for a run of " +
+                       std::to_string(options_.schedule.total_steps) + " steps");
+  std::mt19937_64 rng;
+  std::istringstream rng_state(checkpoint.GetString("rng"));
+  rng_state >> rng;
+  if (!rng_state) throw ArchiveError(checkpoint.source() + ": corrupt RNG state");
+  // Model first (it checks every entry before changing anything), then the optimizer.
+  model_.Load(checkpoint.Sub("model"));
+  optimizer_.LoadState(checkpoint.Sub("optim"));
+  step_ = step[0];
+  skipped_contrastive_steps_ = step[1];
+  rng_ = rng;
+}
+
+std::unique_ptr<FlowClasModel<float>> ModelFromCheckpoint(const Archive& checkpoint) {
+  auto model = std::make_unique<FlowClasModel<float>>(ArchitectureFromCheckpoint(checkpoint));
+  model->Load(checkpoint.Sub("model"));
+  model->set_training(false);
+  return model;
+}
+
+}  // namespace flowclas::train

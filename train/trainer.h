@@ -1,0 +1,95 @@
+#ifndef FLOWCLAS_TRAIN_TRAINER_H_
+#define FLOWCLAS_TRAIN_TRAINER_H_
+
+// Trainer: one FlowCLAS training step after another, and the training state that resumes them.
+//
+// A step, on a batch from data::TrainLoader (mix features + labels, outlier features + labels):
+//   0. (first step only) Actnorm's data-dependent init on the features the mode trains on (mix
+//      and outlier features together when the mode uses x_out, train/mode_spec.h);
+//   1. lr and beta1 from the schedule for this step;
+//   2. the objective on the batch (train/training_step.h) -> the loss and its terms;
+//   3. Backward; optional global gradient-norm clipping; AdamW step (groups: weight decay on the
+//      heads' weights and mu, log sigma only); gradients cleared.
+// A non-finite loss term or gradient throws NonFiniteError (naming it) before any parameter moves.
+//
+// The training state, all of it in Checkpoint(): the model (parameters, Actnorm flags,
+// permutations, BatchNorm statistics), AdamW's moments and step, the step count (the schedule's
+// position), the contrastive sampler's RNG, the count of steps without contrastive pairs, and the
+// model's architecture and mode, which Restore() compares with its own so that a checkpoint from
+// another configuration is refused with the difference. The loader needs no state: its batches
+// depend only on the seed and the step (start it at step()).
+//
+//   Trainer trainer(options);                 // options.model from ModelForMode(...)
+//   StepReport r = trainer.Step(loader.Next());
+//   trainer.Checkpoint().Save(path);  ...  trainer.Restore(Archive::Load(path));
+
+#include <cstdint>
+#include <memory>
+#include <random>
+
+#include "data/train_loader.h"
+#include "graph/archive.h"
+#include "layers/flowclas_model.h"
+#include "losses/hybrid_objective.h"
+#include "optim/adamw.h"
+#include "optim/schedule.h"
+#include "train/mode_spec.h"
+
+namespace flowclas::train {
+
+struct TrainerOptions {
+  FlowClasModelOptions model;  // its heads must be the mode's (ModelForMode)
+  ObjectiveMode mode = ObjectiveMode::kFull;
+  HybridObjectiveOptions objective;  // alpha, weights, the terms' options [official]
+  ScheduleOptions schedule;          // max_lr and total_steps; official one-cycle shape
+  double weight_decay = 1e-5;        // on the decayed group only [official]
+  double clip_norm = 0;              // global gradient-norm clip; 0 = off [official: off]
+  uint64_t seed = 0;                 // the contrastive sampler
+};
+
+// `model` with the heads `mode` needs for a training set of `k` classes: the projection head
+// (model.projection_channels, C') only for the contrastive modes, a segmentation head of
+// SpecOf(mode).head_classes(k) classes.
+FlowClasModelOptions ModelForMode(FlowClasModelOptions model, ObjectiveMode mode, int64_t k);
+
+struct StepReport {
+  int64_t step = 0;  // the step just taken (0-based)
+  double lr = 0;
+  double grad_norm = 0;  // before clipping
+  HybridResult<float> terms;
+};
+
+class Trainer {
+ public:
+  // Throws std::invalid_argument when the model's heads are not the mode's.
+  explicit Trainer(const TrainerOptions& options);
+
+  StepReport Step(const data::TrainBatch& batch);
+  int64_t step() const { return step_; }
+  const FlowClasModel<float>& model() const { return model_; }
+  const TrainerOptions& options() const { return options_; }
+  int64_t skipped_contrastive_steps() const { return skipped_contrastive_steps_; }
+
+  // Extends or shortens the run (the schedule is a function of the total); not below step().
+  void set_total_steps(int64_t total_steps);
+
+  Archive Checkpoint() const;
+  void Restore(const Archive& checkpoint);
+
+ private:
+  TrainerOptions options_;
+  FlowClasModel<float> model_;
+  AdamW<float> optimizer_;
+  Schedule schedule_;
+  std::mt19937_64 rng_;
+  int64_t step_ = 0;
+  int64_t skipped_contrastive_steps_ = 0;
+};
+
+// Builds the model a checkpoint describes (for inference, in evaluation mode) and loads it.
+// Throws ArchiveError naming the file.
+std::unique_ptr<FlowClasModel<float>> ModelFromCheckpoint(const Archive& checkpoint);
+
+}  // namespace flowclas::train
+
+#endif  // FLOWCLAS_TRAIN_TRAINER_H_

@@ -1,0 +1,110 @@
+#include "train/training_run.h"
+
+#include <algorithm>
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <stdexcept>
+
+#include "data/dataset_spec.h"
+#include "data/encoder_factory.h"
+#include "data/train_loader.h"
+#include "graph/atomic_file.h"
+
+namespace flowclas::train {
+
+namespace {
+
+// Keeps the lines of the log at `path` for the steps before `step` and drops the rest: steps a
+// killed run logged after its last checkpoint (they are taken again) and a line torn by the kill.
+void TrimLog(const std::string& path, int64_t step) {
+  std::ifstream in(path);
+  if (!in) return;
+  std::string kept;
+  for (std::string line; std::getline(in, line);) {
+    const nlohmann::json record = nlohmann::json::parse(line, nullptr, /*allow_exceptions=*/false);
+    if (record.is_object() && record.contains("step") && record["step"].is_number_integer() &&
+        record["step"].get<int64_t>() < step)
+      kept += line + "\n";
+  }
+  in.close();
+  WriteFileAtomically(path, kept);
+}
+
+}  // namespace
+
+RunInputs OpenRunInputs(const DataConfig& data) {
+  return {data::OpenDataset(data.inliers), data::OpenOutlierBank(data.outliers),
+          data::OpenEncoder(data.encoder)};
+}
+
+void ResolveRunConfig(RunConfig* config, const RunInputs& inputs, const Resolution& resolution) {
+  TrainerOptions& t = config->trainer;
+  t.model.flow.channels = inputs.encoder->channels();
+  const int64_t k = resolution.num_classes > 0 ? resolution.num_classes : inputs.inliers->num_classes();
+  t.model = ModelForMode(t.model, t.mode, k);
+  if (t.schedule.total_steps <= 0) {
+    const int64_t steps_per_epoch =
+        std::max<int64_t>(1, inputs.inliers->size() / config->data.loader.batch_size);
+    t.schedule.total_steps = resolution.epochs * steps_per_epoch;
+  }
+}
+
+TrainingRun::TrainingRun(const RunConfig& config, const RunInputs& inputs,
+                         const std::string& run_dir, const std::string& resume_from,
+                         const nlohmann::json& command)
+    : config_(config), inputs_(inputs), run_dir_(run_dir), trainer_(config.trainer) {
+  const std::string path = run_dir_ + "/config.json";
+  nlohmann::json record = nlohmann::json::object();
+  if (resume_from.empty()) {
+    record["command"] = command;
+  } else {
+    trainer_.Restore(Archive::Load(resume_from));
+    if (std::filesystem::exists(path)) record = ReadJsonFile(path);
+    record["resumed"].push_back(command);
+  }
+  record["config"] = ToJson(config_);
+  WriteJsonFile(path, record);
+  TrimLog(run_dir_ + "/log.jsonl", trainer_.step());
+}
+
+void TrainingRun::SaveCheckpoint() const {
+  Archive checkpoint = trainer_.Checkpoint();
+  checkpoint.PutString("config.encoder", config_.data.encoder);
+  checkpoint.Save(checkpoint_path());
+}
+
+bool TrainingRun::Train(const RunHooks& hooks) {
+  const int64_t total = config_.trainer.schedule.total_steps;
+  data::TrainLoaderOptions loader_options = config_.data.loader;
+  const int64_t first_step = trainer_.step();
+  loader_options.start_step = first_step;
+  data::TrainLoader loader(inputs_.inliers, inputs_.outliers, inputs_.encoder, loader_options);
+  JsonlLog log(run_dir_ + "/log.jsonl");
+  const auto start = std::chrono::steady_clock::now();
+  while (trainer_.step() < total) {
+    const StepReport r = trainer_.Step(loader.Next());
+    const HybridResult<float>& e = r.terms;
+    const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    const double it_per_s = elapsed > 0 ? (r.step + 1 - first_step) / elapsed : 0.0;
+    log.Write({{"step", r.step}, {"loss", e.total}, {"ml", e.ml}, {"nats_per_dim", e.nats_per_dim},
+               {"con", e.con}, {"ce", e.ce}, {"lovasz", e.lovasz}, {"n", e.contrastive_n},
+               {"lr", r.lr}, {"grad_norm", r.grad_norm}, {"it_per_s", it_per_s}});
+    if (hooks.on_step) hooks.on_step(r);
+    const bool done = trainer_.step() == total;
+    const bool stop = !done && hooks.should_stop && hooks.should_stop();
+    if (done || stop || trainer_.step() % config_.checkpoint_every == 0) SaveCheckpoint();
+    if (stop) return false;
+  }
+  return true;
+}
+
+RunConfig LoadRunConfig(const std::string& run_dir) {
+  const std::string path = run_dir + "/config.json";
+  const nlohmann::json record = ReadJsonFile(path);
+  if (!record.is_object() || !record.contains("config"))
+    throw ConfigError(path + ": no \"config\" object (a run folder from an older version?)");
+  return RunConfigFromJson(record.at("config"), path);
+}
+
+}  // namespace flowclas::train

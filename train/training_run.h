@@ -1,0 +1,90 @@
+#ifndef FLOWCLAS_TRAIN_TRAINING_RUN_H_
+#define FLOWCLAS_TRAIN_TRAINING_RUN_H_
+
+// A training run in its run folder (train/run_folder.h): the loader on the inputs a RunConfig
+// names, the Trainer, the JSONL log and the checkpoints.
+//
+//   RunInputs inputs = OpenRunInputs(config.data);       // training set, outlier bank, encoder
+//   ResolveRunConfig(&config, inputs, {.epochs = 600});  // C, K and the step count from them
+//   TrainingRun run(config, inputs, run_dir);            // a new run: writes config.json
+//   run.Train({.on_step = show_progress, .should_stop = interrupted});
+//
+//   TrainingRun resumed(config, inputs, run_dir, run_dir + "/checkpoint.bin");   // continues
+//
+// Train() logs every step to log.jsonl (loss terms, lr, gradient norm, it/s; a resumed run first
+// drops the lines of the steps after its checkpoint, so each step is logged once), writes a
+// checkpoint every `checkpoint_every` steps, at the last step and when should_stop() says so,
+// and returns whether the run is complete. Checkpoints are the Trainer's state plus the encoder
+// spec ("config.encoder", what flowclas_infer / _eval encode with); they are written atomically.
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "data/dataset.h"
+#include "data/encoder.h"
+#include "data/outlier_bank.h"
+#include "train/run_config.h"
+#include "train/run_folder.h"
+#include "train/trainer.h"
+
+namespace flowclas::train {
+
+struct RunInputs {
+  std::shared_ptr<const data::Dataset> inliers;
+  std::shared_ptr<const data::OutlierBank> outliers;
+  std::shared_ptr<const data::Encoder> encoder;
+};
+
+// Opens the three specs of `data`; throws naming the spec and the problem.
+RunInputs OpenRunInputs(const DataConfig& data);
+
+struct Resolution {
+  int64_t num_classes = 0;  // K; 0 = the training set's
+  int64_t epochs = 600;     // when the step count is 0: epochs x (training images / batch)
+};
+
+// Fills in what the inputs decide: C (the encoder's channels), the heads the mode needs for K
+// classes (ModelForMode), and the step count when config->trainer.schedule.total_steps is 0.
+void ResolveRunConfig(RunConfig* config, const RunInputs& inputs, const Resolution& resolution);
+
+struct RunHooks {
+  std::function<void(const StepReport&)> on_step;  // after each step is logged (progress)
+  std::function<bool()> should_stop;               // after each step: stop with a checkpoint
+};
+
+class TrainingRun {
+ public:
+  // `config` resolved. A new run when `resume_from` is empty: writes <run_dir>/config.json as
+  // {"config": ToJson(config), "command": command} (`command` a record of how it was started, e.g.
+  // the flags). Otherwise restores the Trainer from the checkpoint `resume_from`, then rewrites
+  // config.json with `config` (the mutable settings may have changed) and appends `command` to
+  // its "resumed" list.
+  TrainingRun(const RunConfig& config, const RunInputs& inputs, const std::string& run_dir,
+              const std::string& resume_from = "",
+              const nlohmann::json& command = nlohmann::json::object());
+
+  // Trains to the last step or until hooks.should_stop(); true when the run is complete.
+  bool Train(const RunHooks& hooks = {});
+
+  const Trainer& trainer() const { return trainer_; }
+  const RunConfig& config() const { return config_; }
+  const std::string& run_dir() const { return run_dir_; }
+  std::string checkpoint_path() const { return run_dir_ + "/checkpoint.bin"; }
+  void SaveCheckpoint() const;
+
+ private:
+  RunConfig config_;
+  RunInputs inputs_;
+  std::string run_dir_;
+  Trainer trainer_;
+};
+
+// The saved configuration of a run folder (its config.json); throws ConfigError naming the file.
+RunConfig LoadRunConfig(const std::string& run_dir);
+
+}  // namespace flowclas::train
+
+#endif  // FLOWCLAS_TRAIN_TRAINING_RUN_H_
