@@ -10,7 +10,7 @@
 namespace flowclas::eval {
 namespace {
 
-// The fixture-driven comparison of both modes lives in eval_exact_metrics_test.cc.
+// The fixture-driven comparison of both modes lives in exact_metrics_test.cc.
 
 TEST(BinnedMetrics, ThresholdGridIsTorchLinspaceBitForBit) {
   const nlohmann::json fixture = ::flowclas::testing::JsonFixture("eval_metrics.json");
