@@ -205,6 +205,24 @@ void RunConfigFields(V& v, RunConfig& c) {
   });
 }
 
+// A struct to JSON and back through its field list.
+template <typename S, typename Fields>
+nlohmann::json WriteStruct(const S& value, Fields fields) {
+  S copy = value;
+  Writer w;
+  fields(w, copy);
+  return w.json_;
+}
+
+template <typename S, typename Fields>
+S ReadStruct(const nlohmann::json& json, const std::string& source, Fields fields) {
+  S value;
+  Reader r(json, source, "");
+  fields(r, value);
+  r.Finish();
+  return value;
+}
+
 void Differences(const nlohmann::json& a, const nlohmann::json& b, const std::string& path,
                  std::vector<std::string>* out) {
   if (a.is_object() && b.is_object()) {
@@ -226,18 +244,11 @@ void Differences(const nlohmann::json& a, const nlohmann::json& b, const std::st
 }  // namespace
 
 nlohmann::json ToJson(const RunConfig& config) {
-  RunConfig c = config;
-  Writer w;
-  RunConfigFields(w, c);
-  return w.json_;
+  return WriteStruct(config, [](auto& v, RunConfig& c) { RunConfigFields(v, c); });
 }
 
 RunConfig RunConfigFromJson(const nlohmann::json& json, const std::string& source) {
-  RunConfig c;
-  Reader r(json, source, "");
-  RunConfigFields(r, c);
-  r.Finish();
-  return c;
+  return ReadStruct<RunConfig>(json, source, [](auto& v, RunConfig& c) { RunConfigFields(v, c); });
 }
 
 const std::vector<std::string>& MutableOnResume() {
@@ -258,18 +269,12 @@ std::vector<std::string> ChangedOnResume(const RunConfig& saved, const RunConfig
 }
 
 nlohmann::json ArchitectureJson(const FlowClasModelOptions& model) {
-  FlowClasModelOptions m = model;
-  Writer w;
-  ArchitectureFields(w, m);
-  return w.json_;
+  return WriteStruct(model, [](auto& v, FlowClasModelOptions& m) { ArchitectureFields(v, m); });
 }
 
 FlowClasModelOptions ArchitectureFromJson(const nlohmann::json& json, const std::string& source) {
-  FlowClasModelOptions m;
-  Reader r(json, source, "");
-  ArchitectureFields(r, m);
-  r.Finish();
-  return m;
+  return ReadStruct<FlowClasModelOptions>(
+      json, source, [](auto& v, FlowClasModelOptions& m) { ArchitectureFields(v, m); });
 }
 
 FlowClasModelOptions ArchitectureFromCheckpoint(const Archive& checkpoint) {
