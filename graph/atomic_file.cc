@@ -3,7 +3,9 @@
 #include <fcntl.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <stdexcept>
@@ -57,12 +59,18 @@ void CommitTempFile(const std::string& tmp, const std::string& path) {
 }
 
 void WriteFileAtomically(const std::string& path, std::string_view bytes) {
+  static const long slow_us = [] {
+    const char* v = std::getenv("FLOWCLAS_SLOW_WRITE_US");
+    return v ? std::atol(v) : 0L;
+  }();
+  const size_t chunk = slow_us > 0 ? 4096 : bytes.size();
   const std::string tmp = TempPathFor(path);
   const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
   if (fd < 0) Fail(path, "", "cannot open '" + tmp + "' for writing: " + ErrnoText());
   size_t done = 0;
   while (done < bytes.size()) {
-    const ssize_t n = ::write(fd, bytes.data() + done, bytes.size() - done);
+    if (slow_us > 0) ::usleep(static_cast<useconds_t>(slow_us));
+    const ssize_t n = ::write(fd, bytes.data() + done, std::min(chunk, bytes.size() - done));
     if (n < 0 && errno == EINTR) continue;
     if (n <= 0) {
       const std::string why = n < 0 ? ErrnoText() : "no progress";

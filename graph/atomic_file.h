@@ -12,6 +12,10 @@
 //   std::string tmp = TempPathFor("x.h5"); ... a C library writes tmp ...; CommitTempFile(tmp, "x.h5");
 //
 // Errors are std::runtime_error whose message starts with the final path and says what failed.
+//
+// For crash tests, FLOWCLAS_SLOW_WRITE_US=N in the environment makes every WriteFileAtomically
+// sleep N microseconds per 4 KiB written, so that a kill can land inside a checkpoint write
+// (tests/apps/crash_safety_test.cc). Unset, writes go out in one piece.
 
 #include <string>
 #include <string_view>

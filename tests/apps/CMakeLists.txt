@@ -4,3 +4,10 @@
 add_project_test(cli_test)
 add_dependencies(cli_test app_flowclas_train app_flowclas_infer app_flowclas_eval)
 target_compile_definitions(cli_test PRIVATE FLOWCLAS_APPS_DIR="${PROJECT_BINARY_DIR}/apps")
+
+# flowclas_train under SIGKILL at random moments (FLOWCLAS_CRASH_KILLS, 3 by default), a full disk
+# and a read-only run folder.
+find_package(nlohmann_json REQUIRED)
+add_project_test(crash_safety_test DEPS nlohmann_json::nlohmann_json)
+add_dependencies(crash_safety_test app_flowclas_train)
+target_compile_definitions(crash_safety_test PRIVATE FLOWCLAS_APPS_DIR="${PROJECT_BINARY_DIR}/apps")

@@ -1,0 +1,171 @@
+// flowclas_train killed at random moments (SIGKILL, some of them inside a checkpoint write made
+// slow by FLOWCLAS_SLOW_WRITE_US) and resumed each time: the run folder always holds a checkpoint
+// that loads, the log ends with each step exactly once and no torn line, and the final checkpoint
+// is byte-identical to an uninterrupted run's. A full disk (RLIMIT_FSIZE) and a run folder that
+// cannot be written are one-line errors that keep the previous checkpoint as it was.
+//
+// FLOWCLAS_CRASH_KILLS sets the number of kills (3 by default, as CI runs it; 20 for the full
+// version: FLOWCLAS_CRASH_KILLS=20 ctest -R crash_safety).
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "graph/archive.h"
+
+namespace flowclas {
+namespace {
+
+namespace fs = std::filesystem;
+
+// A tiny run of `steps` steps.
+std::vector<std::string> Tiny(int steps) {
+  return {"--steps=" + std::to_string(steps), "--blocks=1", "--batch=2", "--crop_height=64",
+          "--crop_width=128", "--loader_threads=1", "--checkpoint_every=3", "--proj_dim=8",
+          "--log_every=100"};
+}
+
+struct Child {
+  pid_t pid = -1;
+};
+
+// Starts flowclas_train with `args`; `setup` runs in the child before exec (limits, identity).
+Child Start(const std::vector<std::string>& args, const std::function<void()>& setup = {},
+            const std::string& slow_write_us = "") {
+  Child c;
+  c.pid = fork();
+  if (c.pid == 0) {
+    if (setup) setup();
+    if (!slow_write_us.empty()) setenv("FLOWCLAS_SLOW_WRITE_US", slow_write_us.c_str(), 1);
+    if (!freopen("/dev/null", "w", stdout)) _exit(125);
+    std::vector<std::string> all = {std::string(FLOWCLAS_APPS_DIR) + "/flowclas_train"};
+    all.insert(all.end(), args.begin(), args.end());
+    std::vector<char*> argv;
+    for (std::string& a : all) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    execv(argv[0], argv.data());
+    _exit(127);
+  }
+  return c;
+}
+
+int Wait(const Child& c) {
+  int status = 0;
+  waitpid(c.pid, &status, 0);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -WTERMSIG(status);
+}
+
+std::string ReadBytes(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+std::vector<std::string> With(std::vector<std::string> a, const std::vector<std::string>& b) {
+  a.insert(a.end(), b.begin(), b.end());
+  return a;
+}
+
+fs::path FreshDir(const std::string& name) {
+  const fs::path dir =
+      fs::path(::testing::TempDir()) / ("crash_safety_" + std::to_string(getpid()) + "_" + name);
+  fs::remove_all(dir);
+  return dir;
+}
+
+TEST(CrashSafety, RandomKillsThenResumeEndLikeTheStraightRun) {
+  const char* env = std::getenv("FLOWCLAS_CRASH_KILLS");
+  const int kills = env ? std::atoi(env) : 3;
+  const int steps = 16 + 6 * kills;  // long enough that every kill lands before the end
+  const std::vector<std::string> tiny = Tiny(steps);
+  const fs::path straight = FreshDir("straight"), killed = FreshDir("killed");
+  ASSERT_EQ(Wait(Start(With(tiny, {"--run_dir=" + straight.string()}))), 0);
+  const std::string reference = ReadBytes(straight / "checkpoint.bin");
+  ASSERT_FALSE(reference.empty());
+
+  std::mt19937 rng(20261216);
+  std::uniform_int_distribution<int> delay_ms(500, 6000);
+  int survived = 0, inside_a_write = 0;
+  for (int k = 0; k < kills; ++k) {
+    const bool resumable = fs::exists(killed / "checkpoint.bin");
+    const std::vector<std::string> args =
+        resumable ? std::vector<std::string>{"--resume=" + killed.string()}
+                  : With(tiny, {"--run_dir=" + killed.string()});
+    const Child c = Start(args, {}, "20000");  // 20 ms per 4 KiB: a checkpoint takes ~0.1-1 s
+    std::this_thread::sleep_for(std::chrono::milliseconds(delay_ms(rng)));
+    kill(c.pid, SIGKILL);
+    const int code = Wait(c);
+    if (code == 0) break;  // it finished before the kill
+    ++survived;
+    inside_a_write += fs::exists(killed / "checkpoint.bin.tmp");
+    if (fs::exists(killed / "checkpoint.bin")) {
+      EXPECT_NO_THROW(Archive::Load((killed / "checkpoint.bin").string())) << "after kill " << k;
+    }
+  }
+  std::cout << "[ crash    ] " << survived << " SIGKILLs survived, " << inside_a_write
+            << " of them inside a checkpoint write\n";
+  const bool resumable = fs::exists(killed / "checkpoint.bin");
+  ASSERT_EQ(Wait(Start(resumable ? std::vector<std::string>{"--resume=" + killed.string()}
+                                 : With(tiny, {"--run_dir=" + killed.string()}))),
+            0);
+  EXPECT_EQ(ReadBytes(killed / "checkpoint.bin"), reference) << "final checkpoint differs";
+  std::ifstream log(killed / "log.jsonl");
+  int expected = 0;
+  for (std::string line; std::getline(log, line); ++expected) {
+    const nlohmann::json record = nlohmann::json::parse(line, nullptr, false);
+    ASSERT_FALSE(record.is_discarded()) << "torn line " << expected << ": " << line;
+    EXPECT_EQ(record["step"], expected) << "each step once, in order";
+  }
+  EXPECT_EQ(expected, steps);
+}
+
+TEST(CrashSafety, FullDiskIsAnErrorAndKeepsTheCheckpoint) {
+  const fs::path dir = FreshDir("full_disk");
+  ASSERT_EQ(Wait(Start(With(Tiny(4), {"--run_dir=" + dir.string()}))), 0);
+  const std::string before = ReadBytes(dir / "checkpoint.bin");
+  const rlim_t limit = before.size() / 2;  // room for config.json and the log, not a checkpoint
+  const int code = Wait(Start({"--resume=" + dir.string(), "--steps=8"}, [limit] {
+    signal(SIGXFSZ, SIG_IGN);  // a write past the limit then fails with EFBIG instead of killing
+    const rlimit r{limit, limit};
+    setrlimit(RLIMIT_FSIZE, &r);
+  }));
+  EXPECT_EQ(code, 1);
+  EXPECT_EQ(ReadBytes(dir / "checkpoint.bin"), before);
+  EXPECT_FALSE(fs::exists(dir / "checkpoint.bin.tmp"));
+  EXPECT_NO_THROW(Archive::Load((dir / "checkpoint.bin").string()));
+}
+
+TEST(CrashSafety, ReadOnlyRunFolderIsAnErrorAndKeepsTheCheckpoint) {
+  const fs::path dir = FreshDir("read_only");
+  ASSERT_EQ(Wait(Start(With(Tiny(4), {"--run_dir=" + dir.string()}))), 0);
+  const std::string before = ReadBytes(dir / "checkpoint.bin");
+  fs::permissions(dir, fs::perms::owner_read | fs::perms::owner_exec | fs::perms::group_read |
+                           fs::perms::group_exec | fs::perms::others_read | fs::perms::others_exec);
+  // Root ignores permissions, so as root the child drops to nobody; otherwise the mode bits suffice.
+  const bool as_root = geteuid() == 0;
+  const int code = Wait(Start({"--resume=" + dir.string(), "--steps=8"}, [as_root] {
+    if (as_root && (setgid(65534) != 0 || setuid(65534) != 0)) _exit(126);
+  }));
+  fs::permissions(dir, fs::perms::owner_all, fs::perm_options::add);
+  ASSERT_NE(code, 126) << "could not drop to user nobody";
+  ASSERT_NE(code, 127) << "nobody cannot run " << FLOWCLAS_APPS_DIR << "/flowclas_train";
+  EXPECT_EQ(code, 1);
+  EXPECT_EQ(ReadBytes(dir / "checkpoint.bin"), before);
+  EXPECT_NO_THROW(Archive::Load((dir / "checkpoint.bin").string()));
+}
+
+}  // namespace
+}  // namespace flowclas
