@@ -1,5 +1,7 @@
 #include "train/training_run.h"
 
+#include <sys/resource.h>
+
 #include <algorithm>
 #include <chrono>
 #include <filesystem>
@@ -29,6 +31,13 @@ void TrimLog(const std::string& path, int64_t step) {
   }
   in.close();
   WriteFileAtomically(path, kept);
+}
+
+// The process's peak resident memory so far, so that growth over a run shows in its log.
+double PeakRssMib() {
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  return usage.ru_maxrss / 1024.0;
 }
 
 }  // namespace
@@ -89,7 +98,8 @@ bool TrainingRun::Train(const RunHooks& hooks) {
     const double it_per_s = elapsed > 0 ? (r.step + 1 - first_step) / elapsed : 0.0;
     log.Write({{"step", r.step}, {"loss", e.total}, {"ml", e.ml}, {"nats_per_dim", e.nats_per_dim},
                {"con", e.con}, {"ce", e.ce}, {"lovasz", e.lovasz}, {"n", e.contrastive_n},
-               {"lr", r.lr}, {"grad_norm", r.grad_norm}, {"it_per_s", it_per_s}});
+               {"lr", r.lr}, {"grad_norm", r.grad_norm}, {"it_per_s", it_per_s},
+               {"peak_rss_mib", PeakRssMib()}});
     if (hooks.on_step) hooks.on_step(r);
     const bool done = trainer_.step() == total;
     const bool stop = !done && hooks.should_stop && hooks.should_stop();

@@ -11,7 +11,8 @@
 //
 //   TrainingRun resumed(config, inputs, run_dir, run_dir + "/checkpoint.bin");   // continues
 //
-// Train() logs every step to log.jsonl (loss terms, lr, gradient norm, it/s; a resumed run first
+// Train() logs every step to log.jsonl (loss terms, lr, gradient norm, it/s, the process's peak
+// RSS so far; a resumed run first
 // drops the lines of the steps after its checkpoint, so each step is logged once), writes a
 // checkpoint every `checkpoint_every` steps, at the last step and when should_stop() says so,
 // and returns whether the run is complete. Checkpoints are the Trainer's state plus the encoder

@@ -61,6 +61,13 @@ TEST(TrainingRun, WritesConfigLogAndCheckpoints) {
   EXPECT_TRUE(run.Train({.on_step = [&](const StepReport&) { ++calls; }}));
   EXPECT_EQ(calls, 4);
   EXPECT_EQ(CountLines(dir + "/log.jsonl"), 4);
+  std::ifstream log(dir + "/log.jsonl");
+  std::string first;
+  std::getline(log, first);
+  const nlohmann::json record = nlohmann::json::parse(first);
+  for (const char* key : {"step", "loss", "ml", "con", "ce", "lovasz", "lr", "grad_norm", "peak_rss_mib"})
+    EXPECT_TRUE(record.contains(key)) << key;
+  EXPECT_GT(record["peak_rss_mib"].get<double>(), 1.0);
   EXPECT_EQ(ToJson(LoadRunConfig(dir)), ToJson(config));
   EXPECT_EQ(ReadJsonFile(dir + "/config.json")["command"]["flags"]["steps"], "4");
   const Archive checkpoint = Archive::Load(run.checkpoint_path());
