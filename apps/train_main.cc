@@ -46,8 +46,11 @@ DEFINE_int32(num_classes, 0, "segmentation classes K; 0 = the training set's");
 DEFINE_bool(invertible_backward, false, "memory mode: the flow's backward rebuilds activations by "
             "inversion instead of storing them (same gradients, about one more forward pass)");
 // Objective
-DEFINE_string(mode, "full", "objective (paper Table 5): baseline, segmentation, binary_seg_oe, "
-              "k_plus_1_seg_oe, outlier_min_oe, cl_only, full [official]");
+// The modes' names come from the mode table (train/mode_spec.h), the official one first.
+static const std::string kModeHelp =
+    "objective (paper Table 5): " + flowclas::EnumNameList<flowclas::train::ObjectiveMode>() +
+    " [official: full]";
+DEFINE_string(mode, "full", kModeHelp.c_str());
 DEFINE_double(alpha, 1e-6, "weight of the NLL term [official 1e-6]");
 DEFINE_double(tau, 0.13, "InfoNCE temperature [official Cityscapes 0.13, ALLO 0.10]");
 DEFINE_int32(max_views, 512, "cap on the contrastive set size N [official 512]");
