@@ -1,8 +1,10 @@
 # flowclas_graph: tensors, the tape and every primitive op with its gradient.
 file(GLOB FLOWCLAS_GRAPH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc
      ${CMAKE_CURRENT_SOURCE_DIR}/ops/*.cc)
+# nlohmann_json (header-only) parses safetensors headers (graph/tensor_file.cc).
+find_package(nlohmann_json REQUIRED)
 add_project_library(flowclas_graph SOURCES ${FLOWCLAS_GRAPH_SOURCES}
-                    DEPS Eigen3::Eigen Threads::Threads)
+                    DEPS Eigen3::Eigen Threads::Threads nlohmann_json::nlohmann_json)
 target_include_directories(flowclas_graph PUBLIC ${CERES_JET_INCLUDE_DIR})
 
 # Float/double GEMM (graph/ops/gemm.cc) goes to OpenBLAS when Debian's libopenblas-dev is there: it

@@ -1,0 +1,316 @@
+#include "graph/tensor_file.h"
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "graph/archive.h"
+#include "tests/json_fixtures.h"
+#include "tests/test_data.h"
+
+namespace flowclas {
+namespace {
+
+namespace fs = std::filesystem;
+using namespace std::string_literals;
+using testing::FixtureDir;
+using testing::JsonFixture;
+
+std::string Vit(const std::string& name) { return FixtureDir() + "/vit/" + name; }
+
+std::string ReadAll(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+// A scratch file per test, removed at the end.
+class TempFile {
+ public:
+  explicit TempFile(const std::string& bytes) {
+    static int counter = 0;
+    path_ = (fs::temp_directory_path() /
+             ("flowclas_tensor_file_" + std::to_string(getpid()) + "_" + std::to_string(counter++)))
+                .string();
+    std::ofstream(path_, std::ios::binary).write(bytes.data(), bytes.size());
+  }
+  ~TempFile() { fs::remove(path_); }
+  const std::string& path() const { return path_; }
+
+ private:
+  std::string path_;
+};
+
+// A zip of stored entries, as torch.save writes them (for pickles crafted here).
+std::string StoredZip(const std::vector<std::pair<std::string, std::string>>& entries) {
+  std::string out, cd;
+  auto put16 = [](std::string* s, uint16_t v) { s->append(reinterpret_cast<char*>(&v), 2); };
+  auto put32 = [](std::string* s, uint32_t v) { s->append(reinterpret_cast<char*>(&v), 4); };
+  for (const auto& [name, data] : entries) {
+    const uint32_t offset = out.size(), crc = Crc32(data.data(), data.size());
+    put32(&out, 0x04034b50u);
+    for (uint16_t v : {20, 0, 0, 0, 0}) put16(&out, v);
+    put32(&out, crc);
+    put32(&out, data.size());
+    put32(&out, data.size());
+    put16(&out, name.size());
+    put16(&out, 0);
+    out += name + data;
+    put32(&cd, 0x02014b50u);
+    for (uint16_t v : {20, 20, 0, 0, 0, 0}) put16(&cd, v);
+    put32(&cd, crc);
+    put32(&cd, data.size());
+    put32(&cd, data.size());
+    put16(&cd, name.size());
+    for (uint16_t v : {0, 0, 0, 0}) put16(&cd, v);
+    put32(&cd, 0);
+    put32(&cd, offset);
+    cd += name;
+  }
+  const uint32_t cd_offset = out.size();
+  out += cd;
+  put32(&out, 0x06054b50u);
+  for (uint16_t v : {0, 0}) put16(&out, v);
+  put16(&out, entries.size());
+  put16(&out, entries.size());
+  put32(&out, cd.size());
+  put32(&out, cd_offset);
+  put16(&out, 0);
+  return out;
+}
+
+std::string Safetensors(const std::string& header, const std::string& data) {
+  uint64_t n = header.size();
+  return std::string(reinterpret_cast<char*>(&n), 8) + header + data;
+}
+
+// f() must throw TensorFileError whose message contains `part`.
+template <typename F>
+void ExpectFileError(F f, const std::string& part) {
+  try {
+    f();
+    ADD_FAILURE() << "expected a TensorFileError containing \"" << part << "\"";
+  } catch (const TensorFileError& e) {
+    EXPECT_NE(std::string(e.what()).find(part), std::string::npos) << e.what();
+  }
+}
+
+TEST(TensorFile, ReadsTorchSaveStateDict) {
+  TensorFile f = TensorFile::Open(Vit("vit_a.pth"));
+  EXPECT_STREQ(f.format(), "pth");
+  EXPECT_TRUE(f.Has("blocks.1.mlp.fc2.weight"));
+  EXPECT_EQ(f.Info("blocks.0.attn.qkv.weight").ShapeString(), "[96, 32]");
+  EXPECT_EQ(f.Info("pos_embed").ShapeString(), "[1, 10, 32]");
+  EXPECT_EQ(f.size(), 5u + 2u + 2u * 14u);  // + mask_token
+}
+
+TEST(TensorFile, PthAndHuggingFaceSafetensorsHoldTheSameWeights) {
+  TensorFile pth = TensorFile::Open(Vit("vit_a.pth"));
+  TensorFile st = TensorFile::Open(Vit("vit_a_hf.safetensors"));
+  EXPECT_STREQ(st.format(), "safetensors");
+  Tensor<float> qkv = pth.Get<float>("blocks.1.attn.qkv.weight");
+  Tensor<float> k = st.Get<float>("encoder.layer.1.attention.attention.key.weight");
+  ASSERT_EQ(k.shape(), Shape({32, 32}));
+  for (int64_t i = 0; i < k.numel(); ++i) ASSERT_EQ(k[i], qkv[32 * 32 + i]);
+  Tensor<double> cls = st.Get<double>("embeddings.cls_token");
+  Tensor<double> cls2 = pth.Get<double>("cls_token");
+  for (int64_t i = 0; i < cls.numel(); ++i) ASSERT_EQ(cls[i], cls2[i]);
+}
+
+TEST(TensorFile, ConvertsEveryDtypeAndStridedViews) {
+  const auto& fx = JsonFixture("vit/vit_outputs.json");
+  const std::vector<double> expected = fx["dtypes_expected"].get<std::vector<double>>();
+  for (const std::string file : {"dtypes.pth", "dtypes.safetensors"}) {
+    TensorFile f = TensorFile::Open(Vit(file));
+    for (const std::string key : {"f32", "f16", "bf16", "f64"}) {
+      Tensor<double> t = f.Get<double>(key, Shape{3, 11});
+      for (int64_t i = 0; i < t.numel(); ++i) ASSERT_EQ(t[i], expected[i]) << file << " " << key;
+    }
+    EXPECT_STREQ(TensorDTypeName(f.Info("bf16").dtype), "BF16");
+    Tensor<float> i64 = f.Get<float>("i64");
+    for (int i = 0; i < 5; ++i) EXPECT_EQ(i64[i], i);
+  }
+  TensorFile f = TensorFile::Open(Vit("dtypes.pth"));
+  const std::vector<double> view = fx["view_expected"].get<std::vector<double>>();
+  Tensor<float> v = f.Get<float>("view", Shape{2, 3});
+  for (int64_t i = 0; i < v.numel(); ++i) EXPECT_EQ(v[i], view[i]);
+  Tensor<float> s = f.Get<float>("scalar", Shape{});
+  EXPECT_EQ(s[0], 2.5f);
+}
+
+TEST(TensorFile, ReadsAnMmsegCheckpointUnderRootAndPrefix) {
+  TensorFileOptions o;
+  o.root = "state_dict";
+  o.prefix = "backbone.reins.";
+  TensorFile f = TensorFile::Open(Vit("rein_a.pth"), o);
+  EXPECT_EQ(f.size(), 11u);
+  EXPECT_TRUE(f.Has("learnable_tokens_a"));
+  EXPECT_FALSE(f.Has("decode_head.conv_seg.weight"));
+  EXPECT_EQ(f.Info("scale").ShapeString(), "[]");
+  // Without a root, nested dicts are flattened with dots.
+  EXPECT_TRUE(TensorFile::Open(Vit("rein_a.pth")).Has("state_dict.backbone.reins.scale"));
+  o.root = "model";
+  ExpectFileError([&] { TensorFile::Open(Vit("rein_a.pth"), o); }, "no top-level entry \"model\"");
+}
+
+TEST(TensorFile, RefusesForeignGlobalsCompressionAndUnknownOpcodes) {
+  ExpectFileError([] { TensorFile::Open(Vit("hostile_global.pth")); }, "global posix.system");
+  ExpectFileError([] { TensorFile::Open(Vit("hostile_deflate.pth")); }, "compressed");
+  ExpectFileError([] { TensorFile::Open(Vit("hostile_opcode.pth")); }, "opcode 0x49");
+  // GLOBAL 'os system', STACK_GLOBAL 'builtins eval' crafted by hand.
+  const std::string os_system = std::string("\x80\x02") + "cos\nsystem\nX\x02\x00\x00\x00ls\x85R."s;
+  TempFile a(StoredZip({{"archive/data.pkl", os_system}}));
+  ExpectFileError([&] { TensorFile::Open(a.path()); }, "global os.system is refused");
+  const std::string eval = std::string("\x80\x04\x8c\x08") + "builtins" + "\x8c\x04" + "eval" +
+                           "\x93" +
+                           "X\x01\x00\x00\x00"s
+                           "1\x85R.";
+  TempFile b(StoredZip({{"archive/data.pkl", eval}}));
+  ExpectFileError([&] { TensorFile::Open(b.path()); }, "global builtins.eval is refused");
+  // With opaque globals the call becomes an inert placeholder (never run): no tensors, no error.
+  TensorFileOptions o;
+  o.opaque_globals = true;
+  const std::string dict_eval =
+      std::string("\x80\x02}X\x01\x00\x00\x00x"s) + "cos\nsystem\n" + "X\x02\x00\x00\x00ls\x85Rs."s;
+  TempFile c(StoredZip({{"archive/data.pkl", dict_eval}}));
+  EXPECT_EQ(TensorFile::Open(c.path(), o).size(), 0u);
+  ExpectFileError([&] { TensorFile::Open(c.path()); }, "os.system");
+}
+
+TEST(TensorFile, RefusesTruncatedAndInconsistentZips) {
+  const std::string good = ReadAll(Vit("vit_a.pth"));
+  for (size_t keep : {size_t{0}, size_t{10}, good.size() / 2, good.size() - 30, good.size() - 1}) {
+    TempFile t(good.substr(0, keep));
+    EXPECT_THROW(TensorFile::Open(t.path()), TensorFileError) << keep;
+  }
+  // A storage shorter than the tensor that uses it.
+  const std::string pkl = std::string("\x80\x02}X\x01\x00\x00\x00w"s) +
+                          "ctorch._utils\n_rebuild_tensor_v2\n(" +
+                          "(X\x07\x00\x00\x00storagectorch\nFloatStorage\nX\x01\x00\x00\x00"s
+                          "0X\x03\x00\x00\x00"s
+                          "cpuK\x04t" +
+                          "QK\x00K\x08\x85K\x01\x85\x89"s
+                          "ctorch\nOrderedDict\n)Rtq\x00Rs."s;
+  TempFile s(StoredZip({{"archive/data.pkl", pkl}, {"archive/data/0", std::string(16, '\0')}}));
+  ExpectFileError([&] { TensorFile::Open(s.path()); }, "global torch.OrderedDict is refused");
+  std::string fixed = pkl;
+  fixed.replace(fixed.find("ctorch\nOrderedDict"), 18, "ccollections\nOrderedDict");
+  TempFile s2(StoredZip({{"archive/data.pkl", fixed}, {"archive/data/0", std::string(16, '\0')}}));
+  ExpectFileError([&] { TensorFile::Open(s2.path()); }, "reaches past its storage");
+  TempFile s3(StoredZip({{"archive/data.pkl", fixed}}));
+  ExpectFileError([&] { TensorFile::Open(s3.path()); }, "has no zip entry");
+  std::string four = fixed;
+  four.replace(four.find("K\x08\x85"), 3, "K\x04\x85");
+  TempFile s4(StoredZip({{"archive/data.pkl", four}, {"archive/data/0", std::string(16, '\0')}}));
+  EXPECT_EQ(TensorFile::Open(s4.path()).Info("w").ShapeString(), "[4]");
+}
+
+TEST(TensorFile, RefusesBadSafetensors) {
+  TempFile short_file(std::string("\x05\x00\x00", 3));
+  ExpectFileError([&] { TensorFile::Open(short_file.path()); }, "truncated safetensors");
+  TempFile too_long(
+      Safetensors("{}", "").replace(0, 8, std::string("\xff\x00\x00\x00\x00\x00\x00\x00", 8)));
+  ExpectFileError([&] { TensorFile::Open(too_long.path()); }, "larger than the file");
+  TempFile bad_json(Safetensors("{\"a\": [", ""));
+  ExpectFileError([&] { TensorFile::Open(bad_json.path()); }, "not valid JSON");
+  const std::string data(32, '\0');
+  TempFile overlap(Safetensors(
+      R"({"a":{"dtype":"F32","shape":[4],"data_offsets":[0,16]},"b":{"dtype":"F32","shape":[4],"data_offsets":[8,24]}})",
+      data));
+  ExpectFileError([&] { TensorFile::Open(overlap.path()); }, "overlap");
+  TempFile range(Safetensors(R"({"a":{"dtype":"F32","shape":[16],"data_offsets":[0,64]}})", data));
+  ExpectFileError([&] { TensorFile::Open(range.path()); }, "out of range");
+  TempFile size(Safetensors(R"({"a":{"dtype":"F32","shape":[3],"data_offsets":[0,16]}})", data));
+  ExpectFileError([&] { TensorFile::Open(size.path()); }, "16 bytes for shape [3]");
+  TempFile dtype(
+      Safetensors(R"({"a":{"dtype":"F8_E4M3","shape":[4],"data_offsets":[0,4]}})", data));
+  ExpectFileError([&] { TensorFile::Open(dtype.path()); }, "dtype F8_E4M3");
+  TempFile missing(Safetensors(R"({"a":{"dtype":"F32","shape":[4]}})", data));
+  ExpectFileError([&] { TensorFile::Open(missing.path()); }, "lacks dtype, shape or data_offsets");
+  ExpectFileError([] { TensorFile::Open(Vit("no_such_file.safetensors")); }, "cannot open");
+}
+
+TEST(TensorFile, GetChecksShapesAndNames) {
+  TensorFile f = TensorFile::Open(Vit("vit_a.pth"));
+  ExpectFileError([&] { f.Get<float>("norm.weight", Shape{31}); }, "shape [32], expected [31]");
+  ExpectFileError([&] { f.Get<float>("norm.weightt"); }, "has no tensor \"norm.weightt\"");
+}
+
+TEST(StateDictReader, ListsMissingMismatchedAndUnexpectedKeys) {
+  TensorFile f = TensorFile::Open(Vit("rein_a.pth"), {"state_dict", "backbone.reins.", false});
+  StateDictReader r(f);
+  r.Take<float>("scale", Shape{});
+  r.Take<float>("mlp_token2feat.weight", Shape{32, 31});
+  r.Take<float>("no_such_key", Shape{3});
+  r.IgnorePrefix("transform.");
+  try {
+    r.Finish();
+    ADD_FAILURE() << "expected an error";
+  } catch (const TensorFileError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("missing keys: no_such_key"), std::string::npos) << m;
+    EXPECT_NE(m.find("mlp_token2feat.weight [32, 32] (expected [32, 31])"), std::string::npos) << m;
+    EXPECT_NE(m.find("unexpected keys: learnable_tokens_a"), std::string::npos) << m;
+    EXPECT_EQ(m.find("transform.weight"), std::string::npos) << m;
+  }
+  StateDictReader ok(f);
+  for (const std::string& n : f.Names()) ok.Ignore(n);
+  EXPECT_NO_THROW(ok.Finish());
+}
+
+// Random corruption of real files and of the pickle alone: every outcome is a clean open (then
+// every tensor converts) or a TensorFileError, never a crash or another exception.
+TEST(TensorFile, SurvivesRandomCorruption) {
+  std::mt19937 rng(7);
+  const std::string pth = ReadAll(Vit("rein_a.pth")), st = ReadAll(Vit("dtypes.safetensors"));
+  // The pickle of rein_a.pth, to mutate and re-zip with valid CRCs.
+  const size_t header = pth.rfind(std::string("PK\x03\x04", 4), pth.find("data.pkl"));
+  uint32_t pkl_size;
+  uint16_t nlen, elen;
+  // torch.save's local headers may leave the sizes to a data descriptor: take the central one.
+  const size_t central = pth.rfind(std::string("PK\x01\x02", 4), pth.rfind("data.pkl"));
+  std::memcpy(&pkl_size, pth.data() + central + 20, 4);
+  std::memcpy(&nlen, pth.data() + header + 26, 2);
+  std::memcpy(&elen, pth.data() + header + 28, 2);
+  const size_t pkl_at = header + 30 + nlen + elen;
+  const std::string pkl = pth.substr(pkl_at, pkl_size);
+  ASSERT_EQ(pkl[0], '\x80');
+  int opened = 0, refused = 0;
+  for (int trial = 0; trial < 600; ++trial) {
+    std::string bytes;
+    const int kind = trial % 3;
+    if (kind == 0) {
+      bytes = pth;
+    } else if (kind == 1) {
+      bytes = st;
+    } else {
+      bytes = pkl;
+    }
+    const int flips = 1 + rng() % 4;
+    for (int k = 0; k < flips; ++k) {
+      const size_t at = kind == 0 ? bytes.size() - 1 - rng() % 400 : rng() % bytes.size();
+      bytes[at] = static_cast<char>(rng());
+    }
+    if (rng() % 5 == 0) bytes.resize(rng() % bytes.size());
+    if (kind == 2) bytes = StoredZip({{"x/data.pkl", bytes}});
+    TempFile t(bytes);
+    try {
+      TensorFile f = TensorFile::Open(t.path(), {kind == 1 ? "" : "state_dict", "", true});
+      for (const std::string& n : f.Names())
+        if (f.Info(n).shape.size() <= 4) f.Get<float>(n);
+      ++opened;
+    } catch (const TensorFileError&) {
+      ++refused;
+    }
+  }
+  EXPECT_GT(refused, 50);
+  EXPECT_GT(opened + refused, 599);
+}
+
+}  // namespace
+}  // namespace flowclas
