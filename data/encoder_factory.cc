@@ -6,6 +6,7 @@
 
 #include "data/builtin_encoder.h"
 #include "data/dataset_spec.h"
+#include "data/dinov2_encoder.h"
 #include "data/onnx_encoder.h"
 
 namespace flowclas::data {
@@ -35,6 +36,38 @@ std::unique_ptr<Encoder> OpenEncoder(const std::string& spec) {
       throw std::runtime_error("encoder spec \"" + spec + "\": builtin takes no options");
     return std::make_unique<BuiltinEncoder>();
   }
+  if (p.kind == "dinov2") {
+    // dinov2:MODEL:FILE[,key=value...] (options may also sit before the first ':').
+    const size_t colon = p.path.find(':');
+    if (colon == std::string::npos || colon == 0 || colon + 1 == p.path.size())
+      throw std::runtime_error("encoder spec \"" + spec +
+                               "\": expected dinov2:MODEL:WEIGHTS[,rein=PATH][,tap=TAP]");
+    Dinov2EncoderOptions d;
+    d.model = p.path.substr(0, colon);
+    std::string rest = p.path.substr(colon + 1);
+    size_t comma = rest.find(',');
+    d.weights = rest.substr(0, comma);
+    while (comma != std::string::npos) {
+      const size_t next = rest.find(',', comma + 1);
+      const std::string part =
+          rest.substr(comma + 1, next == std::string::npos ? next : next - comma - 1);
+      const size_t eq = part.find('=');
+      if (eq == std::string::npos || eq == 0)
+        throw std::runtime_error("encoder spec \"" + spec + "\": option \"" + part +
+                                 "\" is not key=value");
+      p.options[part.substr(0, eq)] = part.substr(eq + 1);
+      comma = next;
+    }
+    d.rein = take("rein");
+    d.tap = take("tap");
+    d.interpolate = take("interpolate");
+    const std::string heads = take("heads");
+    if (!heads.empty()) d.heads = std::stoi(heads);
+    if (!p.options.empty())
+      throw std::runtime_error("encoder spec \"" + spec + "\": unknown option \"" +
+                               p.options.begin()->first + "\" (rein, tap, heads, interpolate)");
+    return std::make_unique<Dinov2Encoder>(d);
+  }
   OnnxEncoderOptions o;
   o.tap = take("tap");
   o.model_dir = take("model_dir");
@@ -48,7 +81,7 @@ std::unique_ptr<Encoder> OpenEncoder(const std::string& spec) {
   } else {
     json = (fs::path(EncoderDescriptionDir()) / (p.kind + ".json")).string();
     if (!fs::exists(json)) {
-      std::string known = "builtin, onnx:FILE.json";
+      std::string known = "builtin, onnx:FILE.json, dinov2:MODEL:WEIGHTS";
       for (const auto& n : CommittedEncoderNames()) known += ", " + n;
       throw std::runtime_error("encoder spec \"" + spec + "\": unknown encoder (" + known + ")");
     }

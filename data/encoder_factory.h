@@ -8,6 +8,8 @@
 //   onnx,tap=feat_s16,model_dir=DIR:PATH.json ... with another tap / model folder
 //   espnetv2_s2.0_cityscapes                  a committed description by name
 //   espnetv2_s2.0_cityscapes,tap=feat_s16     (data/encoders/<name>.json)
+//   dinov2:vitl14:W.pth,rein=R.pth            DINOv2 ViT + Rein, native (dinov2_encoder.h)
+//   dinov2:vits14:model.safetensors,tap=last_block_norm
 //
 //   std::unique_ptr<Encoder> enc = OpenEncoder("espnetv2_s2.0_cityscapes");
 //
