@@ -13,3 +13,9 @@ if(TARGET flowclas_app_support)
   add_executable(train_step_peer train_step_peer.cc)
   target_link_libraries(train_step_peer PRIVATE flowclas_app_support gflags)
 endif()
+
+# The native DINOv2 ViT forward, timed (plain gflags main; see compare_vit.py).
+if(TARGET flowclas_data)
+  add_executable(vit_forward vit_forward.cc)
+  target_link_libraries(vit_forward PRIVATE flowclas_data gflags)
+endif()

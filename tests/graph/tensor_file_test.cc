@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -239,6 +241,28 @@ TEST(TensorFile, GetChecksShapesAndNames) {
   TensorFile f = TensorFile::Open(Vit("vit_a.pth"));
   ExpectFileError([&] { f.Get<float>("norm.weight", Shape{31}); }, "shape [32], expected [31]");
   ExpectFileError([&] { f.Get<float>("norm.weightt"); }, "has no tensor \"norm.weightt\"");
+}
+
+// A PyTorch Lightning checkpoint (the FlowCLAS release's best_cityscapes.ckpt is one): the state
+// dict sits under "state_dict" beside loops, callbacks, optimizer states (integer keys) and
+// hyper-parameters that pickle a foreign class. Those are refused by default, and read as inert
+// placeholders with opaque_globals.
+TEST(TensorFile, ReadsALightningCheckpointsStateDict) {
+  ExpectFileError(
+      [] {
+        TensorFile::Open(Vit("lightning_like.ckpt"), {"state_dict", "", false});
+      },
+      "global __main__.HyperParams is refused");
+  TensorFile f = TensorFile::Open(Vit("lightning_like.ckpt"), {"state_dict", "model.", true});
+  EXPECT_EQ(f.size(), 6u);
+  EXPECT_EQ(f.Info("norms.0.weight").ShapeString(), "[8]");
+  EXPECT_EQ(f.Info("flow_blocks.0.module_list.0.scale").ShapeString(), "[1, 8, 1, 1]");
+  EXPECT_EQ(f.Info("flow_blocks.0.module_list.1.perm").dtype, TensorDType::kI64);
+  Tensor<double> perm = f.Get<double>("flow_blocks.0.module_list.1.perm");
+  std::vector<double> sorted(perm.data(), perm.data() + perm.numel());
+  std::sort(sorted.begin(), sorted.end());
+  for (int i = 0; i < 8; ++i) EXPECT_EQ(sorted[i], i);
+  EXPECT_NEAR(f.Get<double>("base_dists.0.log_normalizer")[0], -4 * std::log(2 * M_PI), 1e-6);
 }
 
 TEST(StateDictReader, ListsMissingMismatchedAndUnexpectedKeys) {

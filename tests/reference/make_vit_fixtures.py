@@ -230,6 +230,12 @@ def flat(t):
     return [float(v) for v in t.detach().reshape(-1).tolist()]
 
 
+def stored(z, name, data, compress=zipfile.ZIP_STORED):
+    info = zipfile.ZipInfo(name, date_time=(1980, 1, 1, 0, 0, 0))  # reproducible bytes
+    info.compress_type = compress
+    z.writestr(info, data)
+
+
 def hostile():
     # 1. A pickle that calls os.system (never run by our reader; it must name the global).
     class Evil:
@@ -240,7 +246,7 @@ def hostile():
     import pickle
     pickle.dump({"w": Evil()}, pkl, protocol=2)
     with zipfile.ZipFile(os.path.join(OUT, "hostile_global.pth"), "w", zipfile.ZIP_STORED) as z:
-        z.writestr("archive/data.pkl", pkl.getvalue())
+        stored(z, "archive/data.pkl", pkl.getvalue())
     # 2. A torch.save file re-zipped with deflate.
     buf = io.BytesIO()
     torch.save({"w": torch.ones(4)}, buf)
@@ -248,14 +254,46 @@ def hostile():
     with zipfile.ZipFile(buf) as zin, zipfile.ZipFile(os.path.join(OUT, "hostile_deflate.pth"), "w",
                                                       zipfile.ZIP_DEFLATED) as zout:
         for info in zin.infolist():
-            zout.writestr(info.filename, zin.read(info.filename))
+            stored(zout, info.filename, zin.read(info.filename), zipfile.ZIP_DEFLATED)
     # 3. An opcode we do not read (protocol 0 INT 'I').
     with zipfile.ZipFile(os.path.join(OUT, "hostile_opcode.pth"), "w", zipfile.ZIP_STORED) as z:
-        z.writestr("archive/data.pkl", b"\x80\x02}q\x00X\x01\x00\x00\x00aI42\ns.")
+        stored(z, "archive/data.pkl", b"\x80\x02}q\x00X\x01\x00\x00\x00aI42\ns.")
+
+
+class HyperParams:
+    """Stands for the arbitrary objects a Lightning checkpoint's hyper_parameters may pickle."""
+
+    def __init__(self):
+        self.lr = 1e-6
+
+
+def lightning_like():
+    """A PyTorch Lightning-style checkpoint: state_dict under official FlowCLAS module names (tiny
+    C = 8, one flow step) plus the side entries Lightning writes (loops, callbacks, optimizer
+    states with integer keys, hyper-parameters holding a foreign object)."""
+    c = 8
+    g = torch.Generator().manual_seed(5)
+    sd = OrderedDict()
+    sd["model.norms.0.weight"] = torch.randn(c, generator=g)
+    sd["model.norms.0.bias"] = torch.randn(c, generator=g)
+    sd["model.flow_blocks.0.module_list.0.scale"] = torch.randn(1, c, 1, 1, generator=g)
+    sd["model.flow_blocks.0.module_list.1.perm"] = torch.randperm(c, generator=g)
+    sd["model.base_dists.0.mu"] = torch.randn(c, generator=g)
+    sd["model.base_dists.0.log_normalizer"] = torch.tensor(-0.5 * c * math.log(2 * math.pi))
+    ckpt = {"epoch": 599, "global_step": 12000, "pytorch-lightning_version": "2.1.3",
+            "state_dict": sd, "loops": {"fit_loop": {"state_dict": {}, "epoch_progress": {"total": {"ready": 600}}}},
+            "callbacks": {"ModelCheckpoint{'monitor': 'val/AUPRC'}": {"best_model_score": torch.tensor(0.9),
+                                                                      "dirpath": "/ckpt"}},
+            "optimizer_states": [{"state": {0: {"step": torch.tensor(3.0), "exp_avg": torch.zeros(c)}},
+                                  "param_groups": [{"lr": 1e-6, "betas": (0.9, 0.999), "params": [0]}]}],
+            "lr_schedulers": [{"last_epoch": 599}], "hparams_name": "kwargs",
+            "hyper_parameters": {"net": HyperParams(), "compile": False}}
+    torch.save(ckpt, os.path.join(OUT, "lightning_like.ckpt"))
 
 
 def main():
     os.makedirs(OUT, exist_ok=True)
+    lightning_like()
     vit_a, vit_b, rein = random_vit(1, False), random_vit(2, True), random_rein(3)
     torch.save(vit_a, os.path.join(OUT, "vit_a.pth"))
     torch.save(vit_b, os.path.join(OUT, "vit_b.pth"))
