@@ -10,15 +10,17 @@ constexpr float kMean[3] = {0.485f, 0.456f, 0.406f};
 constexpr float kStd[3] = {0.229f, 0.224f, 0.225f};
 
 // A Rein file: an mmsegmentation checkpoint (state_dict, backbone.reins.*) or a bare state dict
-// with or without the "reins." / "backbone.reins." prefix.
+// with or without the "reins." / "backbone.reins." prefix. mmengine checkpoints also pickle
+// objects of their own beside the state dict (message_hub's HistoryBuffer, numpy arrays): those
+// become inert placeholders (opaque_globals, never called); the tensors still need torch's
+// accepted globals.
 TensorFile OpenRein(const std::string& path) {
-  TensorFile plain = TensorFile::Open(path);
+  const TensorFile plain = TensorFile::Open(path, {"", "", true});
   if (plain.Has("state_dict.backbone.reins.learnable_tokens_a"))
-    return TensorFile::Open(path, {"state_dict", "backbone.reins.", false});
-  for (const char* prefix : {"backbone.reins.", "reins."})
+    return TensorFile::Open(path, {"state_dict", "backbone.reins.", true});
+  for (const char* prefix : {"backbone.reins.", "reins.", ""})
     if (plain.Has(std::string(prefix) + "learnable_tokens_a"))
-      return TensorFile::Open(path, {"", prefix, false});
-  if (plain.Has("learnable_tokens_a")) return plain;
+      return TensorFile::Open(path, {"", prefix, true});
   throw TensorFileError(path +
                         ": no Rein tensors (learnable_tokens_a, under state_dict."
                         "backbone.reins., backbone.reins., reins. or at the top level)");

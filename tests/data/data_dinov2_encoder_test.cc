@@ -74,6 +74,17 @@ TEST(Dinov2Encoder, HuggingFaceSafetensorsGiveTheSameFeatures) {
   for (int64_t i = 0; i < fa.numel(); ++i) ASSERT_NEAR(fa[i], fb[i], 1e-6);
 }
 
+// mmengine checkpoints pickle objects of their own beside the state dict: they are skipped as
+// inert placeholders, and the Rein tensors are the same.
+TEST(Dinov2Encoder, ReadsReinFromAnMmengineCheckpoint) {
+  const std::string base = "dinov2:custom:" + Vit("vit_a.pth") + ",heads=2,rein=";
+  auto a = OpenEncoder(base + Vit("rein_a.pth"));
+  auto b = OpenEncoder(base + Vit("rein_mmengine.pth"));
+  const Tensor<float> fa = a->Encode({Image(28, 42)}), fb = b->Encode({Image(28, 42)});
+  ASSERT_EQ(fa.shape(), fb.shape());
+  for (int64_t i = 0; i < fa.numel(); ++i) ASSERT_EQ(fa[i], fb[i]);
+}
+
 TEST(Dinov2Encoder, ClearErrors) {
   auto expect = [](const std::string& spec, const std::string& part) {
     try {

@@ -14,6 +14,8 @@ block). Tiny sizes: D = 32, 2 heads, MLP 64, 2 blocks, patch 14, a 3 x 3 pretrai
   vit_a_hf.safetensors   the same weights in Hugging Face naming (q, k, v split), F32
   rein_a.pth             an mmsegmentation-style checkpoint: {meta, state_dict} with
                          backbone.reins.* (and a decode_head.* key that must be skipped)
+  rein_mmengine.pth      the same plus a message_hub entry pickling a foreign object
+  lightning_like.ckpt    a PyTorch Lightning-style checkpoint (reader test only)
   vit_b.pth              config B: 4 registers, offset 0, antialias (the hub's _reg models)
   dtypes.pth / dtypes.safetensors   one tensor in F32, F16, BF16, F64, I64 plus a strided view
   hostile_*.pth          a pickle naming os.system, a compressed zip entry, a pickle with an
@@ -303,6 +305,9 @@ def main():
     torch.save({"meta": {"mmseg_version": "1.2.2", "epoch": 40, "lr": 1e-4, "ok": True,
                          "none": None, "pair": (1, 2), "classes": ["road", "car"]},
                 "state_dict": mm}, os.path.join(OUT, "rein_a.pth"))
+    # mmengine also pickles objects of its own beside the state dict (message_hub).
+    torch.save({"meta": {"epoch": 40}, "state_dict": mm, "message_hub": {"buffer": HyperParams()}},
+               os.path.join(OUT, "rein_mmengine.pth"))
 
     base = torch.arange(-16, 17, dtype=torch.float32).reshape(3, 11) / 8
     big = torch.arange(48, dtype=torch.float32).reshape(6, 8)
