@@ -261,7 +261,7 @@ void Dinov2Vit<S>::RunBlock(const Block& b, S* t, int64_t n, S* scratch) const {
   Linear(ya, n, d, b.qkv_w, 3 * d, qkv,
          [&](int64_t r0, int64_t r1) { AddBias(qkv, r0, r1, 3 * d, b.qkv_b); });
   // Attention: one (head, block of queries) per work item.
-  constexpr int64_t kQueryBlock = 64;
+  constexpr int64_t kQueryBlock = 256;
   const int64_t qblocks = (n + kQueryBlock - 1) / kQueryBlock;
   const S scale = S(1) / std::sqrt(S(dh));
   ParallelFor(heads * qblocks, [&](int64_t i0, int64_t i1) {

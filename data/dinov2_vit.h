@@ -31,9 +31,9 @@
 // keys. The per-block Rein tokens A_l B_l and token2feat(tokens[1:]) are computed once at load.
 //
 // Cost: the linear layers and both attention products are GEMMs on graph/ops/gemm.h's backend;
-// attention runs one (head, block of 64 queries) at a time on each thread, so the scores of one
+// attention runs one (head, block of 256 queries) at a time on each thread, so the scores of one
 // head are never held for all queries at once: peak memory is the weights, a few n x 4D
-// activations and 64 x n scores per thread.
+// activations and 256 x n scores per thread.
 
 #include <memory>
 #include <string>
