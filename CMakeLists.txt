@@ -33,6 +33,24 @@ if(FLOWCLAS_NATIVE)
   endif()
 endif()
 
+# Sanitizers: FLOWCLAS_SANITIZE=address,undefined (or thread) instruments every target and stops
+# at the first report (-fno-sanitize-recover). .ci/run builds such trees beside the normal one.
+set(FLOWCLAS_SANITIZE "" CACHE STRING "Comma-separated -fsanitize= list (address,undefined | thread)")
+if(FLOWCLAS_SANITIZE)
+  add_compile_options(-fsanitize=${FLOWCLAS_SANITIZE} -fno-sanitize-recover=all
+                      -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=${FLOWCLAS_SANITIZE})
+endif()
+# libFuzzer targets (tests/fuzz/): needs clang; instruments everything for coverage. Configure a
+# separate tree: CXX=clang++ cmake -B build-fuzz -DFLOWCLAS_FUZZ=ON -DFLOWCLAS_SANITIZE=address,undefined
+option(FLOWCLAS_FUZZ "Build the libFuzzer targets of tests/fuzz (clang only)" OFF)
+if(FLOWCLAS_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "FLOWCLAS_FUZZ needs clang (CXX=clang++)")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
+
 find_package(Threads REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(gflags REQUIRED)

@@ -52,7 +52,11 @@ DEFINE_string(masks, "", "with --smooth: <masks>/<benchmark>/<name>[.png]; empty
 DEFINE_int32(examples, 4, "heatmap examples written per benchmark");
 DEFINE_string(threshold, "f1", "binary-mask threshold: f1 (F1-optimal per benchmark) or a number");
 DEFINE_bool(write_masks, false, "write binary anomaly masks at --threshold");
-DEFINE_string(export_smiyc, "", "also write SegmentMeIfYouCan score files (HDF5) under this root");
+DEFINE_string(export_smiyc, "",
+              "also write SegmentMeIfYouCan score files (HDF5) under this root, as the benchmark "
+              "reads them: ROOT/anomaly_p/METHOD/{AnomalyTrack-all|ObstacleTrack-all}/FRAME.hdf5 "
+              "for the smiyc_anomaly / smiyc_obstacle benchmarks (FRAME: the image's file stem)");
+DEFINE_string(export_method, "flowclas", "the method name of the SMIYC export (its folder name)");
 DEFINE_string(export_fishyscapes, "", "also write Fishyscapes <name>_anomaly.npy files here");
 DEFINE_int32(threads, 0, "compute threads (0: all cores)");
 
@@ -120,6 +124,18 @@ int Run() {
     eval::ScoreHistogram histogram;
     std::vector<std::pair<std::string, cv::Mat>> kept;  // scores, for the binary masks
     std::cerr << "flowclas_eval: " << bench.name << " (" << inputs[d]->size() << " frames)\n";
+    // The SMIYC dataset folder follows the benchmark's naming, not ours (eval/benchmark_export.h).
+    std::string smiyc_dataset;
+    if (!FLAGS_export_smiyc.empty()) {
+      const std::string kind = bench.spec.substr(0, bench.spec.find_first_of(",:"));
+      if (kind == "smiyc_anomaly" || kind == "smiyc_obstacle")
+        smiyc_dataset = eval::SmiycSubmissionDataset(kind == "smiyc_anomaly"
+                                                         ? eval::SmiycTrackKind::kAnomaly
+                                                         : eval::SmiycTrackKind::kObstacle);
+      else
+        std::cerr << "flowclas_eval: " << bench.name
+                  << ": not a SMIYC benchmark (smiyc_anomaly, smiyc_obstacle), no SMIYC export\n";
+    }
     Progress progress(0, inputs[d]->size(), 5);
     for (int64_t i = 0; i < inputs[d]->size(); ++i) {
       const data::Sample s = inputs[d]->Get(i);
@@ -137,8 +153,9 @@ int Run() {
       if (i < FLAGS_examples)
         eval::WriteRgbPng((fs::path(out) / "examples" / (bench.name + "_" + s.name + ".png")).string(),
                           eval::RenderHeatmapOverlay(s.image, scored.scores, s.labels));
-      if (!FLAGS_export_smiyc.empty())
-        eval::WriteSmiycFrame(FLAGS_export_smiyc, "flowclas", bench.name, s.name, scored.scores);
+      if (!smiyc_dataset.empty())
+        eval::WriteSmiycFrame(FLAGS_export_smiyc, FLAGS_export_method, smiyc_dataset, s.name,
+                              scored.scores);
       if (!FLAGS_export_fishyscapes.empty())
         eval::WriteFishyscapesFrame((fs::path(FLAGS_export_fishyscapes) / bench.name).string(), s.name,
                                     scored.scores);

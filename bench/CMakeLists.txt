@@ -13,3 +13,8 @@ if(TARGET flowclas_app_support)
   add_executable(train_step_peer train_step_peer.cc)
   target_link_libraries(train_step_peer PRIVATE flowclas_app_support gflags)
 endif()
+
+# Loads a COCO instances file and prints what it kept, the time and the peak RSS (the full-size
+# check of data/coco_outlier_bank.h; scripts/make_coco_scale.py writes a train2017-sized file).
+add_executable(coco_scale_load coco_scale_load.cc)
+target_link_libraries(coco_scale_load PRIVATE flowclas_data)

@@ -5,15 +5,20 @@
 // 0 inlier, 1 anomaly, 255 void; a stored value the benchmark does not define is an error
 // naming the file and the value.
 //
-//   Fishyscapes Lost&Found / Static   ROOT/images/<n>.{png,jpg} + ROOT/labels_masks/<n>.png
-//                                     (or ROOT/labels/<n>.png)            0, 1, 255 as stored
-//   Road Anomaly                      ROOT/frames/<n>.jpg +
-//                                     ROOT/frames/<n>.labels/labels_semantic.png
-//                                     0 -> 0, 2 -> 1 (2 means anomaly), 1 and 255 kept
-//   SMIYC AnomalyTrack / ObstacleTrack ROOT/images/<n>.* + ROOT/labels_masks/<n>.png or
-//                                     <n>_labels_semantic.png (the official release; a ROOT that
-//                                     holds dataset_AnomalyTrack/ or dataset_ObstacleTrack/ is
-//                                     entered)                            0, 1, 255 as stored
+// Each accepts the layout its own release uses and the one evaluation repositories (PEBAL, RPL,
+// SynBoost, ...) redistribute it in: ROOT/images/ (or original/) beside ROOT/labels_masks/ (or
+// labels/), paired by file stem.
+//
+//   Fishyscapes Lost&Found / Static   IMAGES/<n>.{png,jpg,webp} + MASKS/<n>.png or <n>_labels.png
+//                                                                         0, 1, 255 as stored
+//                                     (Fishyscapes itself ships only TFDS records, no folders)
+//   Road Anomaly                      ROOT/frames/<n>.jpg + ROOT/frames/<n>.labels/labels_semantic.png
+//                                     (the original release), or IMAGES/<n>.jpg + MASKS/<n>.png
+//                                     0 -> 0, 1 and 2 -> 1 (anomaly), 255 kept
+//   SMIYC AnomalyTrack / ObstacleTrack ROOT/images/<n>.* + ROOT/labels_masks/<n>_labels_semantic.png
+//                                     (the official release) or MASKS/<n>.png; a ROOT that holds
+//                                     dataset_AnomalyTrack/ or dataset_ObstacleTrack/ is entered
+//                                                                         0, 1, 255 as stored
 //
 //   auto fs = OpenFishyscapes("/data/fishyscapes_static", FishyscapesVariant::kStatic);
 //   auto ra = OpenRoadAnomaly("/data/RoadAnomaly");

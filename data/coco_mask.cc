@@ -8,27 +8,34 @@
 namespace flowclas::data {
 
 std::vector<int64_t> ParseRleString(const std::string& s, const std::string& what) {
+  // Seven 5-bit groups hold 35 bits, |value| < 2^34: more than any image's pixel count. Longer
+  // counts are refused before they are shifted past bit 63.
+  constexpr int kMaxGroups = 7;
+  constexpr int64_t kMaxCount = int64_t{1} << 40;
   std::vector<int64_t> counts;
   size_t p = 0;
   while (p < s.size()) {
-    int64_t x = 0;
+    uint64_t x = 0;
     int k = 0;
     bool more = true;
     while (more) {
       if (p >= s.size()) throw std::runtime_error(what + ": RLE string ends inside a count");
+      if (k == kMaxGroups) throw std::runtime_error(what + ": RLE count too long");
       const int c = static_cast<int>(static_cast<unsigned char>(s[p])) - 48;
       if (c < 0 || c > 63)
         throw std::runtime_error(what + ": invalid character in RLE string");
-      x |= static_cast<int64_t>(c & 0x1f) << (5 * k);
+      x |= static_cast<uint64_t>(c & 0x1f) << (5 * k);
       more = (c & 0x20) != 0;
       ++p;
       ++k;
       if (!more && (c & 0x10))  // sign-extend a negative value
-        x |= static_cast<int64_t>(~uint64_t{0} << (5 * k));
-      if (k > 12) throw std::runtime_error(what + ": RLE count too long");
+        x |= ~uint64_t{0} << (5 * k);
     }
-    if (counts.size() > 2) x += counts[counts.size() - 2];
-    counts.push_back(x);
+    int64_t v = static_cast<int64_t>(x);
+    if (counts.size() > 2) v += counts[counts.size() - 2];
+    if (v < -kMaxCount || v > kMaxCount)
+      throw std::runtime_error(what + ": RLE count out of range");
+    counts.push_back(v);
   }
   return counts;
 }
@@ -57,6 +64,9 @@ cv::Mat DecodeRle(const std::vector<int64_t>& counts, int height, int width,
   int64_t total = 0;
   for (int64_t c : counts) {
     if (c < 0) throw std::runtime_error(what + ": negative RLE run");
+    if (c > n - total)  // also keeps the sum from overflowing
+      throw std::runtime_error(what + ": RLE runs cover more than the mask's " +
+                               std::to_string(n) + " pixels (annotation does not fit the image)");
     total += c;
   }
   if (total != n)

@@ -1,11 +1,17 @@
 #include "data/coco_outlier_bank.h"
 
+#include <glog/logging.h>
+
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <set>
 #include <stdexcept>
+#include <unordered_map>
 
 #include "data/coco_mask.h"
 #include "data/image_io.h"
@@ -20,97 +26,355 @@ std::vector<std::string> DefaultCocoExcludedClasses() {
   return {"person", "bicycle", "car", "motorcycle", "bus", "truck", "traffic light", "stop sign"};
 }
 
+std::vector<std::vector<double>> CocoOutlierBank::Instance::Polygons() const {
+  std::vector<std::vector<double>> out;
+  uint32_t begin = 0;
+  for (uint32_t end : polygon_ends) {
+    out.emplace_back(coords.begin() + begin, coords.begin() + end);
+    begin = end;
+  }
+  return out;
+}
+
+namespace {
+
+// Thrown for one bad annotation: skipped and counted, or an error under strict_annotations.
+struct BadAnnotation {
+  std::string why;
+};
+
+// An annotation as read, before its image (and the categories, which come last in COCO's own
+// files) are known.
+struct Pending {
+  int64_t id = -1;
+  int64_t image_id = 0;
+  bool has_shape = false;  // false: the annotation is bad (why), only its class is still used
+  std::string why;
+  int rle_height = 0, rle_width = 0;
+  CocoOutlierBank::Instance inst;
+};
+
+int64_t IntField(const json& a, const char* key) {
+  auto it = a.find(key);
+  if (it == a.end() || !it->is_number_integer())
+    throw BadAnnotation{std::string("no integer \"") + key + "\""};
+  return it->get<int64_t>();
+}
+
+// Reads the shape; throws BadAnnotation for anything that is not a polygon list or an RLE.
+void ReadShape(const json& seg, Pending& p) {
+  CocoOutlierBank::Instance& inst = p.inst;
+  if (seg.is_array()) {
+    if (seg.empty()) throw BadAnnotation{"empty polygon list"};
+    for (const json& poly : seg) {
+      if (!poly.is_array()) throw BadAnnotation{"a polygon is not a list of numbers"};
+      if (poly.size() < 6 || poly.size() % 2 != 0)
+        throw BadAnnotation{"polygon with " + std::to_string(poly.size()) +
+                            " coordinates (needs an even number >= 6)"};
+      for (const json& v : poly) {
+        if (!v.is_number()) throw BadAnnotation{"a polygon coordinate is not a number"};
+        const double x = v.get<double>();
+        if (!std::isfinite(x) || std::abs(x) > 1e7)
+          throw BadAnnotation{"polygon coordinate " + std::to_string(x)};
+        inst.coords.push_back(static_cast<float>(x));
+      }
+      inst.polygon_ends.push_back(static_cast<uint32_t>(inst.coords.size()));
+    }
+    return;
+  }
+  if (!seg.is_object()) throw BadAnnotation{"segmentation is neither polygons nor RLE"};
+  auto size = seg.find("size");
+  auto counts = seg.find("counts");
+  if (size == seg.end() || !size->is_array() || size->size() != 2 ||
+      !(*size)[0].is_number_integer() || !(*size)[1].is_number_integer())
+    throw BadAnnotation{"RLE without a [height, width] size"};
+  const int64_t h = (*size)[0].get<int64_t>(), w = (*size)[1].get<int64_t>();
+  if (h <= 0 || w <= 0 || h > std::numeric_limits<int>::max() ||
+      w > std::numeric_limits<int>::max())
+    throw BadAnnotation{"RLE size is not positive"};
+  p.rle_height = static_cast<int>(h);
+  p.rle_width = static_cast<int>(w);
+  if (counts == seg.end()) throw BadAnnotation{"RLE without counts"};
+  inst.is_rle = true;
+  auto push = [&](int64_t c) {
+    if (c < 0 || c > std::numeric_limits<uint32_t>::max())
+      throw BadAnnotation{"RLE run " + std::to_string(c) + " is negative or too long"};
+    inst.rle_counts.push_back(static_cast<uint32_t>(c));
+  };
+  if (counts->is_string()) {
+    std::vector<int64_t> parsed;
+    try {
+      parsed = ParseRleString(counts->get_ref<const std::string&>(), "RLE");
+    } catch (const std::runtime_error& e) {
+      throw BadAnnotation{e.what()};
+    }
+    for (int64_t c : parsed) push(c);
+  } else if (counts->is_array()) {
+    for (const json& c : *counts) {
+      if (!c.is_number_integer()) throw BadAnnotation{"an RLE count is not an integer"};
+      if (c.is_number_unsigned() && c.get<uint64_t>() > std::numeric_limits<uint32_t>::max())
+        throw BadAnnotation{"RLE run is too long"};
+      push(c.get<int64_t>());
+    }
+  } else {
+    throw BadAnnotation{"RLE counts are neither a string nor a list"};
+  }
+}
+
+// Checks the shape against its image; clips polygon points up to 1 px outside onto the border.
+void FitToImage(Pending& p, const CocoOutlierBank::Image& image) {
+  CocoOutlierBank::Instance& inst = p.inst;
+  if (inst.is_rle) {
+    if (p.rle_height != image.height || p.rle_width != image.width)
+      throw BadAnnotation{"RLE size " + std::to_string(p.rle_height) + "x" +
+                          std::to_string(p.rle_width) + " does not match the image's " +
+                          std::to_string(image.height) + "x" + std::to_string(image.width)};
+    const uint64_t n = uint64_t(image.height) * uint64_t(image.width);
+    uint64_t total = 0;
+    for (uint32_t c : inst.rle_counts) total += c;  // <= 2^32 runs of < 2^32: no overflow
+    if (total != n)
+      throw BadAnnotation{"RLE runs cover " + std::to_string(total) + " pixels, the image has " +
+                          std::to_string(n)};
+    return;
+  }
+  constexpr float kTolerance = 1.0f;
+  const float limit[2] = {static_cast<float>(image.width), static_cast<float>(image.height)};
+  for (size_t i = 0; i < inst.coords.size(); ++i) {
+    float& v = inst.coords[i];
+    const float hi = limit[i % 2];
+    if (v < -kTolerance || v > hi + kTolerance)
+      throw BadAnnotation{"polygon point " + std::string(i % 2 ? "y = " : "x = ") +
+                          std::to_string(v) + " lies outside the " +
+                          std::to_string(image.width) + "x" + std::to_string(image.height) +
+                          " image"};
+    v = std::clamp(v, 0.0f, hi);
+  }
+}
+
+}  // namespace
+
 CocoOutlierBank::CocoOutlierBank(const CocoOutlierOptions& options) : options_(options) {
-  const std::string& path = options.annotation_file;
+  std::ifstream in(options.annotation_file, std::ios::binary);
+  if (!in) throw std::runtime_error(options.annotation_file + ": cannot open COCO annotation file");
+  Load(in);
+}
+
+CocoOutlierBank::CocoOutlierBank(const CocoOutlierOptions& options, std::istream& annotations)
+    : options_(options) {
+  Load(annotations);
+}
+
+void CocoOutlierBank::Load(std::istream& in) {
+  const std::string& path = options_.annotation_file;
   auto fail = [&](const std::string& what) { throw std::runtime_error(path + ": " + what); };
-  std::ifstream in(path);
-  if (!in) fail("cannot open COCO annotation file");
-  if (!fs::is_directory(options.image_dir))
-    throw std::runtime_error(options.image_dir + ": COCO image folder is not a directory");
-  json j;
+  if (!fs::is_directory(options_.image_dir))
+    throw std::runtime_error(options_.image_dir + ": COCO image folder is not a directory");
+
+  std::vector<Image> all;
+  std::unordered_map<int64_t, size_t> index_of;
+  std::map<std::string, int64_t> category_id;
+  std::vector<Pending> pending;  // annotations whose image was not known yet
+  // (image index, category) of the bad annotations: their class still excludes their image.
+  std::vector<std::pair<size_t, int64_t>> bad_classes;
+  int64_t skipped = 0;
+  std::vector<int64_t> skipped_ids;  // the first few
+  std::string first_reason;
+
+  auto skip = [&](const Pending& p, const std::string& why) {
+    const std::string what = "annotation " + std::to_string(p.id) + ": " + why;
+    if (options_.strict_annotations) fail(what + " (strict annotations)");
+    if (skipped == 0) first_reason = what;
+    if (skipped_ids.size() < 5) skipped_ids.push_back(p.id);
+    ++skipped;
+  };
+  // Fits an annotation whose image is known; a bad one keeps only its class (has_shape false).
+  auto resolve = [&](Pending& p, size_t image_index) {
+    if (p.has_shape) {
+      try {
+        FitToImage(p, all[image_index]);
+      } catch (const BadAnnotation& b) {
+        p.has_shape = false;
+        p.why = b.why;
+      }
+    }
+    if (!p.has_shape) {
+      skip(p, p.why);
+      bad_classes.emplace_back(image_index, p.inst.category_id);
+      return;
+    }
+    all[image_index].instances.push_back(std::move(p.inst));
+  };
+
+  auto on_image = [&](const json& im) {
+    auto field = [&](const char* key) -> const json& {
+      auto it = im.find(key);
+      if (it == im.end()) fail(std::string("an image entry has no \"") + key + "\"");
+      return *it;
+    };
+    const json& id = field("id");
+    const json& file = field("file_name");
+    const json& h = field("height");
+    const json& w = field("width");
+    if (!id.is_number_integer() || !file.is_string() || !h.is_number_integer() ||
+        !w.is_number_integer())
+      fail("an image entry has a mistyped id, file_name, height or width");
+    Image image;
+    image.file = file.get<std::string>();
+    const int64_t height = h.get<int64_t>(), width = w.get<int64_t>();
+    if (height <= 0 || width <= 0) fail("image " + image.file + " has no size");
+    if (height > MaxImagePixels() / width)
+      fail("image " + image.file + " declares " + std::to_string(width) + "x" +
+           std::to_string(height) + " pixels, more than the limit of " +
+           std::to_string(MaxImagePixels()));
+    image.height = static_cast<int>(height);
+    image.width = static_cast<int>(width);
+    if (!index_of.emplace(id.get<int64_t>(), all.size()).second)
+      fail("image id " + std::to_string(id.get<int64_t>()) + " appears twice");
+    all.push_back(std::move(image));
+  };
+  auto on_annotation = [&](const json& a) {
+    Pending p;
+    try {
+      if (!a.is_object()) throw BadAnnotation{"not a JSON object"};
+      auto id = a.find("id");
+      if (id != a.end() && id->is_number_integer()) p.id = id->get<int64_t>();
+      p.image_id = IntField(a, "image_id");
+      p.inst.category_id = IntField(a, "category_id");
+      auto crowd = a.find("iscrowd");
+      p.inst.crowd = crowd != a.end() && crowd->is_number() && crowd->get<double>() != 0;
+      auto area = a.find("area");
+      p.inst.area =
+          area != a.end() && area->is_number() ? static_cast<float>(area->get<double>()) : 0.0f;
+    } catch (const BadAnnotation& b) {
+      skip(p, b.why);  // without image and class there is nothing left to use
+      return;
+    }
+    try {
+      auto seg = a.find("segmentation");
+      if (seg == a.end()) throw BadAnnotation{"no segmentation"};
+      ReadShape(*seg, p);
+      p.has_shape = true;
+    } catch (const BadAnnotation& b) {
+      p.why = b.why;
+    }
+    auto it = index_of.find(p.image_id);
+    if (it != index_of.end())
+      resolve(p, it->second);
+    else
+      pending.push_back(std::move(p));
+  };
+  auto on_category = [&](const json& c) {
+    auto name = c.find("name");
+    auto id = c.find("id");
+    if (name == c.end() || !name->is_string() || id == c.end() || !id->is_number_integer())
+      fail("a category entry needs a string name and an integer id");
+    category_id[name->get<std::string>()] = id->get<int64_t>();
+  };
+
+  // Stream parse: each element of the three arrays is handed over when complete and then
+  // discarded, so the document is never held whole (a DOM of train2017 costs several GB).
+  enum class Section { kOther, kImages, kAnnotations, kCategories };
+  Section section = Section::kOther;
+  bool section_is_array = false;
+  bool seen[3] = {false, false, false};
+  auto callback = [&](int depth, json::parse_event_t event, json& parsed) -> bool {
+    using E = json::parse_event_t;
+    if (depth == 0 && event == E::object_start) return true;
+    if (depth == 0 && (event == E::array_start || event == E::value))
+      fail("not a COCO instances file (the top level is not a JSON object)");
+    if (depth == 1) {
+      if (event == E::key) {
+        const std::string& k = parsed.get_ref<const std::string&>();
+        section = k == "images"        ? Section::kImages
+                  : k == "annotations" ? Section::kAnnotations
+                  : k == "categories"  ? Section::kCategories
+                                       : Section::kOther;
+        section_is_array = false;
+        return true;
+      }
+      if (event == E::array_start) {
+        section_is_array = true;
+        if (section != Section::kOther) seen[static_cast<int>(section) - 1] = true;
+        return true;
+      }
+      if (section != Section::kOther && (event == E::object_start || event == E::value))
+        fail("not a COCO instances file (images, annotations and categories must be arrays)");
+      // Other top-level fields (info, licenses) are dropped as soon as they are complete.
+      return event == E::object_start;
+    }
+    if (depth == 2 && section_is_array && section != Section::kOther) {
+      if (event == E::object_end) {
+        if (section == Section::kImages) on_image(parsed);
+        else if (section == Section::kAnnotations) on_annotation(parsed);
+        else on_category(parsed);
+        return false;
+      }
+      if (event == E::value || event == E::array_end) {
+        if (section == Section::kAnnotations) {
+          on_annotation(parsed);
+          return false;
+        }
+        fail(std::string("not a COCO instances file (an entry of ") +
+             (section == Section::kImages ? "images" : "categories") + " is not an object)");
+      }
+    }
+    return true;
+  };
   try {
-    in >> j;
+    const json rest = json::parse(in, callback);  // what is left: the emptied arrays
+    (void)rest;
   } catch (const json::exception& e) {
     fail(std::string("malformed JSON: ") + e.what());
   }
-  if (!j.is_object() || !j.contains("images") || !j.contains("annotations") ||
-      !j.contains("categories") || !j["images"].is_array() || !j["annotations"].is_array())
+  if (!seen[0] || !seen[1] || !seen[2])
     fail("not a COCO instances file (needs images, annotations and categories arrays)");
 
-  try {
-    std::map<std::string, int64_t> category_id;
-    for (const json& c : j["categories"]) category_id[c.at("name").get<std::string>()] = c.at("id");
-    std::set<int64_t> excluded;
-    for (const std::string& name : options.excluded_classes) {
-      auto it = category_id.find(name);
-      if (it == category_id.end()) fail("excluded class \"" + name + "\" is not a category");
-      excluded.insert(it->second);
+  std::set<int64_t> excluded;
+  for (const std::string& name : options_.excluded_classes) {
+    auto it = category_id.find(name);
+    if (it == category_id.end()) fail("excluded class \"" + name + "\" is not a category");
+    excluded.insert(it->second);
+  }
+  for (Pending& p : pending) {
+    auto it = index_of.find(p.image_id);
+    if (it == index_of.end()) {
+      skip(p, "refers to unknown image id " + std::to_string(p.image_id));
+      continue;
     }
+    resolve(p, it->second);
+  }
+  pending.clear();
+  pending.shrink_to_fit();
 
-    std::map<int64_t, size_t> index_of;
-    std::vector<Image> all;
-    for (const json& im : j["images"]) {
-      Image image;
-      image.file = im.at("file_name").get<std::string>();
-      image.height = im.at("height");
-      image.width = im.at("width");
-      if (image.height <= 0 || image.width <= 0) fail("image " + image.file + " has no size");
-      index_of[im.at("id").get<int64_t>()] = all.size();
-      all.push_back(std::move(image));
+  std::vector<bool> has_excluded(all.size(), false);
+  for (const auto& [i, category] : bad_classes)
+    if (excluded.count(category)) has_excluded[i] = true;
+  for (size_t i = 0; i < all.size(); ++i) {
+    bool any = false;
+    for (Instance& inst : all[i].instances) {
+      const bool is_excluded = excluded.count(inst.category_id) > 0;
+      if (is_excluded) has_excluded[i] = true;
+      inst.keep = !inst.crowd && inst.area >= options_.min_instance_area && !is_excluded;
+      any = any || inst.keep;
     }
-    std::vector<bool> has_excluded(all.size(), false);
-    for (const json& a : j["annotations"]) {
-      const int64_t image_id = a.at("image_id");
-      auto it = index_of.find(image_id);
-      if (it == index_of.end())
-        fail("annotation " + std::to_string(a.value("id", int64_t{-1})) +
-             " refers to unknown image id " + std::to_string(image_id));
-      Image& image = all[it->second];
-      const std::string what = path + ": annotation " +
-                               std::to_string(a.value("id", int64_t{-1})) + " of " + image.file;
-      Instance inst;
-      const json& seg = a.at("segmentation");
-      if (seg.is_array()) {
-        for (const json& poly : seg) inst.polygons.push_back(poly.get<std::vector<double>>());
-        // Validates coordinates now, so a bad file fails when it is opened.
-        (void)RasterizePolygons(inst.polygons, image.height, image.width, what);
-      } else if (seg.is_object()) {
-        const std::vector<int> size = seg.at("size").get<std::vector<int>>();
-        if (size.size() != 2 || size[0] != image.height || size[1] != image.width)
-          throw std::runtime_error(what + ": RLE size does not match the image's " +
-                                   std::to_string(image.height) + "x" +
-                                   std::to_string(image.width));
-        inst.is_rle = true;
-        inst.rle_counts = seg.at("counts").is_string()
-                              ? ParseRleString(seg.at("counts").get<std::string>(), what)
-                              : seg.at("counts").get<std::vector<int64_t>>();
-        int64_t total = 0;
-        for (int64_t c : inst.rle_counts) total += c;
-        if (total != int64_t{image.height} * image.width)
-          throw std::runtime_error(what + ": RLE does not cover the image exactly");
-      } else {
-        throw std::runtime_error(what + ": segmentation is neither polygons nor RLE");
-      }
-      const bool crowd = a.value("iscrowd", 0) != 0;
-      const double area = a.value("area", 0.0);
-      const bool is_excluded = excluded.count(a.at("category_id").get<int64_t>()) > 0;
-      if (is_excluded) has_excluded[it->second] = true;
-      inst.keep = !crowd && area >= options.min_instance_area && !is_excluded;
-      image.instances.push_back(std::move(inst));
-    }
-    for (size_t i = 0; i < all.size(); ++i) {
-      bool any = false;
-      for (const Instance& inst : all[i].instances) any = any || inst.keep;
-      const bool excluded_image =
-          options.exclusion == CocoOutlierOptions::Exclusion::kImage && has_excluded[i];
-      const bool small = std::min(all[i].height, all[i].width) < options.min_image_side;
-      if (any && !excluded_image && !small)
-        images_.push_back(std::move(all[i]));
-      else
-        ++dropped_images_;
-    }
-  } catch (const json::exception& e) {
-    fail(std::string("unexpected COCO structure: ") + e.what());
+    const bool excluded_image =
+        options_.exclusion == CocoOutlierOptions::Exclusion::kImage && has_excluded[i];
+    const bool small = std::min(all[i].height, all[i].width) < options_.min_image_side;
+    if (any && !excluded_image && !small)
+      images_.push_back(std::move(all[i]));
+    else
+      ++dropped_images_;
+  }
+  skipped_annotations_ = skipped;
+  if (skipped > 0) {
+    std::sort(skipped_ids.begin(), skipped_ids.end());
+    std::string ids;
+    for (int64_t id : skipped_ids) ids += (ids.empty() ? "" : ", ") + std::to_string(id);
+    if (skipped > static_cast<int64_t>(skipped_ids.size())) ids += ", ...";
+    skipped_summary_ = path + ": skipped " + std::to_string(skipped) + " bad annotation" +
+                       (skipped == 1 ? "" : "s") + " (ids " + ids + "; first: " + first_reason +
+                       ")";
+    LOG(WARNING) << skipped_summary_;
   }
   if (images_.empty()) fail("no image is left after filtering (every image was dropped)");
 }
@@ -129,8 +393,10 @@ OutlierSample CocoOutlierBank::Get(int64_t index) const {
   s.mask = cv::Mat::zeros(im.height, im.width, CV_8UC1);
   cv::Mat ignored = cv::Mat::zeros(im.height, im.width, CV_8UC1);
   for (const Instance& inst : im.instances) {
-    const cv::Mat m = inst.is_rle ? DecodeRle(inst.rle_counts, im.height, im.width, path)
-                                  : RasterizePolygons(inst.polygons, im.height, im.width, path);
+    const cv::Mat m =
+        inst.is_rle ? DecodeRle(std::vector<int64_t>(inst.rle_counts.begin(), inst.rle_counts.end()),
+                                im.height, im.width, path)
+                    : RasterizePolygons(inst.Polygons(), im.height, im.width, path);
     (inst.keep ? s.mask : ignored).setTo(1, m);
   }
   // Objects win over ignored regions where they overlap (a kept instance is never hidden).
@@ -143,7 +409,11 @@ OutlierSample CocoOutlierBank::Get(int64_t index) const {
 
 std::string CocoOutlierBank::Describe() const {
   return "coco outliers " + options_.annotation_file + ": " + std::to_string(images_.size()) +
-         " images (" + std::to_string(dropped_images_) + " dropped)";
+         " images (" + std::to_string(dropped_images_) + " dropped" +
+         (skipped_annotations_ > 0
+              ? ", " + std::to_string(skipped_annotations_) + " bad annotations skipped"
+              : std::string()) +
+         ")";
 }
 
 }  // namespace flowclas::data

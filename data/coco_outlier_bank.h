@@ -19,11 +19,25 @@
 //   background. Images left with no object are dropped.
 // - One sample per image: the union of its kept instances.
 // Polygons and RLE (compressed string or uncompressed counts) are decoded (coco_mask.h).
-// Malformed JSON, unknown category names in the exclusion list, annotations for unknown images,
-// annotations that do not fit their image, and image files whose size differs from the JSON are
-// errors naming the file.
+//
+// Errors and bad annotations. A file that is not a COCO instances file — malformed JSON, no
+// images / annotations / categories arrays, an image entry without id, file name or a positive
+// size within the decoder's pixel limit (MaxImagePixels), an unknown category name in the
+// exclusion list — is an error naming the file, as is an image file whose size differs from the
+// JSON. The full instances_train2017.json (118k images, 860k annotations) holds a few degenerate
+// annotations, so a single bad annotation — a polygon with fewer than three points, a point more
+// than 1 px outside its image, an RLE that does not cover its image, a missing field, an unknown
+// image id — is skipped and counted: one warning line at load gives the count, the first few
+// annotation ids and the first reason (also in Describe()). strict_annotations makes it an error.
+// Points up to 1 px outside the image are clipped onto its border (COCO's polygons round outward).
+// A skipped annotation of an excluded class still marks its image as showing that class.
+//
+// The file is parsed as a stream (each annotation is converted and its JSON freed at once) and
+// polygons are stored as float, so the full train2017 file loads in seconds with a few hundred MB
+// (docs/design-notes.md has the measurement); no mask is rasterised until Get().
 
 #include <cstdint>
+#include <istream>
 #include <string>
 #include <vector>
 
@@ -43,20 +57,28 @@ struct CocoOutlierOptions {
   Exclusion exclusion = Exclusion::kImage;  // drop the whole image [official] or the instance
   double min_instance_area = 1024;          // pixels; COCO's own "small object" bound (32^2)
   int min_image_side = 0;                   // drop images whose shorter side is smaller (0: off)
+  bool strict_annotations = false;          // a bad annotation is an error instead of skipped
 };
 
 class CocoOutlierBank : public OutlierBank {
  public:
   explicit CocoOutlierBank(const CocoOutlierOptions& options);
+  // The same, reading the JSON from `annotations` (options.annotation_file names it in errors).
+  CocoOutlierBank(const CocoOutlierOptions& options, std::istream& annotations);
   int64_t size() const override { return static_cast<int64_t>(images_.size()); }
   OutlierSample Get(int64_t index) const override;
   std::string Describe() const override;
 
   struct Instance {
-    std::vector<std::vector<double>> polygons;  // or
-    std::vector<int64_t> rle_counts;            // when is_rle
+    std::vector<float> coords;            // x0, y0, x1, y1, ... of every polygon, concatenated
+    std::vector<uint32_t> polygon_ends;   // where each polygon ends in coords; or
+    std::vector<uint32_t> rle_counts;     // column-major runs, when is_rle
     bool is_rle = false;
     bool keep = true;  // false: crowd / tiny / excluded class -> painted 255
+    int64_t category_id = 0;  // as read
+    float area = 0;
+    bool crowd = false;
+    std::vector<std::vector<double>> Polygons() const;
   };
   struct Image {
     std::string file;
@@ -64,11 +86,18 @@ class CocoOutlierBank : public OutlierBank {
     std::vector<Instance> instances;
   };
   const std::vector<Image>& images() const { return images_; }
+  // Bad annotations skipped at load, and the summary line ("" when none).
+  int64_t skipped_annotations() const { return skipped_annotations_; }
+  const std::string& skipped_summary() const { return skipped_summary_; }
 
  private:
+  void Load(std::istream& in);
+
   CocoOutlierOptions options_;
   std::vector<Image> images_;
   int64_t dropped_images_ = 0;
+  int64_t skipped_annotations_ = 0;
+  std::string skipped_summary_;
 };
 
 }  // namespace flowclas::data

@@ -182,6 +182,7 @@ std::unique_ptr<OutlierBank> OpenOutlierBank(const std::string& spec) {
         "ann", (fs::path(p.path) / "annotations" / ("instances_" + split + "2017.json")).string());
     c.image_dir = o.Str("images", (fs::path(p.path) / (split + "2017")).string());
     c.min_instance_area = o.Real("min_area", c.min_instance_area);
+    c.strict_annotations = o.Int("strict", 0) != 0;
     const std::string excl = o.Str("exclusion", "image");
     if (excl == "image") c.exclusion = CocoOutlierOptions::Exclusion::kImage;
     else if (excl == "instance") c.exclusion = CocoOutlierOptions::Exclusion::kInstance;

@@ -18,7 +18,8 @@
 //
 //   coco:DIR                          COCO outliers: DIR/annotations/instances_<split>2017.json and
 //                                     DIR/<split>2017/ (split=train|val, ann=FILE, images=DIR,
-//                                     min_area=PIXELS, exclusion=image|instance)
+//                                     min_area=PIXELS, exclusion=image|instance, strict=1: a bad
+//                                     annotation is an error instead of skipped and counted)
 //   synthetic                         built-in outlier objects (size=, seed=, height=, width=)
 //
 //   auto train = OpenDataset("camvid,map=cityscapes:/data/camvid");

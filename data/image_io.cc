@@ -1,8 +1,10 @@
 #include "data/image_io.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cstdint>
 #include <fstream>
+#include <limits>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
@@ -26,6 +28,7 @@ ImageFormat SniffFormat(const std::vector<unsigned char>& b) {
   if (StartsWith(b, 0, "\x89PNG\r\n\x1a\n", 8)) return ImageFormat::kPng;
   if (b.size() >= 3 && b[0] == 0xFF && b[1] == 0xD8 && b[2] == 0xFF) return ImageFormat::kJpeg;
   if (StartsWith(b, 0, "RIFF", 4) && StartsWith(b, 8, "WEBP", 4)) return ImageFormat::kWebp;
+  if (StartsWith(b, 0, "BM", 2)) return ImageFormat::kBmp;
   return ImageFormat::kUnknown;
 }
 
@@ -34,7 +37,112 @@ const char* FormatName(ImageFormat format) {
     case ImageFormat::kPng: return "PNG";
     case ImageFormat::kJpeg: return "JPEG";
     case ImageFormat::kWebp: return "WebP";
+    case ImageFormat::kBmp: return "BMP";
     default: return "unknown";
+  }
+}
+
+namespace {
+
+std::atomic<int64_t> max_image_pixels{kDefaultMaxImagePixels};
+
+uint32_t Be16(const std::vector<unsigned char>& b, size_t at) {
+  return uint32_t(b[at]) << 8 | b[at + 1];
+}
+uint32_t Be32(const std::vector<unsigned char>& b, size_t at) {
+  return uint32_t(b[at]) << 24 | uint32_t(b[at + 1]) << 16 | uint32_t(b[at + 2]) << 8 | b[at + 3];
+}
+uint32_t Le16(const std::vector<unsigned char>& b, size_t at) {
+  return uint32_t(b[at]) | uint32_t(b[at + 1]) << 8;
+}
+uint32_t Le24(const std::vector<unsigned char>& b, size_t at) {
+  return uint32_t(b[at]) | uint32_t(b[at + 1]) << 8 | uint32_t(b[at + 2]) << 16;
+}
+uint32_t Le32(const std::vector<unsigned char>& b, size_t at) {
+  return Le24(b, at) | uint32_t(b[at + 3]) << 24;
+}
+
+// Clamps to int, so that a declared 2^32 - 1 stays "huge" rather than wrapping negative.
+cv::Size SizeOf(int64_t w, int64_t h) {
+  const int64_t kMax = std::numeric_limits<int>::max();
+  return {static_cast<int>(std::min(w, kMax)), static_cast<int>(std::min(h, kMax))};
+}
+
+// JPEG: walk the marker segments up to the first start-of-frame (SOF0..SOF15 except DHT C4,
+// JPG C8 and DAC CC), whose payload holds precision, height, width.
+cv::Size JpegSize(const std::vector<unsigned char>& b) {
+  size_t p = 2;
+  while (p + 4 <= b.size()) {
+    if (b[p] != 0xFF) return {-1, -1};
+    const unsigned char m = b[p + 1];
+    if (m == 0xFF) {  // fill byte
+      ++p;
+      continue;
+    }
+    if (m == 0x01 || (m >= 0xD0 && m <= 0xD7)) {  // markers without a length
+      p += 2;
+      continue;
+    }
+    if (m == 0xD9 || m == 0xDA) return {-1, -1};  // end of image / scan before any frame
+    const size_t len = Be16(b, p + 2);
+    if (len < 2) return {-1, -1};
+    if (m >= 0xC0 && m <= 0xCF && m != 0xC4 && m != 0xC8 && m != 0xCC) {
+      if (p + 9 > b.size() || len < 7) return {-1, -1};
+      return SizeOf(Be16(b, p + 7), Be16(b, p + 5));
+    }
+    p += 2 + len;
+  }
+  return {-1, -1};
+}
+
+}  // namespace
+
+int64_t MaxImagePixels() { return max_image_pixels.load(std::memory_order_relaxed); }
+
+void SetMaxImagePixels(int64_t pixels) {
+  if (pixels <= 0) throw std::invalid_argument("the image pixel limit must be positive");
+  max_image_pixels.store(pixels, std::memory_order_relaxed);
+}
+
+cv::Size DeclaredSize(const std::vector<unsigned char>& b, ImageFormat format) {
+  switch (format) {
+    case ImageFormat::kPng:
+      // Signature (8), then the IHDR chunk: length (4), "IHDR", width, height (big-endian).
+      if (b.size() < 24 || !StartsWith(b, 12, "IHDR", 4)) return {-1, -1};
+      return SizeOf(Be32(b, 16), Be32(b, 20));
+    case ImageFormat::kJpeg:
+      return JpegSize(b);
+    case ImageFormat::kWebp:
+      // The first chunk after "RIFF" size "WEBP": lossy "VP8 " (frame tag, start code 9D 01 2A,
+      // 14-bit width and height), lossless "VP8L" (signature 2F, 14-bit width-1 and height-1) or
+      // extended "VP8X" (24-bit canvas width-1 and height-1 at 24 and 27).
+      if (StartsWith(b, 12, "VP8 ", 4)) {
+        if (b.size() < 30 || b[23] != 0x9D || b[24] != 0x01 || b[25] != 0x2A) return {-1, -1};
+        return SizeOf(Le16(b, 26) & 0x3FFF, Le16(b, 28) & 0x3FFF);
+      }
+      if (StartsWith(b, 12, "VP8L", 4)) {
+        if (b.size() < 25 || b[20] != 0x2F) return {-1, -1};
+        const uint32_t bits = Le32(b, 21);
+        return SizeOf((bits & 0x3FFF) + 1, ((bits >> 14) & 0x3FFF) + 1);
+      }
+      if (StartsWith(b, 12, "VP8X", 4)) {
+        if (b.size() < 30) return {-1, -1};
+        return SizeOf(int64_t{Le24(b, 24)} + 1, int64_t{Le24(b, 27)} + 1);
+      }
+      return {-1, -1};
+    case ImageFormat::kBmp: {
+      // File header (14), then the DIB header: its size, then width and height (int32 in the
+      // common headers, uint16 in the old 12-byte OS/2 one). A negative height means top-down.
+      if (b.size() < 26) return {-1, -1};
+      const uint32_t dib = Le32(b, 14);
+      if (dib == 12) return SizeOf(Le16(b, 18), Le16(b, 20));
+      if (dib < 40) return {-1, -1};
+      const int64_t w = static_cast<int32_t>(Le32(b, 18));
+      const int64_t h = static_cast<int32_t>(Le32(b, 22));
+      return SizeOf(w < 0 ? -w : w, h < 0 ? -h : h);
+    }
+    default:
+      return {-1, -1};
   }
 }
 
@@ -85,7 +193,17 @@ namespace {
 
 cv::Mat DecodeRaw(const std::vector<unsigned char>& bytes, const std::string& name) {
   const ImageFormat format = SniffFormat(bytes);
+  if (format == ImageFormat::kUnknown)
+    Fail(name, "not a PNG, JPEG, WebP or BMP image (unrecognised leading bytes)");
   CheckComplete(bytes, format, name);
+  const cv::Size size = DeclaredSize(bytes, format);
+  if (size.width <= 0 || size.height <= 0)
+    Fail(name, std::string("malformed ") + FormatName(format) + " header (no readable size)");
+  const int64_t pixels = int64_t{size.width} * size.height;
+  if (pixels > MaxImagePixels())
+    Fail(name, std::string(FormatName(format)) + " declares " + std::to_string(size.width) + "x" +
+                   std::to_string(size.height) + " pixels, more than the limit of " +
+                   std::to_string(MaxImagePixels()) + " (raise it with the pixel-limit flag)");
   cv::Mat raw;
   try {
     raw = cv::imdecode(bytes, cv::IMREAD_UNCHANGED);
@@ -94,6 +212,9 @@ cv::Mat DecodeRaw(const std::vector<unsigned char>& bytes, const std::string& na
   }
   if (raw.empty())
     Fail(name, std::string("cannot decode image data (format ") + FormatName(format) + ")");
+  // The header is what was checked; a decoder that disagrees with it is not trusted either.
+  if (int64_t{raw.cols} * raw.rows > MaxImagePixels())
+    Fail(name, "decoded image is larger than the pixel limit");
   return raw;
 }
 

@@ -20,6 +20,10 @@ void CheckName(const std::string& what, const std::string& value) {
 
 }  // namespace
 
+std::string SmiycSubmissionDataset(SmiycTrackKind track) {
+  return track == SmiycTrackKind::kAnomaly ? "AnomalyTrack-all" : "ObstacleTrack-all";
+}
+
 std::string SmiycFramePath(const std::string& root, const std::string& method,
                            const std::string& dataset, const std::string& frame) {
   CheckName("SMIYC method", method);

@@ -1,10 +1,10 @@
 #include "eval/npy_io.h"
 
+#include <cctype>
 #include <cstdint>
 #include <cstring>
 #include <fstream>
 #include <iterator>
-#include <regex>
 #include <sstream>
 #include <stdexcept>
 #include <vector>
@@ -19,18 +19,35 @@ namespace {
   throw std::runtime_error(path + ": " + what);
 }
 
-// The value of `key` in the header dict, as written (e.g. "'<f4'", "False", "(3, 4)").
+// The value of `key` in the header dict, as written (e.g. "'<f4'", "False", "(3, 4)"). Parsed by
+// hand: std::regex recurses per character in libstdc++, so a long hostile header could overflow
+// the stack.
 std::string HeaderField(const std::string& header, const std::string& key,
                         const std::string& path) {
-  static const std::regex kValue(R"(\s*:\s*('[^']*'|True|False|\([^)]*\)))");
+  auto fail = [&]() -> std::string {
+    Fail(path, "npy header has no readable '" + key + "' field: " + header.substr(0, 200));
+  };
   const std::string quoted = "'" + key + "'";
-  const size_t at = header.find(quoted);
-  std::smatch m;
-  const std::string rest = at == std::string::npos ? "" : header.substr(at + quoted.size());
-  if (at == std::string::npos || !std::regex_search(rest, m, kValue) || m.position(0) != 0) {
-    Fail(path, "npy header has no readable '" + key + "' field: " + header);
+  size_t at = header.find(quoted);
+  if (at == std::string::npos) return fail();
+  at += quoted.size();
+  auto skip_spaces = [&] {
+    while (at < header.size() && std::isspace(static_cast<unsigned char>(header[at]))) ++at;
+  };
+  skip_spaces();
+  if (at >= header.size() || header[at] != ':') return fail();
+  ++at;
+  skip_spaces();
+  if (at >= header.size()) return fail();
+  const char open = header[at];
+  if (open == '\'' || open == '(') {
+    const size_t end = header.find(open == '(' ? ')' : '\'', at + 1);
+    if (end == std::string::npos) return fail();
+    return header.substr(at, end - at + 1);
   }
-  return m[1].str();
+  for (const char* word : {"True", "False"})
+    if (header.compare(at, std::strlen(word), word) == 0) return word;
+  return fail();
 }
 
 }  // namespace
@@ -65,8 +82,11 @@ void WriteNpy(const std::string& path, const cv::Mat& map) {
 cv::Mat ReadNpy(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) Fail(path, "cannot open .npy file");
-  const std::vector<char> bytes((std::istreambuf_iterator<char>(in)),
-                                std::istreambuf_iterator<char>());
+  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  return ParseNpy(bytes, path);
+}
+
+cv::Mat ParseNpy(const std::string& bytes, const std::string& path) {
   if (bytes.size() < 10 || std::memcmp(bytes.data(), "\x93NUMPY", 6) != 0) {
     Fail(path, "not a .npy file (missing the \\x93NUMPY magic)");
   }
@@ -101,10 +121,21 @@ cv::Mat ReadNpy(const std::string& path) {
   } else {
     Fail(path, "dtype " + descr + " is not supported (float32 '<f4' or float64 '<f8')");
   }
+  // Dimensions are parsed by hand, capped at 10 digits: std::stoll would throw std::out_of_range
+  // (not the documented error) on a longer one, and products are checked before they can overflow.
   std::vector<int64_t> shape;
-  static const std::regex kInt(R"(\d+)");
-  for (std::sregex_iterator it(shape_text.begin(), shape_text.end(), kInt), end; it != end; ++it) {
-    shape.push_back(std::stoll(it->str()));
+  for (size_t i = 0; i < shape_text.size();) {
+    if (!std::isdigit(static_cast<unsigned char>(shape_text[i]))) {
+      ++i;
+      continue;
+    }
+    int64_t v = 0;
+    int digits = 0;
+    for (; i < shape_text.size() && std::isdigit(static_cast<unsigned char>(shape_text[i])); ++i) {
+      if (++digits > 10) Fail(path, "shape " + shape_text + " is too large");
+      v = v * 10 + (shape_text[i] - '0');
+    }
+    shape.push_back(v);
   }
   int64_t rows = 0;
   int64_t cols = 0;
@@ -120,9 +151,12 @@ cv::Mat ReadNpy(const std::string& path) {
   } else {
     Fail(path, "shape " + shape_text + " is not a 2-D map ((H, W), (N,) or (1, H, W))");
   }
-  if (rows <= 0 || cols <= 0 || rows > INT32_MAX || cols > INT32_MAX) {
-    Fail(path, "shape " + shape_text + " is empty or too large");
-  }
+  if (rows <= 0 || cols <= 0) Fail(path, "shape " + shape_text + " is empty");
+  // Rows and columns are cv::Mat ints, and the map must fit in the file we hold.
+  if (rows > INT32_MAX || cols > INT32_MAX ||
+      static_cast<uint64_t>(rows) > bytes.size() / static_cast<uint64_t>(cols) / item)
+    Fail(path, "shape " + shape_text + " is too large for its " + std::to_string(bytes.size()) +
+                   "-byte file");
   const size_t data_bytes = static_cast<size_t>(rows * cols) * item;
   const size_t data_at = offset + header_len;
   if (bytes.size() - data_at != data_bytes) {

@@ -27,6 +27,8 @@ namespace flowclas::eval {
 
 void WriteNpy(const std::string& path, const cv::Mat& map);
 cv::Mat ReadNpy(const std::string& path);
+// The same from the file's bytes; `name` is used in error messages.
+cv::Mat ParseNpy(const std::string& bytes, const std::string& name);
 
 }  // namespace flowclas::eval
 

@@ -55,6 +55,7 @@ class Reader {
     if (n > end_ - pos_)
       throw ArchiveError(path_ + ": truncated archive (needs " + std::to_string(n) +
                          " more bytes at offset " + std::to_string(pos_) + ")");
+    if (n == 0) return;  // an empty entry's data() may be null: memcpy must not see it
     std::memcpy(p, buf_.data() + pos_, n);
     pos_ += n;
   }
@@ -243,11 +244,21 @@ Archive Archive::Load(const std::string& path) {
         if (rank > Shape::kMaxRank) throw ArchiveError(path + ": corrupt rank in '" + name + "'");
         std::vector<int64_t> dims(rank);
         for (int i = 0; i < rank; ++i) dims[i] = r.Get<int64_t>();
-        e.shape = Shape(dims.begin(), dims.end());
-        const size_t count = static_cast<size_t>(e.shape.numel());
+        // Checked before Shape sees them: a negative dimension, or a product past what the rest
+        // of the file can hold (which also keeps numel() from overflowing), is a corrupt file.
         const size_t elem = e.kind == Kind::kFloat ? sizeof(float) : sizeof(double);
-        if (count > r.remaining() / elem)
-          throw ArchiveError(path + ": truncated data in '" + name + "'");
+        const uint64_t limit = r.remaining() / elem;
+        uint64_t count = 1;
+        bool zero = false;
+        for (int64_t d : dims) zero = zero || d == 0;
+        for (int64_t d : dims) {
+          if (d < 0) throw ArchiveError(path + ": corrupt shape in '" + name + "'");
+          if (!zero && static_cast<uint64_t>(d) > limit / count)
+            throw ArchiveError(path + ": truncated data or corrupt shape in '" + name + "'");
+          if (!zero) count *= static_cast<uint64_t>(d);
+        }
+        if (zero) count = 0;
+        e.shape = Shape(dims.begin(), dims.end());
         if (e.kind == Kind::kFloat) {
           e.f.resize(count);
           r.Bytes(e.f.data(), count * elem);

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <tuple>
 #include <opencv2/imgcodecs.hpp>
 
 #include "tests/test_data.h"
@@ -55,6 +56,61 @@ TEST(AnomalyBenchmarks, SmiycTracks) {
   EXPECT_EQ(a.image.size(), cv::Size(1280, 720));
   EXPECT_EQ(o.image.size(), cv::Size(1920, 1080));
   EXPECT_GT(cv::countNonZero(o.labels == 255), 0) << "obstacle track has off-road void";
+}
+
+// One 8 x 8 frame: image at root/<image_dir>/x.jpg, label at root/<label_dir>/x<suffix> holding
+// 0, a 3 x 3 square of `anomaly`, and a void row.
+fs::path MakeFrame(const std::string& name, const std::string& image_dir,
+                   const std::string& label_dir, const std::string& suffix, int anomaly) {
+  const fs::path root = fs::temp_directory_path() / ("flowclas_layout_" + name);
+  fs::remove_all(root);
+  fs::create_directories(root / image_dir);
+  fs::create_directories(root / label_dir);
+  cv::imwrite((root / image_dir / "x.jpg").string(), cv::Mat(8, 8, CV_8UC3, cv::Scalar(9, 9, 9)));
+  cv::Mat y(8, 8, CV_8UC1, cv::Scalar(0));
+  y(cv::Rect(2, 2, 3, 3)).setTo(anomaly);
+  y.row(7).setTo(255);
+  cv::imwrite((root / label_dir / ("x" + suffix)).string(), y);
+  return root;
+}
+
+void ExpectFrame(const Dataset& ds) {
+  ASSERT_EQ(ds.size(), 1);
+  const Sample s = ds.Get(0);
+  EXPECT_EQ(s.name, "x");
+  EXPECT_EQ(cv::countNonZero(s.labels == 1), 9);
+  EXPECT_EQ(cv::countNonZero(s.labels == 255), 8);
+  EXPECT_EQ(cv::countNonZero(s.labels == 0), 64 - 17);
+}
+
+TEST(AnomalyBenchmarks, RoadAnomalyAsEvaluationRepositoriesShipIt) {
+  for (int anomaly : {1, 2}) {
+    const fs::path root = MakeFrame("ra" + std::to_string(anomaly), "images", "labels_masks",
+                                    ".png", anomaly);
+    ExpectFrame(*OpenRoadAnomaly(root.string()));
+  }
+  ExpectFrame(*OpenRoadAnomaly(MakeFrame("ra_orig", "original", "labels", ".png", 2).string()));
+  try {
+    OpenRoadAnomaly((fs::temp_directory_path() / "flowclas_layout_none").string());
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("labels_masks/<n>.png"), std::string::npos) << e.what();
+  }
+}
+
+TEST(AnomalyBenchmarks, FishyscapesAndSmiycAcceptEveryCommonLayout) {
+  for (const auto& [images, labels, suffix] :
+       {std::tuple{"images", "labels_masks", ".png"}, std::tuple{"images", "labels", ".png"},
+        std::tuple{"original", "labels", ".png"}, std::tuple{"images", "labels_masks", "_labels.png"}}) {
+    const fs::path root = MakeFrame(std::string("fs_") + images + labels + suffix, images, labels,
+                                    suffix, 1);
+    ExpectFrame(*OpenFishyscapes(root.string(), FishyscapesVariant::kLostAndFound));
+  }
+  for (const std::string suffix : {".png", "_labels_semantic.png"}) {
+    const fs::path root = MakeFrame("smiyc" + suffix, "dataset_ObstacleTrack/images",
+                                    "dataset_ObstacleTrack/labels_masks", suffix, 1);
+    ExpectFrame(*OpenSmiyc(root.string(), SmiycTrack::kObstacle));
+  }
 }
 
 TEST(AnomalyBenchmarks, RoadAnomalyMapsTwoToAnomaly) {

@@ -98,5 +98,18 @@ TEST(CocoMask, RealAnnotationsMatchTheirAreas) {
   EXPECT_GT(poly, 50);
 }
 
+// Fuzz findings of tests/fuzz/coco_mask_fuzz.cc (regression inputs in tests/fuzz/corpus/coco_mask/).
+TEST(CocoMask, OverlongAndHugeRleCountsAreErrors) {
+  // 13 five-bit groups: the 13th shifted past bit 63 (UB) before the length check fired.
+  EXPECT_THROW(ParseRleString("gggggggggggggggggd"), std::runtime_error);
+  // Counts beyond any image (2^40 and more) are refused, as are their sums in DecodeRle.
+  EXPECT_THROW(ParseRleString(EncodeRleString({int64_t{1} << 41, 1})), std::runtime_error);
+  EXPECT_THROW(DecodeRle({INT64_MAX, INT64_MAX, 2}, 2, 2), std::runtime_error);
+  EXPECT_THROW(DecodeRle({5, -1}, 2, 2), std::runtime_error);
+  // Large legal counts still round-trip.
+  const std::vector<int64_t> big = {0, int64_t{1} << 32, 3, (int64_t{1} << 33) + 5};
+  EXPECT_EQ(ParseRleString(EncodeRleString(big)), big);
+}
+
 }  // namespace
 }  // namespace flowclas::data

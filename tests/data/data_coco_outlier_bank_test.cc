@@ -81,10 +81,13 @@ TEST(CocoOutlierBank, KeepsObjectsIgnoresCrowdAndTinyDropsRoadClasses) {
 }
 
 TEST(CocoOutlierBank, MalformedInputsAreClearErrors) {
+  // A bad annotation is an error only in strict mode; a broken file always is.
   auto expect_error = [](const std::string& name, const std::string& ann, const std::string& what) {
     const std::string dir = MakeCoco(name, ann);
     try {
-      CocoOutlierBank bank(Options(dir));
+      CocoOutlierOptions o = Options(dir);
+      o.strict_annotations = true;
+      CocoOutlierBank bank(o);
       FAIL() << name;
     } catch (const std::runtime_error& e) {
       EXPECT_NE(std::string(e.what()).find("ann.json"), std::string::npos) << e.what();
@@ -108,6 +111,100 @@ TEST(CocoOutlierBank, MalformedInputsAreClearErrors) {
                R"([{"id": 9, "image_id": 77, "category_id": 18, "area": 400,
                     "segmentation": [[10, 10, 30, 10, 30, 30]]}])",
                "unknown image");
+  expect_error("four_coords",
+               R"([{"id": 9, "image_id": 1, "category_id": 18, "area": 0,
+                    "segmentation": [[10, 10, 30, 10]]}])",
+               "annotation 9: polygon with 4 coordinates");
+
+  auto expect_file_error = [](const std::string& name, const std::string& text,
+                              const std::string& what) {
+    const std::string dir = MakeCoco(name, "[]");
+    std::ofstream(dir + "/ann.json") << text;
+    try {
+      CocoOutlierBank bank(Options(dir));
+      FAIL() << name;
+    } catch (const std::runtime_error& e) {
+      EXPECT_NE(std::string(e.what()).find("ann.json"), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find(what), std::string::npos) << e.what();
+    }
+  };
+  expect_file_error("toplevel", "[1, 2]", "not a COCO instances file");
+  expect_file_error("no_images", R"({"annotations": [], "categories": []})",
+                    "needs images, annotations and categories");
+  expect_file_error("images_object", R"({"images": {"a": {}}, "annotations": [],
+                                         "categories": []})",
+                    "must be arrays");
+  expect_file_error("image_fields", R"({"images": [{"id": 1, "file_name": "1.jpg"}],
+                                        "annotations": [], "categories": []})",
+                    "has no \"height\"");
+  expect_file_error("image_huge", R"({"images": [{"id": 1, "file_name": "1.jpg",
+                                      "height": 100000, "width": 100000}],
+                                      "annotations": [], "categories": []})",
+                    "more than the limit");
+}
+
+// The degenerate annotations of the real train2017 file: each is skipped and counted, the rest of
+// the file is used, points up to 1 px outside are clipped.
+TEST(CocoOutlierBank, BadAnnotationsAreSkippedAndCounted) {
+  const std::string dir = MakeCoco("lenient", R"([
+    {"id": 1, "image_id": 1, "category_id": 18, "iscrowd": 0, "area": 400,
+     "segmentation": [[10, 10, 30, 10, 30, 30, 10, 30]]},
+    {"id": 11, "image_id": 1, "category_id": 18, "iscrowd": 0, "area": 0,
+     "segmentation": [[10, 10, 30, 10]]},
+    {"id": 12, "image_id": 1, "category_id": 18, "area": 400,
+     "segmentation": [[10, 10, 90, 10, 30, 30]]},
+    {"id": 13, "image_id": 77, "category_id": 18, "area": 400,
+     "segmentation": [[10, 10, 30, 10, 30, 30]]},
+    {"id": 14, "image_id": 1, "category_id": 18, "iscrowd": 1, "area": 4,
+     "segmentation": {"size": [40, 60], "counts": [0, 10]}},
+    {"id": 15, "image_id": 3, "category_id": 18, "iscrowd": 0, "area": 2400,
+     "segmentation": [[-0.9, -1.0, 60.7, -0.2, 60.99, 41, -1, 40.5]]},
+    {"id": 16, "image_id": 2, "category_id": 3, "iscrowd": 0, "area": 9,
+     "segmentation": [[1, 1, 2, 2]]},
+    {"id": 17, "image_id": 2, "category_id": 18, "iscrowd": 0, "area": 400,
+     "segmentation": [[30, 10, 50, 10, 50, 30, 30, 30]]}
+  ])");
+  CocoOutlierBank bank(Options(dir));
+  EXPECT_EQ(bank.skipped_annotations(), 5);
+  const std::string& line = bank.skipped_summary();
+  EXPECT_NE(line.find("ann.json: skipped 5 bad annotations (ids 11, 12, 13, 14, 16"),
+            std::string::npos)
+      << line;
+  EXPECT_NE(line.find("first: annotation 11: polygon with 4 coordinates"), std::string::npos)
+      << line;
+  EXPECT_NE(bank.Describe().find("5 bad annotations skipped"), std::string::npos);
+  // Image 2 still counts as showing a car (its car annotation is bad but names the class).
+  ASSERT_EQ(bank.size(), 2);
+  EXPECT_EQ(bank.Get(0).name, "1.jpg");
+  EXPECT_EQ(cv::countNonZero(bank.Get(0).mask == kOutlierLabel), 400);
+  // Image 3's polygon, up to 1 px outside on every side, is clipped to the whole image.
+  const OutlierSample s3 = bank.Get(1);
+  EXPECT_EQ(s3.name, "3.jpg");
+  EXPECT_EQ(cv::countNonZero(s3.mask == kOutlierLabel), 40 * 60);
+}
+
+TEST(CocoOutlierBank, CategoriesAndImagesMayComeInAnyOrder) {
+  const std::string dir = MakeCoco("order", "[]");
+  std::ofstream(dir + "/ann.json") << R"({"annotations": [
+      {"id": 1, "image_id": 1, "category_id": 18, "iscrowd": 0, "area": 400,
+       "segmentation": [[10, 10, 30, 10, 30, 30, 10, 30]]},
+      {"id": 2, "image_id": 2, "category_id": 1, "iscrowd": 0, "area": 400,
+       "segmentation": [[10, 10, 30, 10, 30, 30, 10, 30]]},
+      {"id": 3, "image_id": 2, "category_id": 18, "iscrowd": 0, "area": 400,
+       "segmentation": [[30, 10, 50, 10, 50, 30, 30, 30]]}],
+    "info": {"description": "x", "nested": [1, {"a": 2}]},
+    "categories": [{"id": 1, "name": "person"}, {"id": 2, "name": "bicycle"},
+                   {"id": 3, "name": "car"}, {"id": 4, "name": "motorcycle"},
+                   {"id": 6, "name": "bus"}, {"id": 8, "name": "truck"},
+                   {"id": 10, "name": "traffic light"}, {"id": 13, "name": "stop sign"},
+                   {"id": 18, "name": "dog"}],
+    "images": [{"id": 2, "file_name": "2.jpg", "height": 40, "width": 60},
+               {"id": 1, "file_name": "1.jpg", "height": 40, "width": 60}]})";
+  CocoOutlierBank bank(Options(dir));
+  ASSERT_EQ(bank.size(), 1);  // image 2 shows a person
+  EXPECT_EQ(bank.Get(0).name, "1.jpg");
+  EXPECT_EQ(bank.skipped_annotations(), 0);
+  EXPECT_EQ(bank.skipped_summary(), "");
 }
 
 TEST(CocoOutlierBank, ReadsRealCocoTiny) {

@@ -108,6 +108,71 @@ TEST(ImageIo, LabelsAreSingleChannelAndColourMapsAreRejected) {
   EXPECT_THROW(ReadLabel(dir + "/y16.png"), std::runtime_error);
 }
 
+TEST(ImageIo, DeclaredSizeIsReadFromEveryHeader) {
+  cv::Mat gray(24, 40, CV_8UC1, cv::Scalar(7));
+  for (const std::string ext : {".png", ".jpg", ".webp", ".bmp"}) {
+    const std::vector<unsigned char> b = Encode(TestImage(), ext);
+    EXPECT_EQ(DeclaredSize(b, SniffFormat(b)), cv::Size(40, 24)) << ext;
+    EXPECT_EQ(DecodeImage(b, "x" + ext).size(), cv::Size(40, 24)) << ext;
+  }
+  for (int q : {80, 101}) {  // lossy VP8 and lossless VP8L
+    std::vector<unsigned char> b;
+    cv::imencode(".webp", gray, b, {cv::IMWRITE_WEBP_QUALITY, q});
+    EXPECT_EQ(DeclaredSize(b, ImageFormat::kWebp), cv::Size(40, 24)) << q;
+  }
+  std::vector<unsigned char> p;
+  cv::imencode(".jpg", gray, p, {cv::IMWRITE_JPEG_PROGRESSIVE, 1});
+  EXPECT_EQ(DeclaredSize(p, ImageFormat::kJpeg), cv::Size(40, 24));
+  EXPECT_EQ(DeclaredSize({0xFF, 0xD8, 0xFF}, ImageFormat::kJpeg), cv::Size(-1, -1));
+}
+
+// A 40 x 24 PNG whose IHDR is rewritten to claim `width` x `height` (CRC left stale: the size
+// check comes first).
+std::vector<unsigned char> PngClaiming(uint32_t width, uint32_t height) {
+  std::vector<unsigned char> b = Encode(TestImage(), ".png");
+  for (int i = 0; i < 4; ++i) {
+    b[16 + i] = static_cast<unsigned char>(width >> (24 - 8 * i));
+    b[20 + i] = static_cast<unsigned char>(height >> (24 - 8 * i));
+  }
+  return b;
+}
+
+TEST(ImageIo, DeclaredSizesAboveTheLimitAreRefusedBeforeDecoding) {
+  EXPECT_EQ(MaxImagePixels(), kDefaultMaxImagePixels);
+  try {
+    DecodeImage(PngClaiming(60000, 60000), "huge.png");
+    FAIL() << "no exception";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("huge.png"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("60000x60000"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("limit"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(DecodeLabel(PngClaiming(0xFFFFFFFFu, 2), "wide.png"), std::runtime_error);
+  EXPECT_THROW(DecodeImage(PngClaiming(0, 5), "zero.png"), std::runtime_error);
+  // A 32 x 32 JPEG passes a 1024-pixel limit, fails a 1023-pixel one.
+  const std::vector<unsigned char> jpg = Encode(cv::Mat(32, 32, CV_8UC3, cv::Scalar(1, 2, 3)),
+                                                ".jpg");
+  SetMaxImagePixels(1024);
+  EXPECT_NO_THROW(DecodeImage(jpg, "ok.jpg"));
+  SetMaxImagePixels(1023);
+  EXPECT_THROW(DecodeImage(jpg, "big.jpg"), std::runtime_error);
+  SetMaxImagePixels(kDefaultMaxImagePixels);
+  EXPECT_THROW(SetMaxImagePixels(0), std::invalid_argument);
+}
+
+TEST(ImageIo, FormatsOutsideTheListAreRefused) {
+  std::vector<unsigned char> tiff;
+  cv::imencode(".tiff", cv::Mat(4, 4, CV_8UC3, cv::Scalar(9)), tiff);
+  try {
+    DecodeImage(tiff, "scan.png");
+    FAIL() << "TIFF decoded";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("scan.png: not a PNG, JPEG, WebP or BMP"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
 TEST(ImageIo, SizeMismatchNamesTheLabelFile) {
   try {
     CheckSameSize(cv::Mat(10, 20, CV_8UC3), cv::Mat(10, 21, CV_8UC1), "lab.png");

@@ -81,5 +81,40 @@ TEST(NpyIo, BadFilesNameThePath) {
   EXPECT_THROW(WriteNpy(dir + "/x.npy", cv::Mat(2, 2, CV_64FC1)), std::runtime_error);
 }
 
+// A .npy header with the given shape text, '<f4', and `data` bytes after it.
+std::string NpyWithShape(const std::string& shape, size_t data) {
+  std::string header = "{'descr': '<f4', 'fortran_order': False, 'shape': " + shape + ", }";
+  header.append(63 - (10 + header.size()) % 64, ' ');
+  header.push_back('\n');
+  std::string b = "\x93NUMPY";
+  b.push_back('\x01');
+  b.push_back('\x00');
+  b.push_back(static_cast<char>(header.size() & 0xff));
+  b.push_back(static_cast<char>(header.size() >> 8));
+  return b + header + std::string(data, '\0');
+}
+
+void ExpectNpyError(const std::string& bytes, const std::string& what) {
+  try {
+    ParseNpy(bytes, "bad.npy");
+    FAIL() << "parsed";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("bad.npy"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find(what), std::string::npos) << e.what();
+  }
+}
+
+// Fuzz findings of tests/fuzz/npy_fuzz.cc (regression inputs in tests/fuzz/corpus/npy/ too).
+TEST(NpyIo, HugeDimensionsAreErrorsNotOtherExceptions) {
+  // std::stoll threw std::out_of_range on a 30-digit dimension.
+  ExpectNpyError(NpyWithShape("(777777777777777777777777777771, 1)", 4), "too large");
+  // (2^31 - 1)^2 * 8 bytes overflowed size_t arithmetic before the size check.
+  ExpectNpyError(NpyWithShape("(2147483647, 2147483647)", 4), "too large");
+  ExpectNpyError(NpyWithShape("(3000000000,)", 4), "too large");
+  ExpectNpyError(NpyWithShape("(0, 5)", 0), "empty");
+  EXPECT_EQ(ParseNpy(NpyWithShape("(2, 3)", 24), "ok.npy").size(), cv::Size(3, 2));
+  EXPECT_EQ(ParseNpy(NpyWithShape("(1, 2, 3)", 24), "ok.npy").size(), cv::Size(3, 2));
+}
+
 }  // namespace
 }  // namespace flowclas::eval

@@ -1,0 +1,36 @@
+#ifndef FLOWCLAS_TESTS_FUZZ_FUZZ_COMMON_H_
+#define FLOWCLAS_TESTS_FUZZ_FUZZ_COMMON_H_
+
+// Shared by the fuzz targets. A reader's contract is: bad bytes throw std::runtime_error (or a
+// subclass) naming the input; anything else — a crash, a sanitizer report, another exception type
+// (cv::Exception, std::bad_alloc, std::out_of_range, std::invalid_argument from deep inside) —
+// escapes the target and is a finding.
+
+#include <cstddef>
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace flowclas::fuzz {
+
+inline std::vector<unsigned char> Bytes(const uint8_t* data, size_t size) {
+  return std::vector<unsigned char>(data, data + size);
+}
+
+inline std::string Text(const uint8_t* data, size_t size) {
+  return std::string(reinterpret_cast<const char*>(data), size);
+}
+
+// Runs `f`, swallowing only the documented error type.
+template <typename F>
+void ExpectOnlyRuntimeErrors(F&& f) {
+  try {
+    f();
+  } catch (const std::runtime_error&) {
+  }
+}
+
+}  // namespace flowclas::fuzz
+
+#endif  // FLOWCLAS_TESTS_FUZZ_FUZZ_COMMON_H_
