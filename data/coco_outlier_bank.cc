@@ -243,8 +243,9 @@ void CocoOutlierBank::Load(std::istream& in) {
       auto crowd = a.find("iscrowd");
       p.inst.crowd = crowd != a.end() && crowd->is_number() && crowd->get<double>() != 0;
       auto area = a.find("area");
-      p.inst.area =
-          area != a.end() && area->is_number() ? static_cast<float>(area->get<double>()) : 0.0f;
+      // Clamped before the cast: a double beyond float's range cast to float is undefined.
+      const double area_value = area != a.end() && area->is_number() ? area->get<double>() : 0.0;
+      p.inst.area = static_cast<float>(std::clamp(area_value, -1e30, 1e30));
     } catch (const BadAnnotation& b) {
       skip(p, b.why);  // without image and class there is nothing left to use
       return;

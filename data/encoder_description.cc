@@ -3,6 +3,8 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <functional>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <stdexcept>
@@ -11,6 +13,24 @@ namespace flowclas::data {
 
 namespace fs = std::filesystem;
 using nlohmann::json;
+
+namespace {
+
+// An integer field that must fit an int: nlohmann's own conversion (j.get<int>()) casts a JSON
+// float such as 4e48 straight to int, undefined behaviour (a fuzz finding).
+int IntField(const json& j, const std::string& key, int def, const std::string& where,
+             const std::function<void(const std::string&)>& fail) {
+  auto it = j.find(key);
+  if (it == j.end()) return def;
+  if (!it->is_number_integer() ||
+      (it->is_number_unsigned() ? it->get<uint64_t>() > uint64_t(std::numeric_limits<int>::max())
+                                : it->get<int64_t>() < std::numeric_limits<int>::min() ||
+                                      it->get<int64_t>() > std::numeric_limits<int>::max()))
+    fail(where + key + " must be an integer (got " + it->dump() + ")");
+  return static_cast<int>(it->get<int64_t>());
+}
+
+}  // namespace
 
 EncoderDescription ParseEncoderDescription(const std::string& text, const std::string& source) {
   auto fail = [&](const std::string& what) {
@@ -28,7 +48,7 @@ EncoderDescription ParseEncoderDescription(const std::string& text, const std::s
   try {
     d.name = j.at("name").get<std::string>();
     d.model = j.at("model").get<std::string>();
-    d.input_multiple = j.value("input_multiple", 32);
+    d.input_multiple = IntField(j, "input_multiple", 32, "", fail);
     const std::string order = j.value("channel_order", std::string("rgb"));
     if (order != "rgb" && order != "bgr") fail("channel_order must be \"rgb\" or \"bgr\"");
     d.bgr = order == "bgr";
@@ -37,13 +57,17 @@ EncoderDescription ParseEncoderDescription(const std::string& text, const std::s
     d.std = j.value("std", std::vector<double>{1, 1, 1});
     for (const auto& [tap_name, t] : j.at("taps").items()) {
       EncoderTap tap;
-      tap.channels = t.at("channels");
-      tap.stride = t.at("stride");
+      if (!t.is_object()) fail("tap " + tap_name + " must be an object");
+      const std::string where = "tap " + tap_name + ": ";
+      if (!t.contains("channels") || !t.contains("stride"))
+        fail(where + "needs channels and stride");
+      tap.channels = IntField(t, "channels", 0, where, fail);
+      tap.stride = IntField(t, "stride", 0, where, fail);
       const std::string layout = t.value("layout", std::string("nchw"));
       if (layout != "nchw" && layout != "tokens")
         fail("tap " + tap_name + ": layout must be \"nchw\" or \"tokens\"");
       tap.tokens = layout == "tokens";
-      tap.prefix_tokens = t.value("prefix_tokens", 0);
+      tap.prefix_tokens = IntField(t, "prefix_tokens", 0, where, fail);
       if (tap.channels <= 0 || tap.stride <= 0 || tap.prefix_tokens < 0)
         fail("tap " + tap_name + ": channels and stride must be positive");
       d.taps[tap_name] = tap;

@@ -183,6 +183,16 @@ TEST(CocoOutlierBank, BadAnnotationsAreSkippedAndCounted) {
   EXPECT_EQ(cv::countNonZero(s3.mask == kOutlierLabel), 40 * 60);
 }
 
+TEST(CocoOutlierBank, HugeAreaIsJustLarge) {
+  // An area beyond float's range was cast to float (undefined); it is clamped instead.
+  const std::string dir = MakeCoco("huge_area", R"([
+    {"id": 1, "image_id": 1, "category_id": 18, "iscrowd": 0, "area": 1e300,
+     "segmentation": [[10, 10, 30, 10, 30, 30, 10, 30]]}])");
+  CocoOutlierBank bank(Options(dir));
+  ASSERT_EQ(bank.size(), 1);
+  EXPECT_TRUE(bank.images()[0].instances[0].keep);
+}
+
 TEST(CocoOutlierBank, CategoriesAndImagesMayComeInAnyOrder) {
   const std::string dir = MakeCoco("order", "[]");
   std::ofstream(dir + "/ann.json") << R"({"annotations": [

@@ -48,6 +48,28 @@ TEST(EncoderDescription, InvalidDescriptionsNameTheFile) {
   }
 }
 
+// Fuzz finding of tests/fuzz/encoder_description_fuzz.cc (regression input in
+// tests/fuzz/corpus/encoder_description/): a float stride of 4e48 was cast to int (UBSan).
+TEST(EncoderDescription, IntegerFieldsMustBeIntegersThatFit) {
+  for (const std::string& field :
+       {std::string(R"("stride": 4e48)"), std::string(R"("stride": 8.5)"),
+        std::string(R"("stride": 9223372036854775808)"), std::string(R"("stride": "8")")}) {
+    const std::string text =
+        R"({"name": "n", "model": "m", "taps": {"t": {"channels": 4, )" + field + "}}}";
+    try {
+      ParseEncoderDescription(text, "bad.json");
+      FAIL() << text;
+    } catch (const std::runtime_error& e) {
+      EXPECT_NE(std::string(e.what()).find("bad.json"), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("stride"), std::string::npos) << e.what();
+    }
+  }
+  EXPECT_THROW(ParseEncoderDescription(
+                   R"({"name": "n", "model": "m", "input_multiple": 1e20,
+                       "taps": {"t": {"channels": 4, "stride": 8}}})", "bad.json"),
+               std::runtime_error);
+}
+
 TEST(EncoderDescription, MissingModelListsWhereItLooked) {
   EncoderDescription d = ParseEncoderDescription(
       R"({"name": "n", "model": "no_such_model.onnx", "taps": {"t": {"channels": 4, "stride": 8}}})",
