@@ -85,15 +85,15 @@ Tensor<float> OnnxEncoder::Encode(const std::vector<cv::Mat>& images) const {
   const int n = blob.size[0];
   const int h = blob.size[2] / tap_.stride, w = blob.size[3] / tap_.stride;
   std::vector<cv::Mat> outs;
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    try {
-      net_.setInput(blob);
-      net_.forward(outs, std::vector<cv::String>{tap_name_});
-    } catch (const cv::Exception& e) {
-      throw std::runtime_error(model_path_ + ": forward to \"" + tap_name_ + "\" failed: " +
-                               e.what());
-    }
+  // Held until the output is copied out: Net::forward hands back headers of the network's own
+  // output blobs, which the next forward (another thread's Encode) overwrites in place.
+  std::lock_guard<std::mutex> lock(mutex_);
+  try {
+    net_.setInput(blob);
+    net_.forward(outs, std::vector<cv::String>{tap_name_});
+  } catch (const cv::Exception& e) {
+    throw std::runtime_error(model_path_ + ": forward to \"" + tap_name_ + "\" failed: " +
+                             e.what());
   }
   if (outs.size() != 1) throw std::runtime_error(model_path_ + ": expected one tap output");
   const cv::Mat& out = outs[0];

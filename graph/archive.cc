@@ -247,17 +247,19 @@ Archive Archive::Load(const std::string& path) {
         // Checked before Shape sees them: a negative dimension, or a product past what the rest
         // of the file can hold (which also keeps numel() from overflowing), is a corrupt file.
         const size_t elem = e.kind == Kind::kFloat ? sizeof(float) : sizeof(double);
-        const uint64_t limit = r.remaining() / elem;
-        uint64_t count = 1;
+        // The product of the nonzero dimensions is bounded too: Shape::numel() multiplies them in
+        // order, so {1, 2^42, 2^33, 0} overflowed before reaching the zero (a second fuzz finding).
+        uint64_t nonzero = 1;
         bool zero = false;
-        for (int64_t d : dims) zero = zero || d == 0;
         for (int64_t d : dims) {
-          if (d < 0) throw ArchiveError(path + ": corrupt shape in '" + name + "'");
-          if (!zero && static_cast<uint64_t>(d) > limit / count)
-            throw ArchiveError(path + ": truncated data or corrupt shape in '" + name + "'");
-          if (!zero) count *= static_cast<uint64_t>(d);
+          if (d < 0 || (d > 0 && static_cast<uint64_t>(d) > (uint64_t{1} << 62) / nonzero))
+            throw ArchiveError(path + ": corrupt shape in '" + name + "'");
+          if (d == 0) zero = true;
+          else nonzero *= static_cast<uint64_t>(d);
         }
-        if (zero) count = 0;
+        const uint64_t count = zero ? 0 : nonzero;
+        if (count > r.remaining() / elem)
+          throw ArchiveError(path + ": truncated data or corrupt shape in '" + name + "'");
         e.shape = Shape(dims.begin(), dims.end());
         if (e.kind == Kind::kFloat) {
           e.f.resize(count);

@@ -51,6 +51,9 @@ TEST(ArchiveReader, DimensionsWhoseProductOverflowsAreCorrupt) {
                      "corrupt shape");
   ExpectArchiveError(WriteArchive("huge.bin", {int64_t{1} << 40, int64_t{1} << 40}, 8),
                      "corrupt shape");
+  // Second finding: numel() multiplies in order, so a zero after two huge dimensions came too late.
+  ExpectArchiveError(WriteArchive("zero_last.bin", {1, 3315714752512, 8589934592, 0}, 0),
+                     "corrupt shape");
 }
 
 TEST(ArchiveReader, NegativeDimensionIsAnArchiveError) {
