@@ -23,6 +23,11 @@ TrainLoader::TrainLoader(std::shared_ptr<const Dataset> inliers,
     throw std::invalid_argument("TrainLoader: batch_size > 0, num_threads >= 0, prefetch >= 1");
   if (options.start_step < 0) throw std::invalid_argument("TrainLoader: start_step must be >= 0");
   next_to_make_ = next_to_give_ = options.start_step;
+  // OpenCV creates the object behind MatExpr (cv::Mat::zeros, ones, eye) lazily, with a
+  // double-checked lock over a plain pointer: two workers evaluating their first MatExpr at once
+  // race on it (ThreadSanitizer reported it from the synthetic scenes). One evaluation here,
+  // before any worker exists, initialises it for good.
+  (void)cv::Mat(cv::Mat::zeros(1, 1, CV_8UC1));
   for (int i = 0; i < options.num_threads; ++i) workers_.emplace_back([this] { Work(); });
 }
 
