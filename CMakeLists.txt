@@ -60,8 +60,12 @@ find_path(CERES_JET_INCLUDE_DIR ceres/jet.h PATHS /usr/include REQUIRED)
 
 include(cmake/project_helpers.cmake)
 
-# Libraries, in dependency order (each folder's CMakeLists.txt defines flowclas_<folder>).
-foreach(dir graph layers losses optim data eval apps)
+# Libraries, in dependency order (each folder's CMakeLists.txt defines flowclas_<folder>). A tree
+# may build a subset with its tests, e.g. the sanitizer trees of .ci/run: -DFLOWCLAS_FOLDERS="graph;data;eval"
+# (a folder needs the ones it depends on; tests/fuzz comes with data, eval and graph).
+set(FLOWCLAS_FOLDERS "graph;layers;losses;optim;data;eval;apps" CACHE STRING
+    "The library folders (and their tests) to build")
+foreach(dir ${FLOWCLAS_FOLDERS})
   if(EXISTS ${PROJECT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()

@@ -16,5 +16,7 @@ endif()
 
 # Loads a COCO instances file and prints what it kept, the time and the peak RSS (the full-size
 # check of data/coco_outlier_bank.h; scripts/make_coco_scale.py writes a train2017-sized file).
-add_executable(coco_scale_load coco_scale_load.cc)
-target_link_libraries(coco_scale_load PRIVATE flowclas_data)
+if(TARGET flowclas_data)
+  add_executable(coco_scale_load coco_scale_load.cc)
+  target_link_libraries(coco_scale_load PRIVATE flowclas_data)
+endif()

@@ -5,7 +5,7 @@ target_link_libraries(flowclas_testing PUBLIC flowclas_graph GTest::gtest)
 target_compile_definitions(flowclas_testing PRIVATE FLOWCLAS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 # One subfolder per library under test; each lists its tests with add_project_test().
-foreach(dir graph layers losses optim data eval apps fuzz)
+foreach(dir ${FLOWCLAS_FOLDERS} fuzz)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()
