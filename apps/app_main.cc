@@ -10,6 +10,13 @@
 #include <set>
 #include <stdexcept>
 
+#include "data/image_io.h"
+
+// Shared by every flowclas_* binary: decoders refuse images whose header declares more pixels.
+DEFINE_int64(max_image_megapixels, flowclas::data::kDefaultMaxImagePixels / 1'000'000,
+             "refuse images and label maps whose header declares more than this many megapixels "
+             "(checked before anything is allocated; raise it for panoramas or aerial tiles)");
+
 namespace flowclas::apps {
 
 namespace {
@@ -22,6 +29,9 @@ std::string FlagLine(const gflags::CommandLineFlagInfo& f) {
   std::string value = f.type == "string" ? "\"" + f.default_value + "\"" : f.default_value;
   return "  --" + f.name + " (" + f.description + ") default: " + value + "\n";
 }
+
+// The flags of this file, which every binary has.
+const FlagGroup kEveryBinary = {"limits (every binary)", {"max_image_megapixels"}};
 
 bool FlagIsSet(const char* name) {
   std::string value;
@@ -42,7 +52,9 @@ std::vector<std::string> OwnFlags() {
 std::string HelpText(const AppInfo& info, bool with_library_flags) {
   std::string text = info.name + ": " + info.usage + "\n";
   std::set<std::string> listed;
-  for (const FlagGroup& group : info.groups) {
+  std::vector<FlagGroup> groups = info.groups;
+  groups.push_back(kEveryBinary);
+  for (const FlagGroup& group : groups) {
     text += "\n" + group.topic + ":\n";
     for (const std::string& name : group.flags) {
       gflags::CommandLineFlagInfo f;
@@ -78,6 +90,9 @@ int AppMain(int argc, char** argv, const AppInfo& info, const std::function<int(
       return 0;
     }
     gflags::HandleCommandLineHelpFlags();  // --version, --helpxml, --helpon=..., --helpmatch=...
+    if (FLAGS_max_image_megapixels <= 0)
+      throw std::invalid_argument("--max_image_megapixels must be positive");
+    data::SetMaxImagePixels(FLAGS_max_image_megapixels * 1'000'000);
     return run();
   } catch (const std::exception& e) {
     std::fprintf(stderr, "%s: error: %s\n", info.name.c_str(), e.what());

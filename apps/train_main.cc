@@ -29,7 +29,8 @@ DEFINE_string(preset, "", "synthetic | cityscapes | allo; empty: synthetic when 
 // Data
 DEFINE_string(data, "synthetic:train", "anomaly-free training set spec (e.g. cityscapes:DIR, camvid:DIR)");
 DEFINE_string(outliers, "synthetic", "outlier bank spec for Outlier Exposure (e.g. coco:DIR)");
-DEFINE_string(encoder, "builtin", "frozen encoder: builtin, a committed name, or onnx:DESC.json");
+DEFINE_string(encoder, "builtin", "frozen encoder: builtin, a committed name, onnx:DESC.json, or "
+              "dinov2:MODEL:WEIGHTS[,rein=REIN.pth][,tap=...] (the paper's ViT, data/dinov2_encoder.h)");
 DEFINE_int32(crop_height, 512, "training crop height [official 512]");
 DEFINE_int32(crop_width, 1024, "training crop width [official 1024]");
 DEFINE_int32(batch, 16, "mix images per step (as many outlier images join them) [official 16]");

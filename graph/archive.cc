@@ -57,6 +57,7 @@ class Reader {
     if (n > end_ - pos_)
       throw ArchiveError(path_ + ": truncated archive (needs " + std::to_string(n) +
                          " more bytes at offset " + std::to_string(pos_) + ")");
+    if (n == 0) return;  // an empty entry's data() may be null: memcpy must not see it
     std::memcpy(p, buf_.data() + pos_, n);
     pos_ += n;
   }
@@ -233,11 +234,23 @@ Archive Archive::Load(const std::string& path) {
         if (rank > Shape::kMaxRank) throw ArchiveError(path + ": corrupt rank in '" + name + "'");
         std::vector<int64_t> dims(rank);
         for (int i = 0; i < rank; ++i) dims[i] = r.Get<int64_t>();
-        e.shape = Shape(dims.begin(), dims.end());
-        const size_t count = static_cast<size_t>(e.shape.numel());
+        // Checked before Shape sees them: a negative dimension, or a product past what the rest
+        // of the file can hold (which also keeps numel() from overflowing), is a corrupt file.
         const size_t elem = e.kind == Kind::kFloat ? sizeof(float) : sizeof(double);
+        // The product of the nonzero dimensions is bounded too: Shape::numel() multiplies them in
+        // order, so {1, 2^42, 2^33, 0} overflowed before reaching the zero (a second fuzz finding).
+        uint64_t nonzero = 1;
+        bool zero = false;
+        for (int64_t d : dims) {
+          if (d < 0 || (d > 0 && static_cast<uint64_t>(d) > (uint64_t{1} << 62) / nonzero))
+            throw ArchiveError(path + ": corrupt shape in '" + name + "'");
+          if (d == 0) zero = true;
+          else nonzero *= static_cast<uint64_t>(d);
+        }
+        const uint64_t count = zero ? 0 : nonzero;
         if (count > r.remaining() / elem)
-          throw ArchiveError(path + ": truncated data in '" + name + "'");
+          throw ArchiveError(path + ": truncated data or corrupt shape in '" + name + "'");
+        e.shape = Shape(dims.begin(), dims.end());
         if (e.kind == Kind::kFloat) {
           e.f.resize(count);
           r.Bytes(e.f.data(), count * elem);
