@@ -1,10 +1,13 @@
 # flowclas_graph: tensors, the tape and every primitive op with its gradient.
 file(GLOB FLOWCLAS_GRAPH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc
      ${CMAKE_CURRENT_SOURCE_DIR}/ops/*.cc)
-# nlohmann_json (header-only) parses safetensors headers (graph/tensor_file.cc).
+# nlohmann_json (header-only) parses safetensors headers (graph/tensor_file.cc). Its header is on
+# the default include path; linking the imported target would add -isystem /usr/include, which
+# reorders the system directories and breaks <cmath>'s #include_next <math.h> in gemm.cc (whose
+# own include directory is OpenBLAS's). So it is found, not linked.
 find_package(nlohmann_json REQUIRED)
 add_project_library(flowclas_graph SOURCES ${FLOWCLAS_GRAPH_SOURCES}
-                    DEPS Eigen3::Eigen Threads::Threads nlohmann_json::nlohmann_json)
+                    DEPS Eigen3::Eigen Threads::Threads)
 target_include_directories(flowclas_graph PUBLIC ${CERES_JET_INCLUDE_DIR})
 
 # Float/double GEMM (graph/ops/gemm.cc) goes to OpenBLAS when Debian's libopenblas-dev is there: it
