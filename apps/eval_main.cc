@@ -68,7 +68,8 @@ const AppInfo kInfo = {
     "benchmark metrics (AUPRC, AP, FPR95, AUROC) of a trained FlowCLAS checkpoint",
     {{"input", {"checkpoint", "benchmarks", "encoder"}},
      {"scoring", {"formula", "smooth", "masks", "mode", "threads"}},
-     {"output", {"out", "examples", "threshold", "write_masks", "export_smiyc", "export_fishyscapes"}}}};
+     {"output", {"out", "examples", "threshold", "write_masks", "export_smiyc", "export_method",
+                 "export_fishyscapes"}}}};
 
 namespace fs = std::filesystem;
 
