@@ -17,6 +17,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <optional>
 #include <set>
 
 #include "apps/app_main.h"
@@ -239,6 +240,12 @@ void AdoptSavedFlags(const std::string& run_dir) {
   }
 }
 
+// The run folder --resume names (the folder itself, or the one holding the checkpoint file).
+std::string ResumedFolder() {
+  namespace fs = std::filesystem;
+  return fs::is_directory(FLAGS_resume) ? FLAGS_resume : fs::path(FLAGS_resume).parent_path().string();
+}
+
 struct RunPaths {
   std::string run_dir;      // where this invocation writes
   std::string resume_from;  // the checkpoint to continue; empty for a new run
@@ -251,16 +258,16 @@ RunPaths ResolvePaths(const std::string& preset) {
   if (!FLAGS_resume.empty()) {
     const bool is_dir = fs::is_directory(FLAGS_resume);
     p.resume_from = is_dir ? (fs::path(FLAGS_resume) / "checkpoint.bin").string() : FLAGS_resume;
-    if (p.run_dir.empty()) p.run_dir = is_dir ? FLAGS_resume : fs::path(FLAGS_resume).parent_path().string();
+    if (p.run_dir.empty()) p.run_dir = ResumedFolder();
   }
   p.run_dir = train::MakeRunFolder(p.run_dir, FLAGS_runs_root, preset);
   return p;
 }
 
 // The resumed configuration may differ from the saved one only in what may change mid-run.
-void CheckResumable(const train::RunConfig& config, const std::string& resume_from) {
-  const std::string run_dir = std::filesystem::path(resume_from).parent_path().string();
-  const std::vector<std::string> changed = train::ChangedOnResume(train::LoadRunConfig(run_dir), config);
+void CheckResumable(const train::RunConfig& saved, const train::RunConfig& config,
+                    const std::string& run_dir) {
+  const std::vector<std::string> changed = train::ChangedOnResume(saved, config);
   if (changed.empty()) return;
   std::string list;
   for (const std::string& c : changed) list += (list.empty() ? "" : ", ") + c;
@@ -277,19 +284,15 @@ void PrintStart(const train::TrainingRun& run, const train::RunInputs& in) {
             << run.run_dir() << "\n";
 }
 
-// The preset of a new run (applied to the flags), or of the run being resumed (whose saved flags
-// already hold its values).
-std::string SettleFlags() {
-  if (FLAGS_resume.empty()) return ApplyPreset();
-  namespace fs = std::filesystem;
-  const std::string saved = fs::is_directory(FLAGS_resume) ? FLAGS_resume
-                                                           : fs::path(FLAGS_resume).parent_path().string();
-  AdoptSavedFlags(saved);
-  return train::LoadRunConfig(saved).preset;
-}
-
 int Run() {
-  const std::string preset = SettleFlags();
+  // A new run applies its preset to the flags; a resumed one takes its saved flags and settings
+  // (read once here, then compared with the resolved configuration below).
+  std::optional<train::RunConfig> saved;
+  if (!FLAGS_resume.empty()) {
+    AdoptSavedFlags(ResumedFolder());
+    saved = train::LoadRunConfig(ResumedFolder());
+  }
+  const std::string preset = saved ? saved->preset : ApplyPreset();
   const nlohmann::json command = {{"flags", FlagValues()}};
   CheckPositive();
   if (FLAGS_threads > 0) SetNumThreads(FLAGS_threads);
@@ -298,7 +301,7 @@ int Run() {
   const train::RunInputs inputs = train::OpenRunInputs(config.data);
   train::ResolveRunConfig(&config, inputs, {.num_classes = FLAGS_num_classes, .epochs = FLAGS_epochs});
   const RunPaths paths = ResolvePaths(config.preset);
-  if (!paths.resume_from.empty()) CheckResumable(config, paths.resume_from);
+  if (saved) CheckResumable(*saved, config, ResumedFolder());
 
   train::TrainingRun run(config, inputs, paths.run_dir, paths.resume_from, command);
   PrintStart(run, inputs);
