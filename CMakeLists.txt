@@ -35,10 +35,16 @@ endif()
 
 # Sanitizers: FLOWCLAS_SANITIZE=address,undefined (or thread) instruments every target and stops
 # at the first report (-fno-sanitize-recover). .ci/run builds such trees beside the normal one.
+# FLOWCLAS_SANITIZE_SKIP leaves checks out (-fno-sanitize=...): .ci/run skips UBSan's pointer
+# checks, which cost 2.6x in compile time (docs/robustness.md) and which ASan mostly covers.
 set(FLOWCLAS_SANITIZE "" CACHE STRING "Comma-separated -fsanitize= list (address,undefined | thread)")
+set(FLOWCLAS_SANITIZE_SKIP "" CACHE STRING "Comma-separated -fno-sanitize= list (e.g. vptr,alignment)")
 if(FLOWCLAS_SANITIZE)
   add_compile_options(-fsanitize=${FLOWCLAS_SANITIZE} -fno-sanitize-recover=all
                       -fno-omit-frame-pointer)
+  if(FLOWCLAS_SANITIZE_SKIP)
+    add_compile_options(-fno-sanitize=${FLOWCLAS_SANITIZE_SKIP})
+  endif()
   add_link_options(-fsanitize=${FLOWCLAS_SANITIZE})
 endif()
 # libFuzzer targets (tests/fuzz/): needs clang; instruments everything for coverage. Configure a

@@ -189,9 +189,7 @@ void CheckComplete(const std::vector<unsigned char>& b, ImageFormat format,
   }
 }
 
-namespace {
-
-cv::Mat DecodeRaw(const std::vector<unsigned char>& bytes, const std::string& name) {
+cv::Mat DecodeUnchanged(const std::vector<unsigned char>& bytes, const std::string& name) {
   const ImageFormat format = SniffFormat(bytes);
   if (format == ImageFormat::kUnknown)
     Fail(name, "not a PNG, JPEG, WebP or BMP image (unrecognised leading bytes)");
@@ -218,6 +216,10 @@ cv::Mat DecodeRaw(const std::vector<unsigned char>& bytes, const std::string& na
   return raw;
 }
 
+cv::Mat ReadUnchanged(const std::string& path) { return DecodeUnchanged(ReadFileBytes(path), path); }
+
+namespace {
+
 cv::Mat To8Bit(const cv::Mat& m, const std::string& name, bool is_label) {
   if (m.depth() == CV_8U) return m;
   if (is_label) Fail(name, "label map is not 8-bit (values must fit 0..255)");
@@ -232,7 +234,7 @@ cv::Mat To8Bit(const cv::Mat& m, const std::string& name, bool is_label) {
 }  // namespace
 
 cv::Mat DecodeImage(const std::vector<unsigned char>& bytes, const std::string& name) {
-  cv::Mat m = To8Bit(DecodeRaw(bytes, name), name, false);
+  cv::Mat m = To8Bit(DecodeUnchanged(bytes, name), name, false);
   cv::Mat rgb;
   switch (m.channels()) {
     case 1: cv::cvtColor(m, rgb, cv::COLOR_GRAY2RGB); break;
@@ -246,7 +248,7 @@ cv::Mat DecodeImage(const std::vector<unsigned char>& bytes, const std::string& 
 cv::Mat ReadImage(const std::string& path) { return DecodeImage(ReadFileBytes(path), path); }
 
 cv::Mat DecodeLabel(const std::vector<unsigned char>& bytes, const std::string& name) {
-  cv::Mat m = To8Bit(DecodeRaw(bytes, name), name, true);
+  cv::Mat m = To8Bit(DecodeUnchanged(bytes, name), name, true);
   if (m.channels() == 1) return m;
   if (m.channels() != 3 && m.channels() != 4)
     Fail(name, "label map has " + std::to_string(m.channels()) + " channels");

@@ -55,6 +55,11 @@ std::vector<unsigned char> ReadFileBytes(const std::string& path);
 void CheckComplete(const std::vector<unsigned char>& bytes, ImageFormat format,
                    const std::string& name);
 
+// Decodes with every check above and nothing converted: OpenCV's channel order (BGR), depth and
+// channel count as stored. For readers with conventions of their own (eval/'s 16-bit mask ids).
+cv::Mat DecodeUnchanged(const std::vector<unsigned char>& bytes, const std::string& name);
+cv::Mat ReadUnchanged(const std::string& path);
+
 // Decodes an image to CV_8UC3 RGB (gray is expanded, alpha dropped, 16-bit scaled down).
 cv::Mat DecodeImage(const std::vector<unsigned char>& bytes, const std::string& name);
 cv::Mat ReadImage(const std::string& path);

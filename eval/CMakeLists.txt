@@ -8,7 +8,7 @@ find_package(HDF5 REQUIRED COMPONENTS C)
 
 file(GLOB FLOWCLAS_EVAL_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
 add_project_library(flowclas_eval SOURCES ${FLOWCLAS_EVAL_SOURCES}
-                    DEPS flowclas_graph ${OpenCV_LIBS} nlohmann_json::nlohmann_json
+                    DEPS flowclas_graph flowclas_data ${OpenCV_LIBS} nlohmann_json::nlohmann_json
                          ${HDF5_C_LIBRARIES})
 target_include_directories(flowclas_eval PUBLIC ${OpenCV_INCLUDE_DIRS})
 # Public: tests read the written files back with the HDF5 C API.

@@ -11,6 +11,8 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 
+#include "data/image_io.h"
+
 namespace flowclas::eval {
 
 namespace fs = std::filesystem;
@@ -21,11 +23,12 @@ namespace {
   throw std::runtime_error(path + ": " + what);
 }
 
+// data/image_io.h's checks (format by content, truncation, the declared-size limit before any
+// allocation), then the mask's own conventions.
 cv::Mat ReadGray(const std::string& path, bool allow_16bit) {
   std::error_code ec;
   if (!fs::is_regular_file(path, ec)) Fail(path, "mask file does not exist");
-  cv::Mat m = cv::imread(path, cv::IMREAD_UNCHANGED);
-  if (m.empty()) Fail(path, "cannot be decoded as an image (unreadable mask file)");
+  const cv::Mat m = data::ReadUnchanged(path);
   if (m.channels() != 1) {
     Fail(path,
          "mask must be single-channel gray, it has " + std::to_string(m.channels()) + " channels");

@@ -6,6 +6,7 @@
 #include <fstream>
 #include <functional>
 #include <stdexcept>
+#include <vector>
 
 #include <opencv2/imgcodecs.hpp>
 
@@ -80,9 +81,26 @@ TEST(MaskIo, UnreadableMaskFileNamesIt) {
   WriteText(dir + "/000.png", "not a png");
   const std::string msg = ErrorOf([&] { ReadMaskFolder(dir); });
   EXPECT_NE(msg.find("000.png"), std::string::npos) << msg;
-  EXPECT_NE(msg.find("unreadable"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("not a PNG, JPEG, WebP or BMP"), std::string::npos) << msg;
   EXPECT_NE(ErrorOf([&] { ReadMasks(dir + "/missing"); }).find("does not exist"),
             std::string::npos);
+}
+
+// A mask is outside bytes like any image: a PNG header claiming 60000 x 60000 pixels is refused
+// from its header, before the decoder allocates 3.6 GB.
+TEST(MaskIo, DeclaredSizeAboveThePixelLimitRefusedBeforeDecoding) {
+  const std::string dir = testing::FreshDir("masks");
+  std::vector<unsigned char> png;
+  cv::imencode(".png", Block(0, 2), png);
+  for (int at : {16, 20}) {  // IHDR width and height, big-endian
+    png[at] = 0x00, png[at + 1] = 0x00, png[at + 2] = 0xEA, png[at + 3] = 0x60;
+  }
+  std::ofstream(dir + "/000.png", std::ios::binary)
+      .write(reinterpret_cast<const char*>(png.data()), png.size());
+  const std::string msg = ErrorOf([&] { ReadMaskFolder(dir); });
+  EXPECT_NE(msg.find("000.png: PNG declares 60000x60000 pixels, more than the limit"),
+            std::string::npos)
+      << msg;
 }
 
 TEST(MaskIo, MasksOfDifferentSizesRejected) {

@@ -6,8 +6,12 @@
 // (cv::Exception, std::bad_alloc, std::out_of_range, std::invalid_argument from deep inside) —
 // escapes the target and is a finding.
 
+#include <unistd.h>
+
 #include <cstddef>
 #include <cstdint>
+#include <cstdlib>
+#include <fstream>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -30,6 +34,26 @@ void ExpectOnlyRuntimeErrors(F&& f) {
   } catch (const std::runtime_error&) {
   }
 }
+
+// For readers that open a path (the archive, the weight files): `bytes` written to one file per
+// process and target under $TMPDIR (tmpfs in practice), removed when the execution ends.
+class InputFile {
+ public:
+  InputFile(const char* target, const char* bytes, size_t size) : path_(PathFor(target)) {
+    std::ofstream(path_, std::ios::binary | std::ios::trunc)
+        .write(bytes, static_cast<std::streamsize>(size));
+  }
+  ~InputFile() { std::remove(path_.c_str()); }
+  const std::string& path() const { return path_; }
+
+ private:
+  static std::string PathFor(const char* target) {
+    const char* tmp = std::getenv("TMPDIR");
+    return std::string(tmp && *tmp ? tmp : "/tmp") + "/flowclas_fuzz_" + target + "_" +
+           std::to_string(getpid()) + ".bin";
+  }
+  std::string path_;
+};
 
 }  // namespace flowclas::fuzz
 

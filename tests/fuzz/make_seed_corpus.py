@@ -5,6 +5,7 @@ near miss, a few hundred bytes, so the fuzzer starts deep inside each reader."""
 import json
 import shutil
 import struct
+import zipfile
 import zlib
 from pathlib import Path
 
@@ -128,3 +129,27 @@ write("archive", "checkpoint_fixcrc", b"\x01" + a)
 write("archive", "checkpoint_asis", b"\x00" + a)
 write("archive", "empty_fixcrc", b"\x01" + archive([]))
 write("archive", "scalar_fixcrc", b"\x01" + archive([("s", 1, tensor([], [3.0]))]))
+
+# --- pth / safetensors: the committed weight-file fixtures that fit libFuzzer's 64 KB inputs.
+# pth's first byte: bit 0 = the rest is a bare pickle (the target zips it), bit 1 = read under
+# "state_dict", bit 2 = opaque globals (tests/fuzz/pth_fuzz.cc).
+VIT = Path("tests/reference/fixtures/vit")
+
+
+def pickle_of(path):
+    with zipfile.ZipFile(path) as z:
+        return z.read(next(n for n in z.namelist() if n.endswith("data.pkl")))
+
+
+for name, flags in [("dtypes.pth", 0), ("rein_a.pth", 0), ("rein_mmengine.pth", 2),
+                    ("lightning_like.ckpt", 6), ("hostile_global.pth", 0),
+                    ("hostile_opcode.pth", 0), ("hostile_deflate.pth", 0)]:
+    write("pth", name, bytes([flags]) + (VIT / name).read_bytes())
+for name, flags in [("dtypes.pth", 1), ("rein_mmengine.pth", 3), ("lightning_like.ckpt", 7)]:
+    write("pth", name.split(".")[0] + ".pkl", bytes([flags]) + pickle_of(VIT / name))
+write("safetensors", "dtypes.safetensors", (VIT / "dtypes.safetensors").read_bytes())
+hdr = json.dumps({"__metadata__": {"format": "pt"},
+                  "a": {"dtype": "F16", "shape": [2, 2], "data_offsets": [0, 8]},
+                  "b": {"dtype": "BF16", "shape": [3], "data_offsets": [8, 14]},
+                  "c": {"dtype": "I64", "shape": [], "data_offsets": [16, 24]}}).encode()
+write("safetensors", "mixed.safetensors", struct.pack("<Q", len(hdr)) + hdr + bytes(range(24)))

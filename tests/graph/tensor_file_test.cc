@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-#include "graph/archive.h"
+#include "tests/graph/stored_zip.h"
 #include "tests/json_fixtures.h"
 #include "tests/test_data.h"
 
@@ -23,6 +23,7 @@ namespace fs = std::filesystem;
 using namespace std::string_literals;
 using testing::FixtureDir;
 using testing::JsonFixture;
+using testing::StoredZip;
 
 std::string Vit(const std::string& name) { return FixtureDir() + "/vit/" + name; }
 
@@ -47,44 +48,6 @@ class TempFile {
  private:
   std::string path_;
 };
-
-// A zip of stored entries, as torch.save writes them (for pickles crafted here).
-std::string StoredZip(const std::vector<std::pair<std::string, std::string>>& entries) {
-  std::string out, cd;
-  auto put16 = [](std::string* s, uint16_t v) { s->append(reinterpret_cast<char*>(&v), 2); };
-  auto put32 = [](std::string* s, uint32_t v) { s->append(reinterpret_cast<char*>(&v), 4); };
-  for (const auto& [name, data] : entries) {
-    const uint32_t offset = out.size(), crc = Crc32(data.data(), data.size());
-    put32(&out, 0x04034b50u);
-    for (uint16_t v : {20, 0, 0, 0, 0}) put16(&out, v);
-    put32(&out, crc);
-    put32(&out, data.size());
-    put32(&out, data.size());
-    put16(&out, name.size());
-    put16(&out, 0);
-    out += name + data;
-    put32(&cd, 0x02014b50u);
-    for (uint16_t v : {20, 20, 0, 0, 0, 0}) put16(&cd, v);
-    put32(&cd, crc);
-    put32(&cd, data.size());
-    put32(&cd, data.size());
-    put16(&cd, name.size());
-    for (uint16_t v : {0, 0, 0, 0}) put16(&cd, v);
-    put32(&cd, 0);
-    put32(&cd, offset);
-    cd += name;
-  }
-  const uint32_t cd_offset = out.size();
-  out += cd;
-  put32(&out, 0x06054b50u);
-  for (uint16_t v : {0, 0}) put16(&out, v);
-  put16(&out, entries.size());
-  put16(&out, entries.size());
-  put32(&out, cd.size());
-  put32(&out, cd_offset);
-  put16(&out, 0);
-  return out;
-}
 
 std::string Safetensors(const std::string& header, const std::string& data) {
   uint64_t n = header.size();

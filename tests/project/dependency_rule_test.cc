@@ -40,7 +40,7 @@ const std::map<std::string, FolderRule> kRule = {
     {"losses", {{"graph", "losses"}, {}}},
     {"optim", {{"graph", "optim"}, {}}},
     {"data", {{"graph", "data"}, {}}},
-    {"eval", {{"eval"}, {"graph/parallel.h", "graph/atomic_file.h"}}},
+    {"eval", {{"eval"}, {"graph/parallel.h", "graph/atomic_file.h", "data/image_io.h"}}},
     {"train", {{"graph", "layers", "losses", "optim", "data", "eval", "train"}, {}}},
     {"apps", {{"graph", "layers", "losses", "optim", "data", "eval", "train", "apps"}, {}, true}},
     {"tests", {{"graph", "layers", "losses", "optim", "data", "eval", "train", "tests"}, {}}},
