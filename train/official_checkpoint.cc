@@ -1,0 +1,213 @@
+#include "train/official_checkpoint.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+#include <utility>
+#include <vector>
+
+#include "graph/archive.h"
+
+namespace flowclas::train {
+
+namespace {
+
+const std::string kNorm = "model.norms.0.";
+const std::string kFlow = "model.flow_blocks.0.module_list.";
+const std::string kBase = "model.base_dists.0.";
+const std::string kProj = "model.proj_heads.0.";
+const std::string kSeg = "model.seg_heads.0.";
+// The Lightning module's own buffers: known, and not part of the model.
+const char* const kLightningOnly[] = {"prev_loss", "image_threshold.value",
+                                      "pixel_threshold.value"};
+// The official residual subnet's modules and ours, in order.
+const std::pair<const char*, const char*> kSubnet[] = {
+    {"gn1", "n1"}, {"conv1", "c1"}, {"gn2", "n2"},      {"conv2", "c2"},
+    {"gn3", "n3"}, {"conv3", "c3"}, {"conv_out", "out"}};
+
+[[noreturn]] void Fail(const TensorFile& file, const std::string& what) {
+  throw TensorFileError(file.path() + ": " + what);
+}
+
+bool StartsWith(const std::string& s, const std::string& prefix) {
+  return s.compare(0, prefix.size(), prefix) == 0;
+}
+
+// The shape of a key the architecture is read from (its absence: not a FlowCLAS checkpoint).
+const std::vector<int64_t>& ShapeOf(const TensorFile& file, const std::string& key) {
+  if (!file.Has(key)) Fail(file, "not a FlowCLAS checkpoint: no \"" + key + "\" in its state_dict");
+  return file.Info(key).shape;
+}
+
+// Fills an archive under our names from the official entries, through one StateDictReader so that
+// every missing key, wrong shape and unexpected key is reported together; value-level problems
+// (permutations, flags) are collected apart and reported after the structural ones.
+class KeyMap {
+ public:
+  KeyMap(const TensorFile& file, Archive* archive) : file_(file), reader_(file), out_(archive) {}
+
+  // official [file_shape] -> ours, reshaped to our_shape (same element count).
+  void Put(const std::string& official, const Shape& file_shape, const std::string& ours,
+           const Shape& our_shape) {
+    out_->PutTensor(ours, reader_.Take<float>(official, file_shape).Reshaped(our_shape));
+  }
+  void Put(const std::string& official, const Shape& shape, const std::string& ours) {
+    Put(official, shape, ours, shape);
+  }
+  // A scalar entry's value (0 when missing or misshapen: already reported).
+  double Scalar(const std::string& official) { return reader_.Take<double>(official, Shape{})[0]; }
+  std::vector<int64_t> Ints(const std::string& official, int64_t n) {
+    const Tensor<double> t = reader_.Take<double>(official, Shape{n});
+    std::vector<int64_t> v(n);
+    for (int64_t i = 0; i < n; ++i) v[i] = static_cast<int64_t>(t[i]);
+    return v;
+  }
+  void Ignore(const std::string& key) { reader_.Ignore(key); }
+  void Problem(const std::string& what) { problems_.push_back(what); }
+
+  void Finish() {
+    reader_.Finish();
+    if (problems_.empty()) return;
+    std::string msg;
+    for (const std::string& p : problems_) msg += (msg.empty() ? "" : "; ") + p;
+    Fail(file_, msg);
+  }
+
+ private:
+  const TensorFile& file_;
+  StateDictReader reader_;
+  Archive* out_;
+  std::vector<std::string> problems_;
+};
+
+void MapPermutation(KeyMap* map, const std::string& at, int64_t c, const std::string& ours,
+                    Archive* archive) {
+  const std::vector<int64_t> perm = map->Ints(at + "perm", c);
+  const std::vector<int64_t> inv = map->Ints(at + "perm_inv", c);
+  std::vector<bool> seen(c, false);
+  bool is_perm = true, inverse = true;
+  for (int64_t i = 0; i < c && is_perm; ++i) {
+    is_perm = perm[i] >= 0 && perm[i] < c && !seen[perm[i]];
+    if (is_perm) {
+      seen[perm[i]] = true;
+      inverse = inverse && inv[perm[i]] == i;
+    }
+  }
+  if (!is_perm)
+    map->Problem(at + "perm is not a permutation of " + std::to_string(c) + " channels");
+  else if (!inverse)
+    map->Problem(at + "perm_inv is not the inverse of " + at + "perm");
+  archive->PutInts(ours, perm);
+}
+
+Archive MapStateDict(const TensorFile& file, const FlowClasModelOptions& o) {
+  Archive a;
+  KeyMap map(file, &a);
+  const int64_t c = o.flow.channels, c1 = c - c / 2, c2 = c / 2;
+  map.Put(kNorm + "weight", Shape{c}, "norm.weight");
+  map.Put(kNorm + "bias", Shape{c}, "norm.bias");
+  for (int l = 0; l < o.flow.blocks; ++l) {
+    const std::string ours = "flow." + std::to_string(l) + ".";
+    const std::string actnorm = kFlow + std::to_string(3 * l) + ".";
+    map.Put(actnorm + "loc", Shape{1, c, 1, 1}, ours + "actnorm.b");
+    map.Put(actnorm + "log_scale", Shape{1, c, 1, 1}, ours + "actnorm.log_s");
+    if (map.Scalar(actnorm + "is_initialized") == 0 && file.Has(actnorm + "is_initialized"))
+      map.Problem(actnorm + "is_initialized is false (an untrained flow)");
+    a.PutInts(ours + "actnorm.initialised", {1});
+    MapPermutation(&map, kFlow + std::to_string(3 * l + 1) + ".", c, ours + "permute.perm", &a);
+    const std::string subnet = kFlow + std::to_string(3 * l + 2) + ".subnet.";
+    const Shape conv_shapes[] = {Shape{c1, c1, 3, 3}, Shape{c1, c1, 1, 1}, Shape{c1, c1, 3, 3},
+                                 Shape{2 * c2, c1, 1, 1}};
+    int conv = 0;
+    for (const auto& [theirs, mine] : kSubnet) {
+      const std::string from = subnet + theirs + ".", to = ours + "coupling.subnet." + mine + ".";
+      if (theirs[0] == 'g') {  // GroupNorm(1, C1)
+        map.Put(from + "weight", Shape{c1}, to + "weight");
+        map.Put(from + "bias", Shape{c1}, to + "bias");
+      } else {
+        map.Put(from + "weight", conv_shapes[conv++], to + "weight");
+      }
+    }
+  }
+  map.Put(kBase + "mu", Shape{c}, "base.mu", Shape{1, c, 1, 1});
+  map.Put(kBase + "log_scale", Shape{c}, "base.log_sigma", Shape{1, c, 1, 1});
+  const double log_normalizer = map.Scalar(kBase + "log_normalizer");
+  const double expected = -0.5 * static_cast<double>(c) * std::log(2 * M_PI);
+  if (std::abs(log_normalizer - expected) > 1e-4 * std::abs(expected))
+    map.Problem(kBase + "log_normalizer is " + std::to_string(log_normalizer) +
+                ", not -C/2 log 2 pi = " + std::to_string(expected));
+  const int64_t p = o.projection_channels;
+  map.Put(kProj + "weight", Shape{p, c, 1, 1}, "proj.conv.weight");
+  map.Put(kProj + "bias", Shape{p}, "proj.conv.bias");
+  if (o.num_classes > 0) {
+    const int64_t mid = c / 2, k = o.num_classes;
+    map.Put(kSeg + "0.weight", Shape{mid, c, 3, 3}, "seg.conv1.weight");
+    map.Put(kSeg + "0.bias", Shape{mid}, "seg.conv1.bias");
+    for (const char* name : {"weight", "bias", "running_mean", "running_var"})
+      map.Put(kSeg + "1." + name, Shape{mid}, std::string("seg.bn.") + name);
+    a.PutInts("seg.bn.num_batches_tracked",
+              {static_cast<int64_t>(map.Scalar(kSeg + "1.num_batches_tracked"))});
+    map.Put(kSeg + "3.weight", Shape{k, mid, 1, 1}, "seg.conv2.weight");
+    map.Put(kSeg + "3.bias", Shape{k}, "seg.conv2.bias");
+  }
+  for (const char* key : kLightningOnly) map.Ignore(key);
+  map.Finish();
+  return a;
+}
+
+}  // namespace
+
+bool IsTorchCheckpoint(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  char magic[4] = {};
+  return in.read(magic, 4) && magic[0] == 'P' && magic[1] == 'K' && magic[2] == 3 && magic[3] == 4;
+}
+
+FlowClasModelOptions OfficialArchitecture(const TensorFile& file) {
+  FlowClasModelOptions o;
+  const std::vector<int64_t>& norm = ShapeOf(file, kNorm + "weight");
+  if (norm.size() != 1) Fail(file, kNorm + "weight is not a vector");
+  o.flow.channels = norm[0];
+  if (o.flow.channels % 2 != 0)
+    Fail(file, "C = " + std::to_string(o.flow.channels) +
+                   " is odd: FrEIA's coupling splits round(C/2) channels, ours C - C/2");
+  int64_t modules = 0;
+  for (const std::string& key : file.Names()) {
+    if (!StartsWith(key, kFlow)) continue;
+    if (key.find(".subnet.net.") != std::string::npos)
+      Fail(file, "the flow has FrEIA's 'simple' subnet (" + key +
+                     "); only the residual subnet (subnet_type: residual, as in the released "
+                     "models) is supported");
+    modules = std::max<int64_t>(modules, std::atoll(key.c_str() + kFlow.size()) + 1);
+  }
+  if (modules == 0) Fail(file, "not a FlowCLAS checkpoint: no \"" + kFlow + "*\" entries");
+  o.flow.blocks = static_cast<int>((modules + 2) / 3);  // a partial block's keys show as missing
+  o.flow.subnet = SubnetKind::kResidual;
+  o.flow.coupling = CouplingOptions{};  // clamp 2, c tanh(s): AffineCouplingOneSided, "TANH"
+  const std::vector<int64_t>& proj = ShapeOf(file, kProj + "weight");
+  if (proj.empty()) Fail(file, kProj + "weight is a scalar");
+  o.projection_channels = proj[0];
+  o.num_classes = 0;
+  if (file.Has(kSeg + "3.weight")) {
+    const std::vector<int64_t>& seg = file.Info(kSeg + "3.weight").shape;
+    if (seg.empty()) Fail(file, kSeg + "3.weight is a scalar");
+    o.num_classes = seg[0];
+  }
+  return o;
+}
+
+std::unique_ptr<FlowClasModel<float>> ModelFromOfficialCheckpoint(const std::string& path) {
+  TensorFileOptions options;
+  options.root = "state_dict";
+  options.opaque_globals = true;  // hyper_parameters, callbacks, loops: never read, never called
+  const TensorFile file = TensorFile::Open(path, options);
+  const FlowClasModelOptions architecture = OfficialArchitecture(file);
+  const Archive state = MapStateDict(file, architecture);
+  auto model = std::make_unique<FlowClasModel<float>>(architecture);
+  model->Load(state);
+  model->set_training(false);
+  return model;
+}
+
+}  // namespace flowclas::train
