@@ -2,6 +2,8 @@
 //
 //   flowclas_eval --checkpoint=runs/latest
 //       --benchmarks="fs_static=fishyscapes_static:../shared/data/fishyscapes_static;smiyc_anomaly:DIR"
+//   flowclas_eval --checkpoint=best_cityscapes.ckpt     (a released model: README.md)
+//       --encoder=dinov2:vitl14:dinov2_vitl14_pretrain.pth,rein=rein_dinov2l_city.pth --benchmarks=...
 //
 // Per benchmark (section 9 of the method page): AUPRC (trapezoidal, as the paper reports it), AP
 // (step-wise, as SMIYC / Fishyscapes / scikit-learn), FPR95 and AUROC over all valid pixels at each
@@ -39,13 +41,17 @@
 #include "graph/parallel.h"
 #include "train/run_folder.h"
 
-DEFINE_string(checkpoint, "", "run folder or checkpoint.bin from flowclas_train (required)");
+DEFINE_string(checkpoint, "",
+              "run folder or checkpoint.bin from flowclas_train, or a released FlowCLAS .ckpt "
+              "(required)");
 DEFINE_string(benchmarks, "synthetic:test",
               "benchmark specs separated by ';', each [NAME=]SPEC (e.g. "
               "\"fs_static=fishyscapes_static:DIR;smiyc_anomaly:DIR\")");
 DEFINE_string(mode, "exact", "exact: every score sorted [Cityscapes benchmarks] | binned: 5000 thresholds [ALLO]");
 DEFINE_string(out, "", "output folder; empty: <run folder>/eval");
-DEFINE_string(encoder, "", "encoder spec; empty: the one the checkpoint was trained with");
+DEFINE_string(encoder, "",
+              "encoder spec; empty: the one the checkpoint was trained with (required with a "
+              "released .ckpt)");
 DEFINE_string(formula, "official", "score formula: official | paper");
 DEFINE_bool(smooth, false, "mask-based score smoothing (section 7) before the metrics");
 DEFINE_string(masks, "", "with --smooth: <masks>/<benchmark>/<name>[.png]; empty: built-in segmenter");

@@ -23,10 +23,14 @@
 #include "eval/rgb_png.h"
 #include "graph/parallel.h"
 
-DEFINE_string(checkpoint, "", "run folder or checkpoint.bin from flowclas_train (required)");
+DEFINE_string(checkpoint, "",
+              "run folder or checkpoint.bin from flowclas_train, or a released FlowCLAS .ckpt "
+              "(required)");
 DEFINE_string(images, "", "image files (comma-separated), a folder, or a dataset spec (required)");
 DEFINE_string(out, "", "output folder; empty: <run folder>/infer");
-DEFINE_string(encoder, "", "encoder spec; empty: the one the checkpoint was trained with");
+DEFINE_string(encoder, "",
+              "encoder spec; empty: the one the checkpoint was trained with (required with a "
+              "released .ckpt)");
 DEFINE_string(formula, "official", "score: official 1 - exp(mean(-u^2/2 - log sigma)) | paper");
 DEFINE_bool(smooth, false, "mask-based score smoothing (section 7)");
 DEFINE_string(masks, "", "with --smooth: folder of per-image mask folders / instance PNGs "

@@ -5,6 +5,7 @@
 
 #include "data/encoder_factory.h"
 #include "graph/enum_names.h"
+#include "train/official_checkpoint.h"
 #include "train/trainer.h"
 
 namespace flowclas::apps {
@@ -43,9 +44,19 @@ TrainedScorer::TrainedScorer(const std::string& checkpoint, const std::string& e
     throw std::invalid_argument(std::string("--formula: ") + e.what());
   }
   checkpoint_path_ = CheckpointPath(checkpoint);
-  const Archive archive = Archive::Load(checkpoint_path_);
-  model_ = train::ModelFromCheckpoint(archive);
-  encoder_ = data::OpenEncoder(CheckpointEncoder(archive, encoder_spec));
+  if (train::IsTorchCheckpoint(checkpoint_path_)) {  // a released FlowCLAS model (Lightning)
+    if (encoder_spec.empty())
+      throw std::invalid_argument(
+          checkpoint_path_ +
+          ": an official FlowCLAS checkpoint stores no encoder; pass --encoder (the paper's: "
+          "dinov2:vitl14:dinov2_vitl14_pretrain.pth,rein=rein_dinov2l_city.pth)");
+    model_ = train::ModelFromOfficialCheckpoint(checkpoint_path_);
+    encoder_ = data::OpenEncoder(encoder_spec);
+  } else {
+    const Archive archive = Archive::Load(checkpoint_path_);
+    model_ = train::ModelFromCheckpoint(archive);
+    encoder_ = data::OpenEncoder(CheckpointEncoder(archive, encoder_spec));
+  }
   scorer_ = std::make_unique<Scorer>(*model_, *encoder_, score_formula);
 }
 

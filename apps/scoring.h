@@ -38,6 +38,9 @@ class Scorer {
 
 // A trained checkpoint ready to score: the model (in evaluation mode), the encoder it was trained
 // with (or `encoder_spec` when given) and a Scorer with the formula "official" or "paper".
+// `checkpoint` is one of ours (a run folder or checkpoint.bin) or a released FlowCLAS model (a
+// Lightning .ckpt, train/official_checkpoint.h), which names no encoder: `encoder_spec` is then
+// required.
 // Throws naming the checkpoint, the flag value or the encoder/model mismatch.
 class TrainedScorer {
  public:

@@ -9,20 +9,18 @@
 // "state_dict" holds the official FlowCLASModel (TRAILab/FlowCLAS at e451e6c) under "model.",
 // FrEIA's names inside the flow. The key map, official -> ours (l = block, m = 3 l):
 //
-//   model.norms.0.{weight,bias}                         norm.{weight,bias}       LayerNorm over C
-//   model.flow_blocks.0.module_list.<m>.loc             flow.<l>.actnorm.b       [1, C, 1, 1]
-//                                  .<m>.log_scale       flow.<l>.actnorm.log_s   y = (x - b) /
-//                                  e^log_s
-//                                  .<m>.is_initialized  flow.<l>.actnorm.initialised (must be true)
-//                                  .<m+1>.perm          flow.<l>.permute.perm    y = x[:, perm]
-//                                  .<m+1>.perm_inv      (checked: the inverse of perm)
-//                                  .<m+2>.subnet.gn1 conv1 gn2 conv2 gn3 conv3 conv_out
-//                                                       flow.<l>.coupling.subnet.n1 c1 n2 c2 n3 c3
-//                                                       out
-//   model.base_dists.0.{mu,log_scale}  [C]              base.{mu,log_sigma}      [1, C, 1, 1]
-//   model.base_dists.0.log_normalizer                   (checked: -C/2 log 2 pi; we compute it)
-//   model.proj_heads.0.{weight,bias}                    proj.conv.{weight,bias}
-//   model.seg_heads.0.0 / .1 / .3                       seg.conv1 / seg.bn / seg.conv2
+//   model.norms.0.{weight,bias}                  norm.{weight,bias}            LayerNorm over C
+//   model.flow_blocks.0.module_list.<m>.loc      flow.<l>.actnorm.b            [1, C, 1, 1]
+//     .<m>.log_scale                             flow.<l>.actnorm.log_s        y = (x - b) e^-log_s
+//     .<m>.is_initialized                        flow.<l>.actnorm.initialised  (must be true)
+//     .<m+1>.perm                                flow.<l>.permute.perm         y = x[:, perm]
+//     .<m+1>.perm_inv                            (checked: the inverse of perm)
+//     .<m+2>.subnet.{gn1,conv1,gn2,conv2,gn3,conv3,conv_out}
+//                                                flow.<l>.coupling.subnet.{n1,c1,n2,c2,n3,c3,out}
+//   model.base_dists.0.{mu,log_scale}  [C]       base.{mu,log_sigma}           [1, C, 1, 1]
+//   model.base_dists.0.log_normalizer            (checked: -C/2 log 2 pi; we compute it)
+//   model.proj_heads.0.{weight,bias}             proj.conv.{weight,bias}
+//   model.seg_heads.0.{0,1,3}                    seg.{conv1,bn,conv2}
 //   prev_loss, image_threshold.value, pixel_threshold.value    the Lightning module's own, unused
 //
 // The architecture comes from the shapes: C from the LayerNorm, L from the flow's module count,

@@ -1,9 +1,10 @@
 # The binaries, through their command lines: bad input gives a one-line error and a non-zero
 # exit; resume is bit-for-bit and takes the run's saved settings; --help opens with each binary's
-# own flags.
+# own flags; a released FlowCLAS checkpoint (the small fixture) scores benchmarks.
 add_project_test(cli_test)
 add_dependencies(cli_test app_flowclas_train app_flowclas_infer app_flowclas_eval)
-target_compile_definitions(cli_test PRIVATE FLOWCLAS_APPS_DIR="${PROJECT_BINARY_DIR}/apps")
+target_compile_definitions(cli_test PRIVATE FLOWCLAS_APPS_DIR="${PROJECT_BINARY_DIR}/apps"
+                           FLOWCLAS_FIXTURE_DIR="${PROJECT_SOURCE_DIR}/tests/reference/fixtures")
 
 # flowclas_train under SIGKILL at random moments (FLOWCLAS_CRASH_KILLS, 3 by default), a full disk
 # and a read-only run folder.

@@ -1,6 +1,8 @@
 // The flowclas_* binaries on bad input (one-line error naming the problem, non-zero exit, nothing
 // already written lost), on a resumed run (its saved settings, bit-for-bit the same checkpoint)
-// and asked for --help (their own flags first, grouped by topic).
+// and asked for --help (their own flags first, grouped by topic); a released FlowCLAS checkpoint
+// (a Lightning file, here the small fixture of tests/reference/make_official_checkpoint_fixtures.py)
+// is scored with the encoder given on the command line.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
@@ -206,6 +208,20 @@ TEST_F(Cli, EvalWritesTheReport) {
   r = RunApp("flowclas_eval --checkpoint=" + Path("run") + " --mode=streaming");
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.output.find("--mode"), std::string::npos);
+}
+
+TEST_F(Cli, EvalScoresAReleasedCheckpointWithTheGivenEncoder) {
+  // C = 34, the builtin encoder's channels.
+  const std::string ckpt = std::string(FLOWCLAS_FIXTURE_DIR) + "/official/flowclas_tiny.ckpt";
+  const std::string bench = " --benchmarks=synthetic,size=2,height=64,width=128:test";
+  Result r = RunApp("flowclas_eval --checkpoint=" + ckpt + bench + " --out=" + Path("eval"));
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.output.find("stores no encoder; pass --encoder"), std::string::npos) << r.output;
+  r = RunApp("flowclas_eval --checkpoint=" + ckpt + " --encoder=builtin" + bench +
+             " --out=" + Path("eval"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_TRUE(fs::exists(Path("eval/metrics.json")));
+  EXPECT_NE(r.output.find("| synthetic"), std::string::npos) << r.output;
 }
 
 }  // namespace
