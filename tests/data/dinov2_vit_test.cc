@@ -144,6 +144,103 @@ TEST(Dinov2Vit, RefusesInputsNotMultiplesOfThePatch) {
                std::invalid_argument);
 }
 
+// Block 0 of model "a" written out directly (double, plain loops, every query against every key
+// at once): the patch embedding, the resampled position embedding, pre-norm attention and MLP.
+// The reference for inputs longer than one of RunBlock's 256-query attention blocks.
+Tensor<double> DirectBlock0(const TensorFile& f, const VitConfig& c, const Tensor<double>& x) {
+  const int64_t d = c.embed_dim, p = c.patch, h = x.dim(2) / p, w = x.dim(3) / p, np = h * w,
+                n = 1 + np, heads = c.heads, dh = d / heads, hid = c.mlp_hidden;
+  auto get = [&](const std::string& k) { return f.Get<double>(k); };
+  const Tensor<double> pos = get("pos_embed"), cls = get("cls_token"),
+                       pw = get("patch_embed.proj.weight"), pb = get("patch_embed.proj.bias");
+  const int m = static_cast<int>(std::lround(std::sqrt(double(pos.dim(1) - 1))));
+  Tensor<double> grid(Shape{int64_t{m} * m, d});
+  for (int64_t i = 0; i < grid.numel(); ++i) grid[i] = pos[d + i];
+  const Tensor<double> gp = ResamplePosEmbed(grid, m, static_cast<int>(h), static_cast<int>(w),
+                                             c.interpolate_offset, c.interpolate_antialias);
+  std::vector<std::vector<double>> t(n, std::vector<double>(d));
+  for (int64_t j = 0; j < d; ++j) t[0][j] = cls[j] + pos[j];
+  for (int64_t k = 0; k < np; ++k)
+    for (int64_t j = 0; j < d; ++j) {
+      double v = pb[j] + gp[k * d + j];
+      for (int64_t ch = 0; ch < 3; ++ch)
+        for (int64_t ky = 0; ky < p; ++ky)
+          for (int64_t kx = 0; kx < p; ++kx)
+            v += pw[((j * 3 + ch) * p + ky) * p + kx] *
+                 x.at(0, ch, (k / w) * p + ky, (k % w) * p + kx);
+      t[1 + k][j] = v;
+    }
+  const std::string b = "blocks.0.";
+  auto layer_norm = [&](const std::vector<double>& v, const std::string& name) {
+    const Tensor<double> g = get(b + name + ".weight"), be = get(b + name + ".bias");
+    double mean = 0, var = 0;
+    for (double e : v) mean += e / d;
+    for (double e : v) var += (e - mean) * (e - mean) / d;
+    std::vector<double> out(d);
+    for (int64_t j = 0; j < d; ++j) out[j] = (v[j] - mean) / std::sqrt(var + 1e-6) * g[j] + be[j];
+    return out;
+  };
+  auto linear = [&](const std::vector<double>& v, const std::string& name, int64_t out_dim) {
+    const Tensor<double> wt = get(b + name + ".weight"), bias = get(b + name + ".bias");
+    std::vector<double> out(out_dim);
+    for (int64_t o = 0; o < out_dim; ++o) {
+      out[o] = bias[o];
+      for (size_t i = 0; i < v.size(); ++i) out[o] += wt[o * v.size() + i] * v[i];
+    }
+    return out;
+  };
+  std::vector<std::vector<double>> qkv(n);
+  for (int64_t i = 0; i < n; ++i) qkv[i] = linear(layer_norm(t[i], "norm1"), "attn.qkv", 3 * d);
+  const Tensor<double> ls1 = get(b + "ls1.gamma"), ls2 = get(b + "ls2.gamma");
+  std::vector<std::vector<double>> u = t;
+  for (int64_t i = 0; i < n; ++i) {
+    std::vector<double> o(d, 0.0), s(n);
+    for (int64_t hh = 0; hh < heads; ++hh) {
+      double mx = -1e300, sum = 0;
+      for (int64_t k = 0; k < n; ++k) {
+        s[k] = 0;
+        for (int64_t e = 0; e < dh; ++e) s[k] += qkv[i][hh * dh + e] * qkv[k][d + hh * dh + e];
+        s[k] /= std::sqrt(double(dh));
+        mx = std::max(mx, s[k]);
+      }
+      for (int64_t k = 0; k < n; ++k) sum += (s[k] = std::exp(s[k] - mx));
+      for (int64_t k = 0; k < n; ++k)
+        for (int64_t e = 0; e < dh; ++e) o[hh * dh + e] += s[k] / sum * qkv[k][2 * d + hh * dh + e];
+    }
+    const std::vector<double> a = linear(o, "attn.proj", d);
+    for (int64_t j = 0; j < d; ++j) u[i][j] += ls1[j] * a[j];
+    std::vector<double> hidden = linear(layer_norm(u[i], "norm2"), "mlp.fc1", hid);
+    for (double& e : hidden) e = 0.5 * e * (1 + std::erf(e / std::sqrt(2.0)));
+    const std::vector<double> mlp = linear(hidden, "mlp.fc2", d);
+    for (int64_t j = 0; j < d; ++j) u[i][j] += ls2[j] * mlp[j];
+  }
+  Tensor<double> out(Shape{1, d, h, w});
+  for (int64_t j = 0; j < d; ++j)
+    for (int64_t k = 0; k < np; ++k) out[j * np + k] = u[1 + k][j];
+  return out;
+}
+
+// 601 tokens: three query blocks of attention (256, 256, 89) on every head.
+TEST(Dinov2Vit, AttentionOverSeveralQueryBlocksMatchesTheDirectComputation) {
+  const VitConfig c = TinyConfig(false);
+  const TensorFile f = TensorFile::Open(Vit("vit_a.pth"));
+  const Tensor<double> x = Input<double>(1, 14 * 20, 14 * 30);
+  const Tensor<double> ref = DirectBlock0(f, c, x);
+  Tensor<float> xf(x.shape());
+  for (int64_t i = 0; i < x.numel(); ++i) xf[i] = static_cast<float>(x[i]);
+  const Tensor<double> ours = Dinov2Vit<double>(c, f).Forward(x, VitTap::Block(0));
+  const Tensor<float> ours_f = Dinov2Vit<float>(c, f).Forward(xf, VitTap::Block(0));
+  double e = 0, ef = 0;
+  for (int64_t i = 0; i < ref.numel(); ++i) {
+    const double r = std::max(1.0, std::abs(ref[i]));
+    e = std::max(e, std::abs(ours[i] - ref[i]) / r);
+    ef = std::max(ef, std::abs(ours_f[i] - ref[i]) / r);
+  }
+  EXPECT_LE(e, 1e-10);
+  EXPECT_LE(ef, 1e-4);
+  std::cout << "601 tokens: max relative error " << e << " (double), " << ef << " (float)\n";
+}
+
 TEST(VitConfig, PresetsAndTaps) {
   const VitConfig l = VitConfig::Preset("vitl14");
   EXPECT_EQ(l.embed_dim, 1024);
