@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Golden fixtures for loading the released FlowCLAS checkpoints (train/official_checkpoint.h).
 
-Writes tests/reference/fixtures/official/ (about 150 KB). Run with Debian's python3-torch:
+Writes tests/reference/fixtures/official/ (about 200 KB). Run with Debian's python3-torch:
     /usr/bin/python3 tests/reference/make_official_checkpoint_fixtures.py
 
 FrEIA is not installed here, so the official module structure is rebuilt below in plain PyTorch
