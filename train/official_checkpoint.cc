@@ -34,6 +34,14 @@ bool StartsWith(const std::string& s, const std::string& prefix) {
   return s.compare(0, prefix.size(), prefix) == 0;
 }
 
+// A size read from the file, bounded so that a hostile file cannot ask for an absurd model.
+int64_t Plausible(const TensorFile& file, int64_t value, int64_t most, const std::string& what) {
+  if (value < 1 || value > most)
+    Fail(file,
+         what + " = " + std::to_string(value) + " is outside [1, " + std::to_string(most) + "]");
+  return value;
+}
+
 // The shape of a key the architecture is read from (its absence: not a FlowCLAS checkpoint).
 const std::vector<int64_t>& ShapeOf(const TensorFile& file, const std::string& key) {
   if (!file.Has(key)) Fail(file, "not a FlowCLAS checkpoint: no \"" + key + "\" in its state_dict");
@@ -57,10 +65,11 @@ class KeyMap {
   }
   // A scalar entry's value (0 when missing or misshapen: already reported).
   double Scalar(const std::string& official) { return reader_.Take<double>(official, Shape{})[0]; }
-  std::vector<int64_t> Ints(const std::string& official, int64_t n) {
+  // An index vector's entries; one outside [0, n) (or not a number) reads as -1.
+  std::vector<int64_t> Indices(const std::string& official, int64_t n) {
     const Tensor<double> t = reader_.Take<double>(official, Shape{n});
     std::vector<int64_t> v(n);
-    for (int64_t i = 0; i < n; ++i) v[i] = static_cast<int64_t>(t[i]);
+    for (int64_t i = 0; i < n; ++i) v[i] = t[i] >= 0 && t[i] < n ? static_cast<int64_t>(t[i]) : -1;
     return v;
   }
   void Ignore(const std::string& key) { reader_.Ignore(key); }
@@ -83,12 +92,12 @@ class KeyMap {
 
 void MapPermutation(KeyMap* map, const std::string& at, int64_t c, const std::string& ours,
                     Archive* archive) {
-  const std::vector<int64_t> perm = map->Ints(at + "perm", c);
-  const std::vector<int64_t> inv = map->Ints(at + "perm_inv", c);
+  const std::vector<int64_t> perm = map->Indices(at + "perm", c);
+  const std::vector<int64_t> inv = map->Indices(at + "perm_inv", c);
   std::vector<bool> seen(c, false);
   bool is_perm = true, inverse = true;
   for (int64_t i = 0; i < c && is_perm; ++i) {
-    is_perm = perm[i] >= 0 && perm[i] < c && !seen[perm[i]];
+    is_perm = perm[i] >= 0 && !seen[perm[i]];
     if (is_perm) {
       seen[perm[i]] = true;
       inverse = inverse && inv[perm[i]] == i;
@@ -146,8 +155,9 @@ Archive MapStateDict(const TensorFile& file, const FlowClasModelOptions& o) {
     map.Put(kSeg + "0.bias", Shape{mid}, "seg.conv1.bias");
     for (const char* name : {"weight", "bias", "running_mean", "running_var"})
       map.Put(kSeg + "1." + name, Shape{mid}, std::string("seg.bn.") + name);
+    const double batches = map.Scalar(kSeg + "1.num_batches_tracked");
     a.PutInts("seg.bn.num_batches_tracked",
-              {static_cast<int64_t>(map.Scalar(kSeg + "1.num_batches_tracked"))});
+              {batches >= 0 && batches < 1e18 ? static_cast<int64_t>(batches) : 0});
     map.Put(kSeg + "3.weight", Shape{k, mid, 1, 1}, "seg.conv2.weight");
     map.Put(kSeg + "3.bias", Shape{k}, "seg.conv2.bias");
   }
@@ -168,7 +178,7 @@ FlowClasModelOptions OfficialArchitecture(const TensorFile& file) {
   FlowClasModelOptions o;
   const std::vector<int64_t>& norm = ShapeOf(file, kNorm + "weight");
   if (norm.size() != 1) Fail(file, kNorm + "weight is not a vector");
-  o.flow.channels = norm[0];
+  o.flow.channels = Plausible(file, norm[0], 1 << 16, "C (" + kNorm + "weight)");
   if (o.flow.channels % 2 != 0)
     Fail(file, "C = " + std::to_string(o.flow.channels) +
                    " is odd: FrEIA's coupling splits round(C/2) channels, ours C - C/2");
@@ -182,17 +192,19 @@ FlowClasModelOptions OfficialArchitecture(const TensorFile& file) {
     modules = std::max<int64_t>(modules, std::atoll(key.c_str() + kFlow.size()) + 1);
   }
   if (modules == 0) Fail(file, "not a FlowCLAS checkpoint: no \"" + kFlow + "*\" entries");
-  o.flow.blocks = static_cast<int>((modules + 2) / 3);  // a partial block's keys show as missing
+  // A partial block's keys show as missing.
+  o.flow.blocks = static_cast<int>(
+      Plausible(file, (modules + 2) / 3, 1024, "the number of flow blocks (" + kFlow + "*)"));
   o.flow.subnet = SubnetKind::kResidual;
   o.flow.coupling = CouplingOptions{};  // clamp 2, c tanh(s): AffineCouplingOneSided, "TANH"
   const std::vector<int64_t>& proj = ShapeOf(file, kProj + "weight");
   if (proj.empty()) Fail(file, kProj + "weight is a scalar");
-  o.projection_channels = proj[0];
+  o.projection_channels = Plausible(file, proj[0], 1 << 16, "C' (" + kProj + "weight)");
   o.num_classes = 0;
   if (file.Has(kSeg + "3.weight")) {
     const std::vector<int64_t>& seg = file.Info(kSeg + "3.weight").shape;
     if (seg.empty()) Fail(file, kSeg + "3.weight is a scalar");
-    o.num_classes = seg[0];
+    o.num_classes = Plausible(file, seg[0], 1 << 16, "K (" + kSeg + "3.weight)");
   }
   return o;
 }
