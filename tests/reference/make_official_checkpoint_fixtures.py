@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Golden fixtures for loading the released FlowCLAS checkpoints (train/official_checkpoint.h).
 
-Writes tests/reference/fixtures/official/ (about 200 KB). Run with Debian's python3-torch:
+Writes tests/reference/fixtures/official/ (about 230 KB). Run with Debian's python3-torch:
     /usr/bin/python3 tests/reference/make_official_checkpoint_fixtures.py
 
 FrEIA is not installed here, so the official module structure is rebuilt below in plain PyTorch
@@ -24,7 +24,8 @@ module's own buffers (prev_loss, the thresholds' value) beside model.*.
                           log-density per cell (training-mode log_p)
   small_*.ckpt            C = 4, L = 1, no segmentation head (as the ALLO model), for the
                           loader's errors: small_ok, small_missing, small_unexpected,
-                          small_shapes, small_bad_perm, small_uninitialised
+                          small_shapes, small_bad_perm, small_uninitialised, small_simple_subnet,
+                          small_huge_index, small_odd (C = 5)
 """
 import json
 import math
@@ -283,12 +284,26 @@ def small():
     def uninitialised(sd):
         sd[blk + "0.is_initialized"] = torch.tensor(False)
 
+    def simple_subnet(sd):  # FrEIA's other subnet: ConvNet2d's net.0 / net.2
+        for k in [k for k in sd if ".subnet." in k]:
+            del sd[k]
+        sd[blk + "2.subnet.net.0.weight"] = torch.zeros(4, 2, 3, 3)
+        sd[blk + "2.subnet.net.2.weight"] = torch.zeros(4, 4, 3, 3)
+
+    def huge_index(sd):
+        sd[blk + "99999.loc"] = torch.zeros(1)
+
     save("ok")
+    save("simple_subnet", simple_subnet)
+    save("huge_index", huge_index)
     save("missing", missing)
     save("unexpected", unexpected)
     save("shapes", shapes)
     save("bad_perm", bad_perm)
     save("uninitialised", uninitialised)
+    odd = LightningFlowCLAS(FlowCLASModel(5, 1, 2, 0, g))  # C = 5: FrEIA splits 2 + 3, we 3 + 2
+    randomise(odd, g)
+    torch.save(lightning_file(odd, hyper), os.path.join(OUT, "small_odd.ckpt"))
 
 
 if __name__ == "__main__":

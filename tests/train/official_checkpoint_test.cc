@@ -99,6 +99,16 @@ TEST(OfficialCheckpoint, StrictLoadingListsEveryKey) {
   EXPECT_NE(m.find(blk + "1.perm is not a permutation of 4 channels"), std::string::npos) << m;
   m = error("small_uninitialised.ckpt");
   EXPECT_NE(m.find(blk + "0.is_initialized is false"), std::string::npos) << m;
+  // What our model cannot represent, and sizes no model has.
+  m = error("small_simple_subnet.ckpt");
+  EXPECT_NE(m.find("FrEIA's 'simple' subnet (" + blk + "2.subnet.net.0.weight)"), std::string::npos)
+      << m;
+  m = error("small_odd.ckpt");
+  EXPECT_NE(m.find("C = 5 is odd"), std::string::npos) << m;
+  m = error("small_huge_index.ckpt");
+  EXPECT_NE(m.find("the number of flow blocks (" + blk + "*) = 33334 is outside [1, 1024]"),
+            std::string::npos)
+      << m;
   // A Lightning-like file of something else.
   m = ErrorOf<TensorFileError>(
       [] { ModelFromOfficialCheckpoint(FixtureDir() + "/vit/rein_a.pth"); });
