@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <iostream>
+#include <map>
 #include <string>
 
 #include "data/pos_embed_resample.h"
@@ -150,7 +151,11 @@ TEST(Dinov2Vit, RefusesInputsNotMultiplesOfThePatch) {
 Tensor<double> DirectBlock0(const TensorFile& f, const VitConfig& c, const Tensor<double>& x) {
   const int64_t d = c.embed_dim, p = c.patch, h = x.dim(2) / p, w = x.dim(3) / p, np = h * w,
                 n = 1 + np, heads = c.heads, dh = d / heads, hid = c.mlp_hidden;
-  auto get = [&](const std::string& k) { return f.Get<double>(k); };
+  std::map<std::string, Tensor<double>> weights;  // each read once
+  auto get = [&](const std::string& k) -> const Tensor<double>& {
+    auto it = weights.find(k);
+    return it != weights.end() ? it->second : weights.emplace(k, f.Get<double>(k)).first->second;
+  };
   const Tensor<double> pos = get("pos_embed"), cls = get("cls_token"),
                        pw = get("patch_embed.proj.weight"), pb = get("patch_embed.proj.bias");
   const int m = static_cast<int>(std::lround(std::sqrt(double(pos.dim(1) - 1))));
@@ -172,7 +177,8 @@ Tensor<double> DirectBlock0(const TensorFile& f, const VitConfig& c, const Tenso
     }
   const std::string b = "blocks.0.";
   auto layer_norm = [&](const std::vector<double>& v, const std::string& name) {
-    const Tensor<double> g = get(b + name + ".weight"), be = get(b + name + ".bias");
+    const Tensor<double>& g = get(b + name + ".weight");
+    const Tensor<double>& be = get(b + name + ".bias");
     double mean = 0, var = 0;
     for (double e : v) mean += e / d;
     for (double e : v) var += (e - mean) * (e - mean) / d;
@@ -181,7 +187,8 @@ Tensor<double> DirectBlock0(const TensorFile& f, const VitConfig& c, const Tenso
     return out;
   };
   auto linear = [&](const std::vector<double>& v, const std::string& name, int64_t out_dim) {
-    const Tensor<double> wt = get(b + name + ".weight"), bias = get(b + name + ".bias");
+    const Tensor<double>& wt = get(b + name + ".weight");
+    const Tensor<double>& bias = get(b + name + ".bias");
     std::vector<double> out(out_dim);
     for (int64_t o = 0; o < out_dim; ++o) {
       out[o] = bias[o];
@@ -191,7 +198,8 @@ Tensor<double> DirectBlock0(const TensorFile& f, const VitConfig& c, const Tenso
   };
   std::vector<std::vector<double>> qkv(n);
   for (int64_t i = 0; i < n; ++i) qkv[i] = linear(layer_norm(t[i], "norm1"), "attn.qkv", 3 * d);
-  const Tensor<double> ls1 = get(b + "ls1.gamma"), ls2 = get(b + "ls2.gamma");
+  const Tensor<double>& ls1 = get(b + "ls1.gamma");
+  const Tensor<double>& ls2 = get(b + "ls2.gamma");
   std::vector<std::vector<double>> u = t;
   for (int64_t i = 0; i < n; ++i) {
     std::vector<double> o(d, 0.0), s(n);
