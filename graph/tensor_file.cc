@@ -904,21 +904,25 @@ template Tensor<double> TensorFile::Get(const std::string&, const Shape*) const;
 
 // ---------------------------------------------------------------------------------------------
 
-template <typename S>
-Tensor<S> StateDictReader::Take(const std::string& name, const Shape& expected) {
+bool StateDictReader::Check(const std::string& name, const Shape& expected) {
   taken_[name] = true;
   if (!file_.Has(name)) {
     missing_.push_back(name);
-    return Tensor<S>(expected);
+    return false;
   }
   const TensorInfo& info = file_.Info(name);
   const bool rank_ok = info.shape.size() <= static_cast<size_t>(Shape::kMaxRank);
   if (!rank_ok || Shape(info.shape.begin(), info.shape.end()) != expected) {
     mismatched_.push_back(name + " " + info.ShapeString() + " (expected " + expected.ToString() +
                           ")");
-    return Tensor<S>(expected);
+    return false;
   }
-  return file_.Get<S>(name, &expected);
+  return true;
+}
+
+template <typename S>
+Tensor<S> StateDictReader::Take(const std::string& name, const Shape& expected) {
+  return Check(name, expected) ? file_.Get<S>(name, &expected) : Tensor<S>(expected);
 }
 
 template Tensor<float> StateDictReader::Take(const std::string&, const Shape&);

@@ -119,12 +119,16 @@ class TensorFile {
 //   ...
 //   r.Finish();   // throws listing every missing key, shape mismatch and unexpected key
 //
-// Ignore() marks keys that are known and deliberately unused (DINOv2's mask_token).
+// Ignore() marks keys that are known and deliberately unused (DINOv2's mask_token). Take() of a
+// missing or mis-shaped key returns zeros of the expected shape; Check() records the key the same
+// way without reading or allocating anything (for expected shapes a hostile file could inflate).
 class StateDictReader {
  public:
   explicit StateDictReader(const TensorFile& file) : file_(file) {}
   template <typename S>
   Tensor<S> Take(const std::string& name, const Shape& expected);
+  // True when the key is present with the expected shape; otherwise records it.
+  bool Check(const std::string& name, const Shape& expected);
   bool Has(const std::string& name) const { return file_.Has(name); }
   void Ignore(const std::string& name) { taken_[name] = true; }
   // Every key starting with `prefix` counts as taken.

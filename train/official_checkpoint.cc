@@ -55,10 +55,12 @@ class KeyMap {
  public:
   KeyMap(const TensorFile& file, Archive* archive) : file_(file), reader_(file), out_(archive) {}
 
-  // official [file_shape] -> ours, reshaped to our_shape (same element count).
+  // official [file_shape] -> ours, reshaped to our_shape (same element count). Nothing is
+  // allocated for a key that is missing or mis-shaped (it is reported at Finish()).
   void Put(const std::string& official, const Shape& file_shape, const std::string& ours,
            const Shape& our_shape) {
-    out_->PutTensor(ours, reader_.Take<float>(official, file_shape).Reshaped(our_shape));
+    if (reader_.Check(official, file_shape))
+      out_->PutTensor(ours, file_.Get<float>(official, file_shape).Reshaped(our_shape));
   }
   void Put(const std::string& official, const Shape& shape, const std::string& ours) {
     Put(official, shape, ours, shape);
@@ -178,7 +180,7 @@ FlowClasModelOptions OfficialArchitecture(const TensorFile& file) {
   FlowClasModelOptions o;
   const std::vector<int64_t>& norm = ShapeOf(file, kNorm + "weight");
   if (norm.size() != 1) Fail(file, kNorm + "weight is not a vector");
-  o.flow.channels = Plausible(file, norm[0], 1 << 16, "C (" + kNorm + "weight)");
+  o.flow.channels = Plausible(file, norm[0], 8192, "C (" + kNorm + "weight)");
   if (o.flow.channels % 2 != 0)
     Fail(file, "C = " + std::to_string(o.flow.channels) +
                    " is odd: FrEIA's coupling splits round(C/2) channels, ours C - C/2");
@@ -194,17 +196,17 @@ FlowClasModelOptions OfficialArchitecture(const TensorFile& file) {
   if (modules == 0) Fail(file, "not a FlowCLAS checkpoint: no \"" + kFlow + "*\" entries");
   // A partial block's keys show as missing.
   o.flow.blocks = static_cast<int>(
-      Plausible(file, (modules + 2) / 3, 1024, "the number of flow blocks (" + kFlow + "*)"));
+      Plausible(file, (modules + 2) / 3, 256, "the number of flow blocks (" + kFlow + "*)"));
   o.flow.subnet = SubnetKind::kResidual;
   o.flow.coupling = CouplingOptions{};  // clamp 2, c tanh(s): AffineCouplingOneSided, "TANH"
   const std::vector<int64_t>& proj = ShapeOf(file, kProj + "weight");
   if (proj.empty()) Fail(file, kProj + "weight is a scalar");
-  o.projection_channels = Plausible(file, proj[0], 1 << 16, "C' (" + kProj + "weight)");
+  o.projection_channels = Plausible(file, proj[0], 8192, "C' (" + kProj + "weight)");
   o.num_classes = 0;
   if (file.Has(kSeg + "3.weight")) {
     const std::vector<int64_t>& seg = file.Info(kSeg + "3.weight").shape;
     if (seg.empty()) Fail(file, kSeg + "3.weight is a scalar");
-    o.num_classes = Plausible(file, seg[0], 1 << 16, "K (" + kSeg + "3.weight)");
+    o.num_classes = Plausible(file, seg[0], 8192, "K (" + kSeg + "3.weight)");
   }
   return o;
 }

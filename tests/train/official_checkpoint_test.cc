@@ -106,7 +106,7 @@ TEST(OfficialCheckpoint, StrictLoadingListsEveryKey) {
   m = error("small_odd.ckpt");
   EXPECT_NE(m.find("C = 5 is odd"), std::string::npos) << m;
   m = error("small_huge_index.ckpt");
-  EXPECT_NE(m.find("the number of flow blocks (" + blk + "*) = 33334 is outside [1, 1024]"),
+  EXPECT_NE(m.find("the number of flow blocks (" + blk + "*) = 33334 is outside [1, 256]"),
             std::string::npos)
       << m;
   // A Lightning-like file of something else.
