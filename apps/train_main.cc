@@ -4,6 +4,7 @@
 //   flowclas_train --preset=cityscapes --data=cityscapes:DIR --outliers=coco:DIR
 //                  --encoder=espnetv2_s2.0_cityscapes                 (one command line)
 //   flowclas_train --resume=runs/latest             # continues bit-for-bit, its own settings
+//   mpirun -np 2 flowclas_train ...                 # data parallel: --batch is the global batch
 //
 // Every hyperparameter of the method is a flag whose default is the official value; a preset
 // (synthetic, cityscapes, allo) changes the flags not given on the command line. With no flags
@@ -22,6 +23,7 @@
 
 #include "apps/app_main.h"
 #include "apps/progress.h"
+#include "dist/process_group.h"
 #include "graph/enum_names.h"
 #include "graph/parallel.h"
 #include "train/training_run.h"
@@ -77,6 +79,8 @@ DEFINE_int32(checkpoint_every, 200, "steps between checkpoints (and one at the e
 DEFINE_int64(stop_after, 0, "stop with a checkpoint after this many steps of this invocation "
              "(as an interruption would; continue with --resume); 0 = run to the end");
 DEFINE_int32(log_every, 10, "steps between log lines when not on a terminal");
+DEFINE_int64(check_sync_every, 100, "under mpirun: steps between checks that every rank holds the "
+             "same parameters (a checksum); 0 = never");
 
 namespace flowclas::apps {
 namespace {
@@ -94,14 +98,15 @@ const AppInfo kInfo = {
                     "nll"}},
      {"optimisation", {"lr", "steps", "epochs", "warmup", "weight_decay", "clip_norm"}},
      {"run", {"run_dir", "runs_root", "resume", "checkpoint_every", "stop_after", "log_every",
-              "threads"}}}};
+              "threads", "check_sync_every"}}}};
 
 // What may be given with --resume: the step count, compute, logging and where to stop.
 const std::set<std::string> kResumeFlags = {"resume", "run_dir", "runs_root", "steps", "epochs",
                                             "threads", "loader_threads", "log_every",
-                                            "checkpoint_every", "stop_after"};
+                                            "checkpoint_every", "stop_after", "check_sync_every"};
 // Of those, the ones that belong to one invocation and are never taken from the saved run.
-const std::set<std::string> kInvocationFlags = {"resume", "run_dir", "runs_root", "stop_after"};
+const std::set<std::string> kInvocationFlags = {"resume", "run_dir", "runs_root", "stop_after",
+                                                "check_sync_every"};
 
 std::atomic<bool> g_interrupted{false};
 void OnSignal(int) { g_interrupted = true; }
@@ -251,7 +256,8 @@ struct RunPaths {
   std::string resume_from;  // the checkpoint to continue; empty for a new run
 };
 
-RunPaths ResolvePaths(const std::string& preset) {
+// Rank 0 makes (or finds) the run folder; every rank then uses that one.
+RunPaths ResolvePaths(const std::string& preset, const dist::ProcessGroup& world) {
   namespace fs = std::filesystem;
   RunPaths p;
   p.run_dir = FLAGS_run_dir;
@@ -260,7 +266,8 @@ RunPaths ResolvePaths(const std::string& preset) {
     p.resume_from = is_dir ? (fs::path(FLAGS_resume) / "checkpoint.bin").string() : FLAGS_resume;
     if (p.run_dir.empty()) p.run_dir = ResumedFolder();
   }
-  p.run_dir = train::MakeRunFolder(p.run_dir, FLAGS_runs_root, preset);
+  if (world.is_root()) p.run_dir = train::MakeRunFolder(p.run_dir, FLAGS_runs_root, preset);
+  world.Broadcast(&p.run_dir);
   return p;
 }
 
@@ -284,7 +291,7 @@ void PrintStart(const train::TrainingRun& run, const train::RunInputs& in) {
             << run.run_dir() << "\n";
 }
 
-int Run() {
+int Run(const dist::ProcessGroup& world) {
   // A new run applies its preset to the flags; a resumed one takes its saved flags and settings
   // (read once here, then compared with the resolved configuration below).
   std::optional<train::RunConfig> saved;
@@ -300,11 +307,17 @@ int Run() {
   train::RunConfig config = ConfigFromFlags(preset);
   const train::RunInputs inputs = train::OpenRunInputs(config.data);
   train::ResolveRunConfig(&config, inputs, {.num_classes = FLAGS_num_classes, .epochs = FLAGS_epochs});
-  const RunPaths paths = ResolvePaths(config.preset);
+  const RunPaths paths = ResolvePaths(config.preset, world);
   if (saved) CheckResumable(*saved, config, ResumedFolder());
 
-  train::TrainingRun run(config, inputs, paths.run_dir, paths.resume_from, command);
-  PrintStart(run, inputs);
+  train::TrainingRun run(config, inputs, paths.run_dir, paths.resume_from, command,
+                         {.group = &world, .check_sync_every = FLAGS_check_sync_every});
+  // Rank 0 alone speaks (and writes, train/training_run.h).
+  const bool speaker = world.is_root();
+  if (speaker) PrintStart(run, inputs);
+  if (speaker && world.size() > 1)
+    std::cerr << "flowclas_train: data parallel over " << world.size() << " ranks, "
+              << config.data.loader.batch_size / world.size() << " images each per step\n";
   const int64_t first_step = run.trainer().step();
   const int64_t total = config.trainer.schedule.total_steps;
   std::signal(SIGINT, OnSignal);
@@ -313,6 +326,7 @@ int Run() {
   const bool complete = run.Train(
       {.on_step =
            [&](const train::StepReport& r) {
+             if (!speaker) return;
              const HybridResult<float>& e = r.terms;
              progress.Update(r.step, {{"loss", e.total}, {"ml", e.ml}, {"con", e.con}, {"ce", e.ce},
                                       {"lov", e.lovasz}, {"lr", r.lr}});
@@ -322,6 +336,7 @@ int Run() {
              return g_interrupted ||
                     (FLAGS_stop_after > 0 && run.trainer().step() - first_step >= FLAGS_stop_after);
            }});
+  if (!speaker) return 0;
   progress.Finish();
   if (!complete) {
     std::cerr << "flowclas_train: " << (g_interrupted ? "interrupted" : "stopped") << " at step "
@@ -341,5 +356,8 @@ int Run() {
 }  // namespace flowclas::apps
 
 int main(int argc, char** argv) {
-  return flowclas::apps::AppMain(argc, argv, flowclas::apps::kInfo, flowclas::apps::Run);
+  return flowclas::apps::AppMain(argc, argv, flowclas::apps::kInfo, [] {
+    const flowclas::dist::ProcessGroup& world = flowclas::dist::ProcessGroup::World();
+    return world.RunOrAbort("flowclas_train", [&] { return flowclas::apps::Run(world); });
+  });
 }

@@ -1,6 +1,7 @@
 #include "data/train_loader.h"
 
 #include <numeric>
+#include <string>
 #include <stdexcept>
 
 #include "data/rng.h"
@@ -22,6 +23,11 @@ TrainLoader::TrainLoader(std::shared_ptr<const Dataset> inliers,
   if (options.batch_size <= 0 || options.num_threads < 0 || options.prefetch < 1)
     throw std::invalid_argument("TrainLoader: batch_size > 0, num_threads >= 0, prefetch >= 1");
   if (options.start_step < 0) throw std::invalid_argument("TrainLoader: start_step must be >= 0");
+  if (options.shards < 1 || options.shard < 0 || options.shard >= options.shards ||
+      options.batch_size % options.shards != 0)
+    throw std::invalid_argument("TrainLoader: batch " + std::to_string(options.batch_size) +
+                                " cannot be split into " + std::to_string(options.shards) +
+                                " equal parts (shard " + std::to_string(options.shard) + ")");
   next_to_make_ = next_to_give_ = options.start_step;
   // OpenCV creates the object behind MatExpr (cv::Mat::zeros, ones, eye) lazily, with a
   // double-checked lock over a plain pointer: two workers evaluating their first MatExpr at once
@@ -66,14 +72,15 @@ MixResult TrainLoader::MakeSample(int64_t k) const {
 }
 
 TrainBatch TrainLoader::MakeBatch(int64_t step) const {
-  const int B = options_.batch_size;
+  const int B = options_.batch_size / options_.shards;  // this shard's slots of the batch
+  const int64_t first = step * options_.batch_size + int64_t(options_.shard) * B;
   TrainBatch b;
   b.step = step;
   std::vector<cv::Mat> images;  // B mix crops, then B outlier crops: one encoder call
   images.resize(2 * B);
   std::vector<cv::Mat> labels_mix(B), labels_out(B);
   for (int i = 0; i < B; ++i) {
-    const int64_t k = step * B + i;
+    const int64_t k = first + i;
     MixResult r = MakeSample(k);
     images[i] = r.mix_image;
     images[B + i] = r.out_image;

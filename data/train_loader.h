@@ -22,6 +22,10 @@
 // the sample's generator, then the copy-paste mixer uses the same generator. Nothing depends on
 // which thread made a batch or when, so a run is reproducible for a seed whatever num_threads.
 //
+// Data parallelism: with shards = N, the loader of shard r makes only slots r B/N .. (r+1) B/N - 1
+// of every batch (B = batch_size, the global batch; N must divide it), the same samples a single
+// loader puts in those slots, so N loaders together make exactly the single loader's batches.
+//
 // Labels stay at image resolution (the model downsamples them to the feature grid): the mixed
 // crop, padded like the image to the encoder's input multiple with 255. `content` is the crop's
 // rectangle inside the padded size. An exception in a worker (an unreadable file, ...) is
@@ -53,6 +57,8 @@ struct TrainLoaderOptions {
   bool keep_images = false;  // also return the RGB crops (for pictures)
   int64_t start_step = 0;    // the first batch Next() returns (resuming a run at that step)
   CopyPasteOptions mix;      // training size, scale factors, flips, ALLO options
+  int shard = 0;             // this loader's part of each batch (data parallelism, above)
+  int shards = 1;
 };
 
 struct TrainBatch {
@@ -64,7 +70,7 @@ struct TrainBatch {
   cv::Rect content;            // the crop inside H x W
   std::vector<cv::Mat> images_mix, images_out;  // RGB crops, when keep_images
   std::vector<std::string> names;               // "inlier+outlier" per sample
-};
+};  // with shards > 1, B above is this shard's batch_size / shards
 
 class TrainLoader {
  public:

@@ -65,6 +65,11 @@ void FlowClasModel<T>::set_training(bool training) {
 }
 
 template <typename T>
+void FlowClasModel<T>::set_batch_norm_sync(const CrossProcessSum* sum) {
+  if (segmentation_) segmentation_->set_sync(sum);
+}
+
+template <typename T>
 Tensor<T> FlowClasModel<T>::AnomalyScore(const Tensor<T>& features, int64_t height, int64_t width,
                                          ScoreFormula formula) const {
   NoGradScope no_grad;

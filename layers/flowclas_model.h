@@ -67,6 +67,9 @@ class FlowClasModel : public Module<T> {
   Var<T> Project(const Var<T>& z) const;
   Var<T> Segment(const Var<T>& z) const;
   void set_training(bool training);
+  // The segmentation head's BatchNorm synchronised over the processes of a data-parallel run
+  // (graph/ops/norm_layers.h); null: this process's batch. `sum` must outlive the model's use.
+  void set_batch_norm_sync(const CrossProcessSum* sum);
 
   // Per-pixel anomaly scores of B x 1 x height x width (no tape). See the formulas above.
   Tensor<T> AnomalyScore(const Tensor<T>& features, int64_t height, int64_t width,

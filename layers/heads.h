@@ -36,6 +36,7 @@ class SegmentationHead : public LayerBase<SegmentationHead<T>, T> {
   SegmentationHead(int64_t channels, int64_t num_classes, std::mt19937_64* rng);
   std::string Name() const override { return "SegmentationHead"; }
   void set_training(bool training) { bn_->set_training(training); }
+  void set_sync(const CrossProcessSum* sum) { bn_->set_sync(sum); }  // synchronised BatchNorm
   int64_t num_classes() const { return num_classes_; }
   template <typename X>
   X Apply(const X& z, const ParamList<X>& p) const;

@@ -53,7 +53,9 @@ X BatchNormLayer<T>::Apply(const X& x, const ParamList<X>& p) const {
     BatchNormState<RealScalar<S>> scratch;
     scratch.running_mean = Cast<RealScalar<S>>(state_.running_mean);
     scratch.running_var = Cast<RealScalar<S>>(state_.running_var);
-    return BatchNorm(x, p[0], p[1], &scratch, options_);
+    BatchNormOptions local = options_;
+    local.sync = nullptr;  // a gradient check is one process's
+    return BatchNorm(x, p[0], p[1], &scratch, local);
   }
 }
 

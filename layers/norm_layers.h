@@ -8,7 +8,8 @@
 //   GroupNormLayer         the residual subnet's GroupNorm(1, C): each sample over C, H, W
 //   BatchNormLayer         the segmentation head's BatchNorm2d: batch statistics in training
 //                          (updating the running averages, which are saved), running averages in
-//                          evaluation (set_training(false))
+//                          evaluation (set_training(false)); set_sync makes the training
+//                          statistics those of the global batch of a data-parallel run
 
 #include "graph/ops/norm_layers.h"
 #include "layers/layer.h"
@@ -49,6 +50,9 @@ class BatchNormLayer : public LayerBase<BatchNormLayer<T>, T> {
   std::string Name() const override { return "BatchNorm"; }
   void set_training(bool training) { options_.training = training; }
   bool training() const { return options_.training; }
+  // Synchronised BatchNorm over the processes of a data-parallel run (graph/ops/norm_layers.h);
+  // null: this process's batch alone. `sum` must outlive the calls.
+  void set_sync(const CrossProcessSum* sum) { options_.sync = sum; }
   const BatchNormState<T>& state() const { return state_; }
 
   // Training-mode calls on taped or plain values update the running averages; jets never do.

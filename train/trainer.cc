@@ -6,8 +6,10 @@
 #include <stdexcept>
 #include <string>
 
+#include "data/rng.h"
 #include "graph/ops/channels.h"
 #include "optim/clip.h"
+#include "train/data_parallel.h"
 #include "train/run_config.h"
 #include "train/training_step.h"
 
@@ -57,12 +59,27 @@ FlowClasModelOptions ModelForMode(FlowClasModelOptions model, ObjectiveMode mode
   return model;
 }
 
-Trainer::Trainer(const TrainerOptions& options)
+Trainer::Trainer(const TrainerOptions& options, const dist::ProcessGroup* group)
     : options_(CheckHeads(options)),
+      group_(group && group->size() > 1 ? group : nullptr),
       model_(options.model),
       optimizer_(Groups(model_, options.weight_decay)),
       schedule_(options.schedule),
-      rng_(options.seed) {}
+      rng_(options.seed) {
+  if (group_) {
+    batch_norm_sum_ = [g = group_](double* data, int64_t n) { g->AllreduceSum(data, n); };
+    model_.set_batch_norm_sync(&batch_norm_sum_);
+  }
+}
+
+void Trainer::AverageReportedTerms(HybridResult<float>* t) const {
+  if (!group_) return;
+  double v[7] = {t->total, t->ml, t->nats_per_dim, t->outlier_nll, t->con, t->ce, t->lovasz};
+  group_->AllreduceSum(v, 7);
+  for (double& x : v) x /= group_->size();
+  t->total = v[0], t->ml = v[1], t->nats_per_dim = v[2], t->outlier_nll = v[3], t->con = v[4],
+  t->ce = v[5], t->lovasz = v[6];
+}
 
 StepReport Trainer::Step(const data::TrainBatch& batch) {
   if (step_ >= options_.schedule.total_steps)
@@ -70,9 +87,13 @@ StepReport Trainer::Step(const data::TrainBatch& batch) {
                             " steps are done");
   const bool uses_outliers = SpecOf(options_.mode).uses_outliers;
   if (!model_.initialised()) {
-    // Official: the first batch, mix and outlier features together.
-    model_.InitializeFromData(uses_outliers ? Concat({batch.features_mix, batch.features_out}, 0)
-                                            : batch.features_mix);
+    // Official: the first batch, mix and outlier features together; the global batch when the
+    // ranks each hold a part of it.
+    const Tensor<float> mix = group_ ? GatherBatch(*group_, batch.features_mix) : batch.features_mix;
+    model_.InitializeFromData(
+        uses_outliers
+            ? Concat({mix, group_ ? GatherBatch(*group_, batch.features_out) : batch.features_out}, 0)
+            : mix);
   }
   StepReport report;
   report.step = step_;
@@ -80,11 +101,21 @@ StepReport Trainer::Step(const data::TrainBatch& batch) {
   optimizer_.set_lr(report.lr);
   optimizer_.set_beta1(schedule_.Beta1(step_));
   model_.set_training(true);
+  std::mt19937_64 rank_rng;
+  if (group_ && group_->rank() > 0)
+    rank_rng.seed(data::SampleSeed(options_.seed, static_cast<uint64_t>(step_), group_->rank() + 1));
   report.terms = ObjectiveOnBatch(model_, options_.mode, options_.objective,
                                   Var<float>(batch.features_mix), batch.labels_mix,
-                                  Var<float>(batch.features_out), batch.labels_out, &rng_);
+                                  Var<float>(batch.features_out), batch.labels_out,
+                                  group_ && group_->rank() > 0 ? &rank_rng : &rng_);
   Backward(report.terms.loss);
   const std::vector<Var<float>> params = model_.Parameters();
+  if (group_) {
+    const GradientSyncTiming sync = AverageGradients(*group_, params);
+    report.sync_seconds = sync.seconds;
+    report.sync_wait_seconds = sync.wait_seconds;
+    AverageReportedTerms(&report.terms);
+  }
   report.grad_norm =
       options_.clip_norm > 0 ? ClipGradNorm(params, options_.clip_norm) : GradNorm(params);
   try {

@@ -22,12 +22,22 @@
 //   Trainer trainer(options);                 // options.model from ModelForMode(...)
 //   StepReport r = trainer.Step(loader.Next());
 //   trainer.Checkpoint().Save(path);  ...  trainer.Restore(Archive::Load(path));
+//
+// Data parallelism (train/data_parallel.h), with a dist::ProcessGroup of N > 1 ranks, each
+// stepping on its B/N slots of the same global batch: Actnorm's init runs on the global first
+// batch (gathered from the ranks, in the order one process would see it); the segmentation
+// head's BatchNorm is synchronised over the ranks; the gradients are averaged over the ranks
+// before the norm, the clipping and AdamW, so every rank takes the same step; rank r > 0 draws
+// step s's contrastive sets from its own stream SampleSeed(seed, s, r + 1) and rank 0 from the
+// checkpointed generator, as one process does; the StepReport's loss terms are the ranks'
+// means. The checkpoint holds nothing per rank: any rank's is the run's, at any N.
 
 #include <cstdint>
 #include <memory>
 #include <random>
 
 #include "data/train_loader.h"
+#include "dist/process_group.h"
 #include "graph/archive.h"
 #include "layers/flowclas_model.h"
 #include "losses/hybrid_objective.h"
@@ -57,17 +67,21 @@ struct StepReport {
   double lr = 0;
   double grad_norm = 0;  // before clipping
   HybridResult<float> terms;
+  double sync_seconds = 0;       // averaging the gradients over the ranks (0 in one process)
+  double sync_wait_seconds = 0;  // of which waiting for the sums
 };
 
 class Trainer {
  public:
-  // Throws std::invalid_argument when the model's heads are not the mode's.
-  explicit Trainer(const TrainerOptions& options);
+  // Throws std::invalid_argument when the model's heads are not the mode's. `group`: the ranks
+  // of a data-parallel run (must outlive the Trainer); null: this process alone.
+  explicit Trainer(const TrainerOptions& options, const dist::ProcessGroup* group = nullptr);
 
   StepReport Step(const data::TrainBatch& batch);
   int64_t step() const { return step_; }
   const FlowClasModel<float>& model() const { return model_; }
   const TrainerOptions& options() const { return options_; }
+  int ranks() const { return group_ ? group_->size() : 1; }
   int64_t skipped_contrastive_steps() const { return skipped_contrastive_steps_; }
 
   // Extends or shortens the run (the schedule is a function of the total); not below step().
@@ -77,7 +91,12 @@ class Trainer {
   void Restore(const Archive& checkpoint);
 
  private:
+  // The mean over the ranks of the terms reported (the loss each rank sees is its slots').
+  void AverageReportedTerms(HybridResult<float>* terms) const;
+
   TrainerOptions options_;
+  const dist::ProcessGroup* group_;
+  CrossProcessSum batch_norm_sum_;  // the ranks' sum for the synchronised BatchNorm
   FlowClasModel<float> model_;
   AdamW<float> optimizer_;
   Schedule schedule_;

@@ -6,6 +6,7 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <stdexcept>
 
 #include "data/dataset_spec.h"
@@ -61,14 +62,24 @@ void ResolveRunConfig(RunConfig* config, const RunInputs& inputs, const Resoluti
 
 TrainingRun::TrainingRun(const RunConfig& config, const RunInputs& inputs,
                          const std::string& run_dir, const std::string& resume_from,
-                         const nlohmann::json& command)
-    : config_(config), inputs_(inputs), run_dir_(run_dir), trainer_(config.trainer) {
+                         const nlohmann::json& command, const DataParallelOptions& parallel)
+    : config_(config),
+      inputs_(inputs),
+      parallel_(parallel),
+      run_dir_(run_dir),
+      trainer_(config.trainer, parallel.group) {
+  const int ranks = trainer_.ranks();
+  if (config_.data.loader.batch_size % ranks != 0)
+    throw std::invalid_argument("--batch=" + std::to_string(config_.data.loader.batch_size) +
+                                " (the global batch) is not divisible by the " +
+                                std::to_string(ranks) + " ranks");
+  if (!resume_from.empty()) trainer_.Restore(Archive::Load(resume_from));
+  if (!writer()) return;
   const std::string path = run_dir_ + "/config.json";
   nlohmann::json record = nlohmann::json::object();
   if (resume_from.empty()) {
     record["command"] = command;
   } else {
-    trainer_.Restore(Archive::Load(resume_from));
     if (std::filesystem::exists(path)) record = ReadJsonFile(path);
     record["resumed"].push_back(command);
   }
@@ -78,6 +89,7 @@ TrainingRun::TrainingRun(const RunConfig& config, const RunInputs& inputs,
 }
 
 void TrainingRun::SaveCheckpoint() const {
+  if (!writer()) return;
   Archive checkpoint = trainer_.Checkpoint();
   checkpoint.PutString("config.encoder", config_.data.encoder);
   checkpoint.Save(checkpoint_path());
@@ -88,21 +100,32 @@ bool TrainingRun::Train(const RunHooks& hooks) {
   data::TrainLoaderOptions loader_options = config_.data.loader;
   const int64_t first_step = trainer_.step();
   loader_options.start_step = first_step;
+  if (parallel_.group) {
+    loader_options.shard = parallel_.group->rank();
+    loader_options.shards = parallel_.group->size();
+  }
   data::TrainLoader loader(inputs_.inliers, inputs_.outliers, inputs_.encoder, loader_options);
-  JsonlLog log(run_dir_ + "/log.jsonl");
+  std::optional<JsonlLog> log;
+  if (writer()) log.emplace(run_dir_ + "/log.jsonl");
   const auto start = std::chrono::steady_clock::now();
   while (trainer_.step() < total) {
     const StepReport r = trainer_.Step(loader.Next());
+    if (trainer_.ranks() > 1 && parallel_.check_sync_every > 0 &&
+        trainer_.step() % parallel_.check_sync_every == 0)
+      RequireInSync(*parallel_.group, trainer_.model().Parameters(), r.step);
     const HybridResult<float>& e = r.terms;
     const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     const double it_per_s = elapsed > 0 ? (r.step + 1 - first_step) / elapsed : 0.0;
-    log.Write({{"step", r.step}, {"loss", e.total}, {"ml", e.ml}, {"nats_per_dim", e.nats_per_dim},
+    nlohmann::json line = {{"step", r.step}, {"loss", e.total}, {"ml", e.ml}, {"nats_per_dim", e.nats_per_dim},
                {"con", e.con}, {"ce", e.ce}, {"lovasz", e.lovasz}, {"n", e.contrastive_n},
                {"lr", r.lr}, {"grad_norm", r.grad_norm}, {"it_per_s", it_per_s},
-               {"peak_rss_mib", PeakRssMib()}});
+               {"peak_rss_mib", PeakRssMib()}};
+    if (trainer_.ranks() > 1) line["sync_s"] = r.sync_seconds;
+    if (log) log->Write(line);
     if (hooks.on_step) hooks.on_step(r);
     const bool done = trainer_.step() == total;
-    const bool stop = !done && hooks.should_stop && hooks.should_stop();
+    bool stop = !done && hooks.should_stop && hooks.should_stop();
+    if (trainer_.ranks() > 1 && !done) stop = AnyRank(*parallel_.group, stop);
     if (done || stop || trainer_.step() % config_.checkpoint_every == 0) SaveCheckpoint();
     if (stop) return false;
   }

@@ -17,6 +17,15 @@
 // checkpoint every `checkpoint_every` steps, at the last step and when should_stop() says so,
 // and returns whether the run is complete. Checkpoints are the Trainer's state plus the encoder
 // spec ("config.encoder", what flowclas_infer / _eval encode with); they are written atomically.
+//
+// Over N ranks (DataParallelOptions, train/data_parallel.h) every rank builds the same
+// TrainingRun on the same run folder (rank 0 chose it; on several machines it must be on a shared
+// file system to resume) and trains its shard of each batch; rank 0 alone writes config.json,
+// log.jsonl and the checkpoints, whose training state is the same at any N, so a run resumes at
+// another N with the same global batch. The ranks agree after every step whether to stop (one
+// rank's should_stop() stops them all at the same step) and compare their parameters' checksum
+// every check_sync_every steps (RanksDivergedError when they differ). The log's loss terms are
+// the ranks' means and it records the seconds spent averaging gradients ("sync_s").
 
 #include <cstdint>
 #include <functional>
@@ -27,6 +36,7 @@
 #include "data/dataset.h"
 #include "data/encoder.h"
 #include "data/outlier_bank.h"
+#include "train/data_parallel.h"
 #include "train/run_config.h"
 #include "train/run_folder.h"
 #include "train/trainer.h"
@@ -65,7 +75,8 @@ class TrainingRun {
   // its "resumed" list.
   TrainingRun(const RunConfig& config, const RunInputs& inputs, const std::string& run_dir,
               const std::string& resume_from = "",
-              const nlohmann::json& command = nlohmann::json::object());
+              const nlohmann::json& command = nlohmann::json::object(),
+              const DataParallelOptions& parallel = {});
 
   // Trains to the last step or until hooks.should_stop(); true when the run is complete.
   bool Train(const RunHooks& hooks = {});
@@ -77,8 +88,11 @@ class TrainingRun {
   void SaveCheckpoint() const;
 
  private:
+  bool writer() const { return !parallel_.group || parallel_.group->is_root(); }
+
   RunConfig config_;
   RunInputs inputs_;
+  DataParallelOptions parallel_;
   std::string run_dir_;
   Trainer trainer_;
 };

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "graph/ops/lane_sum.h"
@@ -59,12 +60,25 @@ void ForEachPlane(const AxisView& v, const F& plane) {
   }
 }
 
+// Synchronised BatchNorm: `acc` summed element-wise over the processes (BatchNormOptions::sync).
+template <typename A>
+void SumOverProcesses(const CrossProcessSum* sync, std::vector<A>* acc) {
+  if (!sync) return;
+  if constexpr (std::is_same_v<A, double>) {
+    (*sync)(acc->data(), static_cast<int64_t>(acc->size()));
+  } else {
+    throw std::invalid_argument("BatchNorm: synchronised statistics need float or double values");
+  }
+}
+
 // Per-statistic mean and r = 1 / sqrt(var + eps), two-pass; the biased variance goes to `var`.
 // A per-plane statistic is summed plane by plane (in parallel), the plane sums then added in plane
 // order: the same terms in the same order for any thread count.
+// With `sync` the sums run over every process's x (L.count is then the global M).
 template <bool kPerPixel, typename S>
 void ComputeStats(const Tensor<S>& x, const NormLayout& L, double eps, Tensor<S>* mean,
-                  Tensor<S>* rstd, std::vector<Accumulator<S>>* var) {
+                  Tensor<S>* rstd, std::vector<Accumulator<S>>* var,
+                  const CrossProcessSum* sync = nullptr) {
   using std::sqrt;
   using A = Accumulator<S>;
   const AxisView& v = L.v;
@@ -97,6 +111,7 @@ void ComputeStats(const Tensor<S>& x, const NormLayout& L, double eps, Tensor<S>
     });
     for (int64_t r = 0; r < static_cast<int64_t>(plane_sum.size()); ++r)
       acc[L.Base(r / v.n, r % v.n)] += plane_sum[r];
+    SumOverProcesses(sync, &acc);
     if (pass == 0)
       for (A& m : mu) m /= A(static_cast<double>(L.count));
   }
@@ -139,11 +154,12 @@ Tensor<S> ApplyNorm(const Tensor<S>& x, const NormLayout& L, const Tensor<S>& me
 // The vector-Jacobian product of ApplyNorm(ComputeStats(x)). With batch_stats false the
 // statistics are constants (BatchNorm in inference) and g_x = r * g_xhat. Outputs left null are
 // not computed. The sums are taken plane by plane and then added in plane order, as in
-// ComputeStats.
+// ComputeStats; with `sync`, s1 and s2 are then summed over the processes.
 template <bool kPerPixel, typename T>
 void NormBackward(const Tensor<T>& g, const Tensor<T>& x, const NormLayout& L,
                   const Tensor<T>& mean, const Tensor<T>& rstd, const Tensor<T>& weight,
-                  bool batch_stats, Tensor<T>* g_x, Tensor<T>* g_weight, Tensor<T>* g_bias) {
+                  bool batch_stats, Tensor<T>* g_x, Tensor<T>* g_weight, Tensor<T>* g_bias,
+                  const CrossProcessSum* sync = nullptr) {
   using A = Accumulator<T>;
   const AxisView& v = L.v;
   // s1 = sum_S g_xhat, s2 = sum_S g_xhat * xhat per statistic; gw, gb per channel; sg, sgx the
@@ -197,6 +213,10 @@ void NormBackward(const Tensor<T>& g, const Tensor<T>& x, const NormLayout& L,
     for (int64_t k = 0; k < v.n; ++k) (*g_bias)[k] = static_cast<T>(gb[k]);
   }
   if (!g_x) return;
+  if (batch_stats) {
+    SumOverProcesses(sync, &s1);
+    SumOverProcesses(sync, &s2);
+  }
   std::vector<T> m1(L.num_stats), m2(L.num_stats);
   const A inv_count = A(1) / A(static_cast<double>(L.count));
   for (int64_t s = 0; s < L.num_stats; ++s) {
@@ -257,23 +277,38 @@ Tensor<T> ReluBackward(const Tensor<T>& g, const Tensor<T>& x, const NormLayout&
 // (per-plane statistics only) records Relu(ApplyNorm(..)) as one op.
 template <bool kPerPixel, typename T, bool kRelu = false>
 Var<T> TapedNorm(const Var<T>& x, const Var<T>& weight, const Var<T>& bias, const NormLayout& L,
-                 const Tensor<T>& mean, const Tensor<T>& rstd, bool batch_stats) {
+                 const Tensor<T>& mean, const Tensor<T>& rstd, bool batch_stats,
+                 const CrossProcessSum* sync = nullptr) {
   Var<T> y(ApplyNorm<kPerPixel, T, kRelu>(x.value(), L, mean, rstd, weight.value(), bias.value()));
   if (NeedsGrad(x, weight, bias)) {
-    Record(y, [x, weight, bias, L, mean, rstd, batch_stats](const Tensor<T>& g) {
+    Record(y, [x, weight, bias, L, mean, rstd, batch_stats, sync](const Tensor<T>& g) {
       Tensor<T> g_x, g_w, g_b;
       const Tensor<T> g_norm =
           kRelu ? ReluBackward(g, x.value(), L, mean, rstd, weight.value(), bias.value()) : g;
       NormBackward<kPerPixel>(g_norm, x.value(), L, mean, rstd, weight.value(), batch_stats,
                               x.requires_grad() ? &g_x : nullptr,
                               weight.requires_grad() ? &g_w : nullptr,
-                              bias.requires_grad() ? &g_b : nullptr);
+                              bias.requires_grad() ? &g_b : nullptr, sync);
       if (x.requires_grad()) x.AccumulateGrad(g_x);
       if (weight.requires_grad()) weight.AccumulateGrad(g_w);
       if (bias.requires_grad()) bias.AccumulateGrad(g_b);
     });
   }
   return y;
+}
+
+// BatchNorm's layout; with options.sync in training, its count is the global M (summed over the
+// processes).
+template <typename S>
+NormLayout BatchNormLayoutFor(const Tensor<S>& x, const Tensor<S>& weight, const Tensor<S>& bias,
+                              const BatchNormOptions& options) {
+  NormLayout L = BatchNormLayout(ChannelView(x.shape(), weight.shape(), bias.shape(), "BatchNorm"));
+  if (options.sync && options.training) {
+    std::vector<double> count = {static_cast<double>(L.count)};
+    SumOverProcesses(options.sync, &count);
+    L.count = static_cast<int64_t>(count[0]);
+  }
+  return L;
 }
 
 // BatchNorm's statistics: from the batch (updating `state` when given) or from `state`.
@@ -299,7 +334,7 @@ void BatchNormStats(const Tensor<S>& x, const NormLayout& L, BatchNormState<Real
   if (L.count < 2)
     ThrowShapeError("BatchNorm", "training needs more than one value per channel", x.shape());
   std::vector<Accumulator<S>> var;
-  ComputeStats<false>(x, L, options.eps, mean, rstd, &var);
+  ComputeStats<false>(x, L, options.eps, mean, rstd, &var, options.sync);
   if (!state) return;
   const double m = options.momentum;
   const double unbias = static_cast<double>(L.count) / static_cast<double>(L.count - 1);
@@ -364,8 +399,7 @@ Tensor<S> GroupNormRelu(const Tensor<S>& x, const Tensor<S>& weight, const Tenso
 template <typename S>
 Tensor<S> BatchNorm(const Tensor<S>& x, const Tensor<S>& weight, const Tensor<S>& bias,
                     BatchNormState<RealScalar<S>>* state, const BatchNormOptions& options) {
-  const NormLayout L =
-      BatchNormLayout(ChannelView(x.shape(), weight.shape(), bias.shape(), "BatchNorm"));
+  const NormLayout L = BatchNormLayoutFor(x, weight, bias, options);
   Tensor<S> mean, rstd;
   BatchNormStats(x, L, state, options, &mean, &rstd);
   return ApplyNorm<false>(x, L, mean, rstd, weight, bias);
@@ -394,11 +428,11 @@ Var<T> GroupNormRelu(const Var<T>& x, const Var<T>& weight, const Var<T>& bias, 
 template <typename T>
 Var<T> BatchNorm(const Var<T>& x, const Var<T>& weight, const Var<T>& bias,
                  BatchNormState<RealScalar<T>>* state, const BatchNormOptions& options) {
-  const NormLayout L =
-      BatchNormLayout(ChannelView(x.shape(), weight.shape(), bias.shape(), "BatchNorm"));
+  const NormLayout L = BatchNormLayoutFor(x.value(), weight.value(), bias.value(), options);
   Tensor<T> mean, rstd;
   BatchNormStats(x.value(), L, state, options, &mean, &rstd);
-  return TapedNorm<false>(x, weight, bias, L, mean, rstd, /*batch_stats=*/options.training);
+  return TapedNorm<false>(x, weight, bias, L, mean, rstd, /*batch_stats=*/options.training,
+                          options.training ? options.sync : nullptr);
 }
 
 #define FLOWCLAS_INSTANTIATE_KERNELS(S)                                                            \

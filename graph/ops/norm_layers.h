@@ -28,6 +28,7 @@
 // own Var, and xhat is recomputed.
 
 #include <cstdint>
+#include <functional>
 
 #include "graph/ops/axis_util.h"
 #include "graph/scalar.h"
@@ -51,10 +52,21 @@ struct BatchNormState {
   int64_t num_batches_tracked = 0;
 };
 
+// Synchronised BatchNorm (data-parallel training over several processes): `sum` adds a buffer of
+// doubles element-wise over the processes, in place (dist::ProcessGroup::AllreduceSum). With it,
+// a training-mode call computes the statistics over the global batch — M, the per-channel sum,
+// then the sum of squared deviations from the global mean, each summed over the processes — and
+// its backward sums s1 = sum g_xhat and s2 = sum g_xhat * xhat over the processes before forming
+// g_x, so the gradient is the one a single process with the whole batch computes (g_weight and
+// g_bias stay local: the training loop sums every parameter's gradient). Every process must make
+// the same calls in the same order. Float and double only.
+using CrossProcessSum = std::function<void(double* data, int64_t n)>;
+
 struct BatchNormOptions {
   bool training = true;   // batch statistics (and running-average updates) or running averages
   double momentum = 0.1;  // weight of the new batch in the running averages
   double eps = 1e-5;
+  const CrossProcessSum* sync = nullptr;  // set: synchronised over the processes (above)
 };
 
 template <typename S>
