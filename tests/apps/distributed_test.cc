@@ -1,0 +1,208 @@
+// flowclas_train under mpirun on localhost (docs/distributed.md): N = 2 ranks against one
+// process on the same global batch, resuming across N, all ranks identical after every step,
+// one rank's error ending both, and a batch the ranks cannot share. Skipped, with the reason, when
+// the build has no MPI or mpirun is not on the PATH.
+//
+// Tolerance: the N = 2 and N = 1 parameters agree to |a - b| <= 1e-6 + 1e-5 |b| after 5 steps
+// (max measured: see docs/distributed.md). They differ by float rounding only: the gradients are
+// sums in another order, the synchronised BatchNorm adds the ranks' partial sums. The comparison
+// runs with ce_weight = lovasz_weight = 0: cross-entropy and Lovasz-Softmax are means over each
+// rank's pixels, averaged over the ranks as DDP does, not the whole batch's (train/data_parallel.h).
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <sstream>
+
+#include "data/dataset_spec.h"
+#include "data/encoder_factory.h"
+#include "data/train_loader.h"
+#include "dist/process_group.h"
+#include "graph/archive.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+
+struct Result {
+  int exit_code;
+  std::string output;  // stdout and stderr
+  double seconds;
+};
+
+Result Run(const std::string& cmd) {
+  const auto start = std::chrono::steady_clock::now();
+  FILE* pipe = popen((cmd + " 2>&1").c_str(), "r");
+  std::string out;
+  char buf[4096];
+  while (size_t n = fread(buf, 1, sizeof(buf), pipe)) out.append(buf, n);
+  const int status = pclose(pipe);
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out,
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count()};
+}
+
+const std::string kTrain = std::string(FLOWCLAS_APPS_DIR) + "/flowclas_train";
+
+// flowclas_train on `ranks` processes (a plain process for 1).
+Result Train(int ranks, const std::string& args) {
+  if (ranks == 1) return Run(kTrain + " " + args);
+  return Run("mpirun --allow-run-as-root --oversubscribe -np " + std::to_string(ranks) + " " +
+             kTrain + " " + args);
+}
+
+// Small and fast; mode segmentation with its synchronised BatchNorm, NLL only (see the top).
+const std::string kSeg =
+    "--steps=5 --blocks=1 --batch=4 --crop_height=64 --crop_width=128 --loader_threads=0 "
+    "--threads=1 --mode=segmentation --ce_weight=0 --lovasz_weight=0 --lr=1e-3 --warmup=0.5";
+
+// The largest |a - b| / (1e-6 + 1e-5 |b|) over every float tensor of the two checkpoints' models
+// (parameters, BatchNorm running statistics); <= 1 passes.
+double WorstDifference(const std::string& a_path, const std::string& b_path, std::string* where) {
+  const flowclas::Archive a = flowclas::Archive::Load(a_path), b = flowclas::Archive::Load(b_path);
+  double worst = 0;
+  int compared = 0;
+  for (const std::string& name : b.Names()) {
+    if (name.rfind("model.", 0) != 0) continue;
+    flowclas::Tensor<float> tb;
+    try {
+      tb = b.GetTensor<float>(name);
+    } catch (const std::exception&) {
+      continue;  // not a float tensor (flags, counts)
+    }
+    const flowclas::Tensor<float> ta = a.GetTensor<float>(name, tb.shape());
+    ++compared;
+    for (int64_t i = 0; i < tb.numel(); ++i) {
+      const double d = std::fabs(double(ta[i]) - tb[i]) / (1e-6 + 1e-5 * std::fabs(tb[i]));
+      if (d > worst) {
+        worst = d;
+        *where = name + "[" + std::to_string(i) + "] " + std::to_string(ta[i]) + " vs " +
+                 std::to_string(tb[i]);
+      }
+    }
+  }
+  EXPECT_GT(compared, 10) << "no float tensors compared in " << b_path;
+  return worst;
+}
+
+class Distributed : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    if (!flowclas::dist::ProcessGroup::BuiltWithMpi())
+      GTEST_SKIP() << "built without MPI (install libopenmpi-dev and configure again)";
+    if (std::system("command -v mpirun > /dev/null 2>&1") != 0)
+      GTEST_SKIP() << "mpirun is not on the PATH (install openmpi-bin)";
+    dir_ = fs::path(::testing::TempDir()) /
+           ("dist_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  std::string Path(const std::string& name) const { return (dir_ / name).string(); }
+  void ExpectClose(const std::string& a, const std::string& b) {
+    std::string where;
+    const double worst = WorstDifference(Path(a + "/checkpoint.bin"), Path(b + "/checkpoint.bin"), &where);
+    std::printf("%s vs %s: worst |a-b| / (1e-6 + 1e-5 |b|) = %.3g at %s\n", a.c_str(), b.c_str(),
+                worst, where.c_str());
+    EXPECT_LE(worst, 1.0) << where;
+  }
+  fs::path dir_;
+};
+
+TEST_F(Distributed, TwoRanksTrainAsOneProcessWithTheWholeBatch) {
+  Result r = Train(1, kSeg + " --run_dir=" + Path("n1"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  r = Train(2, kSeg + " --run_dir=" + Path("n2"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("data parallel over 2 ranks"), std::string::npos) << r.output;
+  ExpectClose("n2", "n1");
+  // Rank 0 alone logs: one line per step.
+  std::ifstream log(Path("n2/log.jsonl"));
+  int lines = 0;
+  for (std::string line; std::getline(log, line);) ++lines;
+  EXPECT_EQ(lines, 5);
+}
+
+TEST_F(Distributed, ModeFullKeepsEveryRankBitIdenticalAfterEveryStep) {
+  // --check_sync_every=1: the ranks compare their parameters' bits after every step and stop
+  // with an error when they differ.
+  const Result r = Train(2,
+                         "--steps=4 --blocks=1 --batch=4 --crop_height=64 --crop_width=128 "
+                         "--loader_threads=0 --threads=1 --proj_dim=8 --check_sync_every=1 "
+                         "--run_dir=" + Path("full"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_EQ(r.output.find("differ"), std::string::npos) << r.output;
+}
+
+TEST_F(Distributed, ResumesAcrossRankCounts) {
+  // 2 -> 1: three steps on two ranks, the rest on one, against five steps on one.
+  ASSERT_EQ(Train(1, kSeg + " --run_dir=" + Path("n1")).exit_code, 0);
+  Result r = Train(2, kSeg + " --stop_after=3 --run_dir=" + Path("two_one"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  r = Train(1, "--resume=" + Path("two_one"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  ExpectClose("two_one", "n1");
+  // 1 -> 2, against five steps on two ranks.
+  ASSERT_EQ(Train(2, kSeg + " --run_dir=" + Path("n2")).exit_code, 0);
+  r = Train(1, kSeg + " --stop_after=3 --run_dir=" + Path("one_two"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  r = Train(2, "--resume=" + Path("one_two"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  ExpectClose("one_two", "n2");
+}
+
+TEST_F(Distributed, AnErrorOnOneRankEndsEveryRank) {
+  // A folder set of 4 images, one of them corrupt; batch 2 on 2 ranks: step 0 reads two images,
+  // step 1 the other two. The corrupt one is sample 3, rank 1's slot of step 1, read after the
+  // checkpoint of step 1 (--checkpoint_every=1) has been written.
+  const fs::path set = dir_ / "set";
+  fs::create_directories(set / "images");
+  fs::create_directories(set / "labels");
+  std::ofstream(set / "dataset.json") << R"({"kind": "semantic", "num_classes": 3})";
+  for (int i = 0; i < 4; ++i) {
+    cv::Mat image(128, 256, CV_8UC3, cv::Scalar(40 * i, 100, 200 - 40 * i));
+    cv::Mat labels(128, 256, CV_8UC1, cv::Scalar(i % 3));
+    cv::rectangle(labels, {10, 10, 50, 50}, cv::Scalar((i + 1) % 3), -1);
+    const std::string name = "img" + std::to_string(i);
+    cv::imwrite((set / "images" / (name + ".png")).string(), image);
+    cv::imwrite((set / "labels" / (name + ".png")).string(), labels);
+  }
+  flowclas::data::TrainLoaderOptions order;
+  order.batch_size = 2;
+  order.num_threads = 0;
+  const flowclas::data::TrainLoader loader(flowclas::data::OpenDataset("folder:" + set.string()),
+                                           flowclas::data::OpenOutlierBank("synthetic"),
+                                           flowclas::data::OpenEncoder("builtin"), order);
+  const std::string corrupt =
+      (set / "images" / ("img" + std::to_string(loader.InlierIndex(3)) + ".png")).string();
+  std::ofstream(corrupt, std::ios::binary | std::ios::trunc) << "\x89PNG\r\n\x1a\n not a png";
+  const std::string args =
+      "--data=folder:" + set.string() + " --steps=4 --blocks=1 --batch=2 --crop_height=64 "
+      "--crop_width=128 --loader_threads=0 --threads=1 --proj_dim=8 --checkpoint_every=1 "
+      "--run_dir=" + Path("run");
+  const Result r = Train(2, args);
+  std::printf("both ranks ended after %.1f s\n", r.seconds);
+  EXPECT_NE(r.exit_code, 0) << r.output;
+  EXPECT_LT(r.seconds, 30) << r.output;
+  EXPECT_NE(r.output.find("flowclas_train: error (rank 1 of 2):"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find(corrupt), std::string::npos) << r.output;
+  // The checkpoint of step 1 is whole and says so.
+  const flowclas::Archive checkpoint = flowclas::Archive::Load(Path("run/checkpoint.bin"));
+  EXPECT_EQ(checkpoint.GetInts("step").at(0), 1);
+}
+
+TEST_F(Distributed, TheGlobalBatchMustSplitEvenly) {
+  const Result r = Train(2, "--steps=2 --blocks=1 --batch=3 --crop_height=64 --crop_width=128 "
+                            "--loader_threads=0 --run_dir=" + Path("odd"));
+  EXPECT_NE(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("--batch=3 (the global batch) is not divisible by the 2 ranks"),
+            std::string::npos)
+      << r.output;
+}
+
+}  // namespace
