@@ -16,10 +16,16 @@
 //   threshold.json                    the F1-optimal threshold (or --threshold), per benchmark
 //   masks/<benchmark>/<name>.png      binary anomaly masks at that threshold (--write_masks)
 // and, on request, score maps in the SegmentMeIfYouCan (HDF5) and Fishyscapes (.npy) layouts.
+//
+// Under mpirun (dist/process_group.h) the ranks score the images in rounds: in round k rank r
+// scores image k N + r, and rank 0 gathers each round's score and label maps and adds them in
+// image order, exactly as one process would, so the metrics are the same at any N. Rank 0 alone
+// prints and writes.
 
 #include <gflags/gflags.h>
 
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <iostream>
 #include <memory>
@@ -29,6 +35,7 @@
 #include "apps/image_inputs.h"
 #include "apps/progress.h"
 #include "apps/scoring.h"
+#include "dist/process_group.h"
 #include "eval/benchmark_export.h"
 #include "eval/binned_metrics.h"
 #include "eval/exact_metrics.h"
@@ -101,7 +108,55 @@ std::vector<Benchmark> ParseBenchmarks(const std::string& list) {
   return out;
 }
 
-int Run() {
+// One scored frame as bytes, for the gather to rank 0: the name, the size, the CV_32F scores and
+// the CV_8U labels.
+struct Frame {
+  std::string name;
+  cv::Mat scores, labels;
+};
+
+template <typename V>
+void Put(std::string* out, const V& v) {
+  out->append(reinterpret_cast<const char*>(&v), sizeof(v));
+}
+
+template <typename V>
+V Take(const std::string& in, size_t* at) {
+  V v;
+  std::memcpy(&v, in.data() + *at, sizeof(v));
+  *at += sizeof(v);
+  return v;
+}
+
+std::string PackFrame(const Frame& f) {
+  std::string out;
+  Put(&out, uint64_t(f.name.size()));
+  out += f.name;
+  Put(&out, int32_t(f.scores.rows));
+  Put(&out, int32_t(f.scores.cols));
+  const cv::Mat scores = f.scores.clone(), labels = f.labels.clone();  // continuous
+  out.append(reinterpret_cast<const char*>(scores.data), scores.total() * sizeof(float));
+  out.append(reinterpret_cast<const char*>(labels.data), labels.total());
+  return out;
+}
+
+Frame UnpackFrame(const std::string& in) {
+  size_t at = 0;
+  Frame f;
+  const auto n = Take<uint64_t>(in, &at);
+  f.name = in.substr(at, n);
+  at += n;
+  const auto rows = Take<int32_t>(in, &at), cols = Take<int32_t>(in, &at);
+  f.scores.create(rows, cols, CV_32FC1);
+  f.labels.create(rows, cols, CV_8UC1);
+  std::memcpy(f.scores.data, in.data() + at, f.scores.total() * sizeof(float));
+  at += f.scores.total() * sizeof(float);
+  std::memcpy(f.labels.data, in.data() + at, f.labels.total());
+  return f;
+}
+
+int Run(const dist::ProcessGroup& world) {
+  const bool writer = world.is_root();
   if (FLAGS_threads > 0) SetNumThreads(FLAGS_threads);
   if (FLAGS_mode != "exact" && FLAGS_mode != "binned")
     throw std::invalid_argument("--mode: unknown value '" + FLAGS_mode + "' (expected exact or binned)");
@@ -126,7 +181,8 @@ int Run() {
   }
   const std::string out = FLAGS_out.empty()
       ? (fs::path(checkpoint_path).parent_path() / "eval").string() : FLAGS_out;
-  fs::create_directories(fs::path(out) / "examples");
+  if (writer) fs::create_directories(fs::path(out) / "examples");
+  const int ranks = world.size();
 
   std::vector<eval::DatasetMetrics> rows;
   std::vector<eval::PrSeries> curves;
@@ -137,7 +193,7 @@ int Run() {
     eval::BinnedMetrics binned;
     eval::ScoreHistogram histogram;
     std::vector<std::pair<std::string, cv::Mat>> kept;  // scores, for the binary masks
-    std::cerr << "flowclas_eval: " << bench.name << " (" << inputs[d]->size() << " frames)\n";
+    if (writer) std::cerr << "flowclas_eval: " << bench.name << " (" << inputs[d]->size() << " frames)\n";
     // The SMIYC dataset folder follows the benchmark's naming, not ours (eval/benchmark_export.h).
     std::string smiyc_dataset;
     if (!FLAGS_export_smiyc.empty()) {
@@ -146,36 +202,56 @@ int Run() {
         smiyc_dataset = eval::SmiycSubmissionDataset(kind == "smiyc_anomaly"
                                                          ? eval::SmiycTrackKind::kAnomaly
                                                          : eval::SmiycTrackKind::kObstacle);
-      else
+      else if (writer)
         std::cerr << "flowclas_eval: " << bench.name
                   << ": not a SMIYC benchmark (smiyc_anomaly, smiyc_obstacle), no SMIYC export\n";
     }
-    Progress progress(0, inputs[d]->size(), 5);
-    for (int64_t i = 0; i < inputs[d]->size(); ++i) {
-      const data::Sample s = inputs[d]->Get(i);
-      ScoredImage scored = scorer.Score(s.image);
-      if (FLAGS_smooth)
-        eval::SmoothScoresFromMasksOrSegments(
-            MaskPathFor(FLAGS_masks.empty() ? "" : (fs::path(FLAGS_masks) / bench.name).string(), s.name),
-            s.image, &scored.scores);
-      const std::string frame = bench.name + "/" + s.name;
+    const int64_t frames = inputs[d]->size();
+    Progress progress(0, frames, 5);
+    // Frame i, scored (here or on another rank), in image order on rank 0.
+    auto add = [&](int64_t i, const Frame& f, const cv::Mat& image) {
+      const std::string frame = bench.name + "/" + f.name;
       if (FLAGS_mode == "exact")
-        exact.Add(scored.scores, s.labels, frame);
+        exact.Add(f.scores, f.labels, frame);
       else
-        binned.Add(scored.scores, s.labels, frame);
-      histogram.Add(scored.scores, s.labels, frame);
+        binned.Add(f.scores, f.labels, frame);
+      histogram.Add(f.scores, f.labels, frame);
       if (i < FLAGS_examples)
-        eval::WriteRgbPng((fs::path(out) / "examples" / (bench.name + "_" + s.name + ".png")).string(),
-                          eval::RenderHeatmapOverlay(s.image, scored.scores, s.labels));
+        eval::WriteRgbPng((fs::path(out) / "examples" / (bench.name + "_" + f.name + ".png")).string(),
+                          eval::RenderHeatmapOverlay(image.empty() ? inputs[d]->Get(i).image : image,
+                                                     f.scores, f.labels));
       if (!smiyc_dataset.empty())
-        eval::WriteSmiycFrame(FLAGS_export_smiyc, FLAGS_export_method, smiyc_dataset, s.name,
-                              scored.scores);
+        eval::WriteSmiycFrame(FLAGS_export_smiyc, FLAGS_export_method, smiyc_dataset, f.name,
+                              f.scores);
       if (!FLAGS_export_fishyscapes.empty())
-        eval::WriteFishyscapesFrame((fs::path(FLAGS_export_fishyscapes) / bench.name).string(), s.name,
-                                    scored.scores);
-      if (FLAGS_write_masks) kept.emplace_back(s.name, scored.scores);
+        eval::WriteFishyscapesFrame((fs::path(FLAGS_export_fishyscapes) / bench.name).string(), f.name,
+                                    f.scores);
+      if (FLAGS_write_masks) kept.emplace_back(f.name, f.scores);
       progress.Update(i, {});
+    };
+    for (int64_t round = 0; round * ranks < frames; ++round) {
+      const int64_t mine = round * ranks + world.rank();
+      Frame f;
+      cv::Mat image;
+      if (mine < frames) {
+        data::Sample s = inputs[d]->Get(mine);
+        ScoredImage scored = scorer.Score(s.image);
+        if (FLAGS_smooth)
+          eval::SmoothScoresFromMasksOrSegments(
+              MaskPathFor(FLAGS_masks.empty() ? "" : (fs::path(FLAGS_masks) / bench.name).string(), s.name),
+              s.image, &scored.scores);
+        f = {s.name, scored.scores, s.labels};
+        image = s.image;
+      }
+      if (ranks == 1) {
+        add(mine, f, image);
+        continue;
+      }
+      const std::vector<std::string> gathered = world.GatherToRoot(mine < frames ? PackFrame(f) : "");
+      for (int r = 0; writer && r < ranks && round * ranks + r < frames; ++r)
+        add(round * ranks + r, UnpackFrame(gathered[r]), r == 0 ? image : cv::Mat());
     }
+    if (!writer) continue;
     progress.Finish();
     const eval::PixelMetrics m = FLAGS_mode == "exact" ? exact.Compute() : binned.Compute();
     if (!m.defined()) std::cerr << "flowclas_eval: " << bench.name << ": " << m.problem << "\n";
@@ -197,6 +273,7 @@ int Run() {
       }
     }
   }
+  if (!writer) return 0;
   eval::WriteMetricsReport(out + "/metrics.md", out + "/metrics.json", rows);
   if (!curves.empty()) eval::WriteRgbPng(out + "/pr_curves.png", eval::RenderPrCurves(curves));
   train::WriteJsonFile(out + "/threshold.json", thresholds);
@@ -209,5 +286,8 @@ int Run() {
 }  // namespace flowclas::apps
 
 int main(int argc, char** argv) {
-  return flowclas::apps::AppMain(argc, argv, flowclas::apps::kInfo, flowclas::apps::Run);
+  return flowclas::apps::AppMain(argc, argv, flowclas::apps::kInfo, [] {
+    const flowclas::dist::ProcessGroup& world = flowclas::dist::ProcessGroup::World();
+    return world.RunOrAbort("flowclas_eval", [&] { return flowclas::apps::Run(world); });
+  });
 }

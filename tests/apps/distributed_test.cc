@@ -1,6 +1,7 @@
-// flowclas_train under mpirun on localhost (docs/distributed.md): N = 2 ranks against one
-// process on the same global batch, resuming across N, all ranks identical after every step,
-// one rank's error ending both, and a batch the ranks cannot share. Skipped, with the reason, when
+// flowclas_train and flowclas_eval under mpirun on localhost (docs/distributed.md): N = 2 ranks
+// against one process on the same global batch, resuming across N, all ranks identical after
+// every step, one rank's error ending both, a batch the ranks cannot share, and evaluation on
+// N = 2 writing the same files as on N = 1. Skipped, with the reason, when
 // the build has no MPI or mpirun is not on the PATH.
 //
 // Tolerance: the N = 2 and N = 1 parameters agree to |a - b| <= 1e-6 + 1e-5 |b| after 5 steps
@@ -194,6 +195,29 @@ TEST_F(Distributed, AnErrorOnOneRankEndsEveryRank) {
   // The checkpoint of step 1 is whole and says so.
   const flowclas::Archive checkpoint = flowclas::Archive::Load(Path("run/checkpoint.bin"));
   EXPECT_EQ(checkpoint.GetInts("step").at(0), 1);
+}
+
+TEST_F(Distributed, EvaluationOnTwoRanksWritesWhatOneProcessWrites) {
+  ASSERT_EQ(Train(1, kSeg + " --run_dir=" + Path("run")).exit_code, 0);
+  // 7 frames: the last round leaves rank 1 without one.
+  const std::string eval = std::string(FLOWCLAS_APPS_DIR) + "/flowclas_eval --checkpoint=" +
+                           Path("run") + " --benchmarks=synthetic,size=7:test --examples=2 " +
+                           "--threads=1 --out=";
+  Result r = Run(eval + Path("e1"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  r = Run("mpirun --allow-run-as-root --oversubscribe -np 2 " + eval + Path("e2"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  auto bytes = [](const std::string& path) {
+    std::ifstream in(path, std::ios::binary);
+    std::stringstream s;
+    s << in.rdbuf();
+    return s.str();
+  };
+  for (const std::string file : {"metrics.json", "metrics.md", "threshold.json", "pr_curves.png",
+                                 "synthetic_histogram.png"}) {
+    EXPECT_FALSE(bytes(Path("e1/" + file)).empty()) << file;
+    EXPECT_EQ(bytes(Path("e1/" + file)), bytes(Path("e2/" + file))) << file;
+  }
 }
 
 TEST_F(Distributed, TheGlobalBatchMustSplitEvenly) {

@@ -6,11 +6,16 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <condition_variable>
 #include <functional>
+#include <mutex>
+#include <thread>
 #include <string>
 #include <type_traits>
 #include <vector>
 
+#include "graph/ops/channels.h"
+#include "graph/ops/elementwise.h"
 #include "graph/ops/pointwise.h"
 #include "graph/ops/reduce.h"
 #include "tests/error_of.h"
@@ -188,6 +193,80 @@ TEST(BatchNorm, TrainingModePassesGradcheckThroughBatchStatistics) {
   auto untracked = [](const auto& in) { return BatchNorm(in[0], in[1], in[2], nullptr); };
   EXPECT_TRUE(GradCheck(untracked, rows));
   EXPECT_TRUE(FloatMatchesDouble(untracked, rows));
+}
+
+// The sum over two "processes" that are two threads of this test: each call waits for the other
+// thread's call and both get the sum (what MPI_Allreduce does for two ranks).
+class TwoThreadSum {
+ public:
+  void Sum(double* data, int64_t n) {
+    std::unique_lock<std::mutex> lock(mutex_);
+    const int64_t generation = generation_;
+    if (arrived_ == 0) {
+      partial_.assign(data, data + n);
+    } else {
+      for (int64_t i = 0; i < n; ++i) partial_[i] += data[i];
+    }
+    if (++arrived_ == 2) {
+      result_ = partial_;
+      arrived_ = 0;
+      ++generation_;
+      changed_.notify_all();
+    } else {
+      changed_.wait(lock, [&] { return generation_ != generation; });
+    }
+    std::copy(result_.begin(), result_.end(), data);
+  }
+
+ private:
+  std::mutex mutex_;
+  std::condition_variable changed_;
+  std::vector<double> partial_, result_;
+  int arrived_ = 0;
+  int64_t generation_ = 0;
+};
+
+TEST(BatchNorm, SynchronisedOverTwoProcessesEqualsTheWholeBatch) {
+  // A loss sum(y * r) over a batch of 4; "processes" 0 and 1 (threads, each with its own tape)
+  // hold images 0-1 and 2-3. Their y, g_x and running statistics must be the whole batch's, and
+  // their g_weight, g_bias must add up to it.
+  const Tensor<double> x = RandomNormal(Shape{4, 3, 2, 3}, 40, 0.5, 2), r = RandomNormal(x.shape(), 41);
+  const Tensor<double> w = Weight(3, 42), b = Bias(3, 43);
+  struct Out {
+    Tensor<double> y, g_x, g_w, g_b;
+    BatchNormState<double> state{3};
+  };
+  auto run = [&](int64_t begin, int64_t end, const CrossProcessSum* sync, Out* out) {
+    const Var<double> xv = Var<double>::Parameter(SliceBatch(x, begin, end));
+    const Var<double> wv = Var<double>::Parameter(w), bv = Var<double>::Parameter(b);
+    BatchNormOptions options;
+    options.sync = sync;
+    const Var<double> y = BatchNorm(xv, wv, bv, &out->state, options);
+    Backward(Sum(Mul(y, Var<double>(SliceBatch(r, begin, end)))));
+    out->y = y.value();
+    out->g_x = xv.grad();
+    out->g_w = wv.grad();
+    out->g_b = bv.grad();
+  };
+  Out whole, part[2];
+  run(0, 4, nullptr, &whole);
+  TwoThreadSum two;
+  const CrossProcessSum sum = [&two](double* data, int64_t n) { two.Sum(data, n); };
+  std::thread other([&] { run(2, 4, &sum, &part[1]); });
+  run(0, 2, &sum, &part[0]);
+  other.join();
+  auto expect_near = [](const Tensor<double>& a, const Tensor<double>& b, const char* what) {
+    ASSERT_EQ(a.shape(), b.shape()) << what;
+    for (int64_t i = 0; i < a.numel(); ++i) EXPECT_NEAR(a[i], b[i], 1e-12) << what << " " << i;
+  };
+  expect_near(ConcatBatch(std::vector<Tensor<double>>{part[0].y, part[1].y}), whole.y, "y");
+  expect_near(ConcatBatch(std::vector<Tensor<double>>{part[0].g_x, part[1].g_x}), whole.g_x, "g_x");
+  expect_near(Add(part[0].g_w, part[1].g_w), whole.g_w, "g_weight");
+  expect_near(Add(part[0].g_b, part[1].g_b), whole.g_b, "g_bias");
+  for (const Out& p : part) {
+    expect_near(p.state.running_mean, whole.state.running_mean, "running_mean");
+    expect_near(p.state.running_var, whole.state.running_var, "running_var");
+  }
 }
 
 TEST(BatchNorm, InferenceModePassesGradcheckWithFrozenStatistics) {

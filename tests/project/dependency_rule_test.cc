@@ -5,7 +5,8 @@
 //   layers/   graph/                 losses/  graph/            optim/  graph/
 //   data/     graph/ (+ OpenCV)
 //   eval/     graph/'s thread helpers and its atomic file writer, nothing else of ours
-//   train/    graph/ layers/ losses/ optim/ data/ eval/
+//   dist/     nothing of ours (MPI)
+//   train/    graph/ layers/ losses/ optim/ data/ eval/ dist/
 //   apps/     everything;  nothing outside apps/ includes apps/ (tests and benchmarks use train/)
 //   gflags    in apps/ and bench/ only
 //
@@ -41,10 +42,11 @@ const std::map<std::string, FolderRule> kRule = {
     {"optim", {{"graph", "optim"}, {}}},
     {"data", {{"graph", "data"}, {}}},
     {"eval", {{"eval"}, {"graph/parallel.h", "graph/atomic_file.h", "data/image_io.h"}}},
-    {"train", {{"graph", "layers", "losses", "optim", "data", "eval", "train"}, {}}},
-    {"apps", {{"graph", "layers", "losses", "optim", "data", "eval", "train", "apps"}, {}, true}},
-    {"tests", {{"graph", "layers", "losses", "optim", "data", "eval", "train", "tests"}, {}}},
-    {"bench", {{"graph", "layers", "losses", "optim", "data", "eval", "train", "bench"}, {}, true}},
+    {"dist", {{"dist"}, {}}},
+    {"train", {{"graph", "layers", "losses", "optim", "data", "eval", "dist", "train"}, {}}},
+    {"apps", {{"graph", "layers", "losses", "optim", "data", "eval", "dist", "train", "apps"}, {}, true}},
+    {"tests", {{"graph", "layers", "losses", "optim", "data", "eval", "dist", "train", "tests"}, {}}},
+    {"bench", {{"graph", "layers", "losses", "optim", "data", "eval", "dist", "train", "bench"}, {}, true}},
 };
 
 // "file:line: what" for every include of `root`'s sources that the rule forbids.
