@@ -26,3 +26,9 @@ if(TARGET flowclas_data)
   add_executable(coco_scale_load coco_scale_load.cc)
   target_link_libraries(coco_scale_load PRIVATE flowclas_data)
 endif()
+
+# Allreduce bandwidth between mpirun's ranks (plain main; docs/distributed.md).
+if(TARGET flowclas_train)
+  add_executable(allreduce_bandwidth allreduce_bandwidth.cc)
+  target_link_libraries(allreduce_bandwidth PRIVATE flowclas_train)
+endif()

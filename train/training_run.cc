@@ -120,7 +120,10 @@ bool TrainingRun::Train(const RunHooks& hooks) {
                {"con", e.con}, {"ce", e.ce}, {"lovasz", e.lovasz}, {"n", e.contrastive_n},
                {"lr", r.lr}, {"grad_norm", r.grad_norm}, {"it_per_s", it_per_s},
                {"peak_rss_mib", PeakRssMib()}};
-    if (trainer_.ranks() > 1) line["sync_s"] = r.sync_seconds;
+    if (trainer_.ranks() > 1) {
+      line["sync_s"] = r.sync_seconds;
+      line["sync_wait_s"] = r.sync_wait_seconds;
+    }
     if (log) log->Write(line);
     if (hooks.on_step) hooks.on_step(r);
     const bool done = trainer_.step() == total;

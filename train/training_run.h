@@ -25,7 +25,8 @@
 // another N with the same global batch. The ranks agree after every step whether to stop (one
 // rank's should_stop() stops them all at the same step) and compare their parameters' checksum
 // every check_sync_every steps (RanksDivergedError when they differ). The log's loss terms are
-// the ranks' means and it records the seconds spent averaging gradients ("sync_s").
+// the ranks' means, and it records the seconds spent averaging gradients ("sync_s", of which
+// "sync_wait_s" waiting for sums not yet done).
 
 #include <cstdint>
 #include <functional>

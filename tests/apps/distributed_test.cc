@@ -38,7 +38,7 @@ struct Result {
   double seconds;
 };
 
-Result Run(const std::string& cmd) {
+Result RunCommand(const std::string& cmd) {
   const auto start = std::chrono::steady_clock::now();
   FILE* pipe = popen((cmd + " 2>&1").c_str(), "r");
   std::string out;
@@ -53,8 +53,8 @@ const std::string kTrain = std::string(FLOWCLAS_APPS_DIR) + "/flowclas_train";
 
 // flowclas_train on `ranks` processes (a plain process for 1).
 Result Train(int ranks, const std::string& args) {
-  if (ranks == 1) return Run(kTrain + " " + args);
-  return Run("mpirun --allow-run-as-root --oversubscribe -np " + std::to_string(ranks) + " " +
+  if (ranks == 1) return RunCommand(kTrain + " " + args);
+  return RunCommand("mpirun --allow-run-as-root --oversubscribe -np " + std::to_string(ranks) + " " +
              kTrain + " " + args);
 }
 
@@ -203,9 +203,9 @@ TEST_F(Distributed, EvaluationOnTwoRanksWritesWhatOneProcessWrites) {
   const std::string eval = std::string(FLOWCLAS_APPS_DIR) + "/flowclas_eval --checkpoint=" +
                            Path("run") + " --benchmarks=synthetic,size=7:test --examples=2 " +
                            "--threads=1 --out=";
-  Result r = Run(eval + Path("e1"));
+  Result r = RunCommand(eval + Path("e1"));
   ASSERT_EQ(r.exit_code, 0) << r.output;
-  r = Run("mpirun --allow-run-as-root --oversubscribe -np 2 " + eval + Path("e2"));
+  r = RunCommand("mpirun --allow-run-as-root --oversubscribe -np 2 " + eval + Path("e2"));
   ASSERT_EQ(r.exit_code, 0) << r.output;
   auto bytes = [](const std::string& path) {
     std::ifstream in(path, std::ios::binary);
