@@ -1,5 +1,6 @@
 #include "losses/hybrid_objective.h"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 #include <string>
@@ -123,7 +124,18 @@ HybridResult<T> HybridObjective(const HybridInputs<T>& in, const HybridTerms& te
     Var<T> logits = in.logits;
     if (ls[2] != in.mix_labels.dim(1) || ls[3] != in.mix_labels.dim(2))
       logits = ResizeBilinear(logits, in.mix_labels.dim(1), in.mix_labels.dim(2));
-    const Var<T> ce = CrossEntropy(logits, seg_labels);
+    Var<T> ce = CrossEntropy(logits, seg_labels);
+    if (in.ranks) {  // this rank's share of the batch's mean (HybridInputs::ranks)
+      const CrossEntropyOptions ce_options;
+      double counts[2] = {static_cast<double>(std::count(seg_labels.data(),
+                                                         seg_labels.data() + seg_labels.numel(),
+                                                         ce_options.ignore_label)),
+                          1.0};
+      counts[0] = static_cast<double>(seg_labels.numel()) - counts[0];  // the valid pixels
+      const double mine = counts[0];
+      (*in.ranks)(counts, 2);
+      ce = MulScalar(ce, counts[0] > 0 ? counts[1] * mine / counts[0] : 1.0);
+    }
     const Var<T> lovasz = LovaszSoftmax(logits, seg_labels, options.lovasz);
     r.ce = ScalarValue(ce);
     r.lovasz = ScalarValue(lovasz);

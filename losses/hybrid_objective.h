@@ -33,6 +33,7 @@
 #include <random>
 
 #include "graph/non_finite_error.h"
+#include "graph/ops/norm_layers.h"
 #include "losses/cross_entropy.h"
 #include "losses/info_nce.h"
 #include "losses/lovasz_softmax.h"
@@ -80,6 +81,12 @@ struct HybridInputs {
   Var<T> projections;     // (B + B') x C' x h x w; needed when terms.contrastive
   Var<T> logits;          // B x K' x h x w; needed when terms.segmentation != kNone
   Tensor<uint8_t> mix_labels, out_labels;  // out_labels needed when terms.contrastive
+  // Data-parallel training (train/data_parallel.h): the sum over the ranks, each holding a part of
+  // the batch, whose gradients are then averaged. L_ce, a mean over the batch's n valid pixels,
+  // is then this rank's mean times s = N n_r / n (n_r its valid pixels; n and N summed over the
+  // ranks), which makes the ranks' average exactly the whole batch's L_ce, gradient included;
+  // `ce` reports the scaled value. Null: one process.
+  const CrossProcessSum* ranks = nullptr;
 };
 
 template <typename T>

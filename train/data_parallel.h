@@ -10,10 +10,12 @@
 //   g = (1/N) sum_r g_r
 //
 // Every loss term that is a mean over the images (L_ml: (1/B) sum_b NLL_b) then has exactly the
-// gradient one process with the whole batch computes; the terms that are means over a rank's
-// pixels (cross-entropy over its valid pixels, Lovasz-Softmax over its pixels) and the
-// contrastive sets drawn per rank are averaged over the ranks, as PyTorch DDP does. Every rank
-// then takes the same AdamW step on the same gradients, so the parameters stay bit-identical.
+// gradient one process with the whole batch computes, and so has L_ce, a mean over the batch's
+// valid pixels, which each rank weights by its share of them (losses/hybrid_objective.h:
+// HybridInputs::ranks). Lovasz-Softmax, which sorts the errors of the pixels it is given, and
+// InfoNCE on contrastive sets drawn per rank are the ranks' own, averaged, as PyTorch DDP (and so
+// the official Lightning run) computes them. Every rank then takes the same AdamW step on the
+// same gradients, so the parameters stay bit-identical.
 //
 // The gradients are packed into one float buffer in parameter order and summed in buckets of
 // kBucketFloats, each an MPI_Iallreduce started as soon as it is packed; the packing of the next

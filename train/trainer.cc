@@ -67,8 +67,8 @@ Trainer::Trainer(const TrainerOptions& options, const dist::ProcessGroup* group)
       schedule_(options.schedule),
       rng_(options.seed) {
   if (group_) {
-    batch_norm_sum_ = [g = group_](double* data, int64_t n) { g->AllreduceSum(data, n); };
-    model_.set_batch_norm_sync(&batch_norm_sum_);
+    ranks_sum_ = [g = group_](double* data, int64_t n) { g->AllreduceSum(data, n); };
+    model_.set_batch_norm_sync(&ranks_sum_);
   }
 }
 
@@ -107,7 +107,8 @@ StepReport Trainer::Step(const data::TrainBatch& batch) {
   report.terms = ObjectiveOnBatch(model_, options_.mode, options_.objective,
                                   Var<float>(batch.features_mix), batch.labels_mix,
                                   Var<float>(batch.features_out), batch.labels_out,
-                                  group_ && group_->rank() > 0 ? &rank_rng : &rng_);
+                                  group_ && group_->rank() > 0 ? &rank_rng : &rng_,
+                                  group_ ? &ranks_sum_ : nullptr);
   Backward(report.terms.loss);
   const std::vector<Var<float>> params = model_.Parameters();
   if (group_) {

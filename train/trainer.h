@@ -26,7 +26,8 @@
 // Data parallelism (train/data_parallel.h), with a dist::ProcessGroup of N > 1 ranks, each
 // stepping on its B/N slots of the same global batch: Actnorm's init runs on the global first
 // batch (gathered from the ranks, in the order one process would see it); the segmentation
-// head's BatchNorm is synchronised over the ranks; the gradients are averaged over the ranks
+// head's BatchNorm is synchronised over the ranks; L_ce is weighted by the rank's share of the
+// batch's valid pixels (HybridInputs::ranks); the gradients are averaged over the ranks
 // before the norm, the clipping and AdamW, so every rank takes the same step; rank r > 0 draws
 // step s's contrastive sets from its own stream SampleSeed(seed, s, r + 1) and rank 0 from the
 // checkpointed generator, as one process does; the StepReport's loss terms are the ranks'
@@ -96,7 +97,7 @@ class Trainer {
 
   TrainerOptions options_;
   const dist::ProcessGroup* group_;
-  CrossProcessSum batch_norm_sum_;  // the ranks' sum for the synchronised BatchNorm
+  CrossProcessSum ranks_sum_;  // the ranks' sum: synchronised BatchNorm, L_ce's share
   FlowClasModel<float> model_;
   AdamW<float> optimizer_;
   Schedule schedule_;

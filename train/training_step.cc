@@ -11,7 +11,8 @@ template <typename T>
 HybridResult<T> ObjectiveOnBatch(const FlowClasModel<T>& model, ObjectiveMode mode,
                                  const HybridObjectiveOptions& options, const Var<T>& mix_features,
                                  const Tensor<uint8_t>& mix_labels, const Var<T>& out_features,
-                                 const Tensor<uint8_t>& out_labels, std::mt19937_64* rng) {
+                                 const Tensor<uint8_t>& out_labels, std::mt19937_64* rng,
+                                 const CrossProcessSum* ranks) {
   const ModeSpec& spec = SpecOf(mode);
   const Shape& fs = mix_features.shape();
   if (fs.rank() != 4)
@@ -42,6 +43,7 @@ HybridResult<T> ObjectiveOnBatch(const FlowClasModel<T>& model, ObjectiveMode mo
     in.log_pz = mix_rows(out.log_pz);
     in.logdet = mix_rows(out.logdet);
     in.channels = fs[1];
+    in.ranks = ranks;
     in.mix_labels = mix_labels;
     if (spec.uses_outliers) in.out_labels = out_labels;
     if (spec.terms.contrastive) in.projections = model.Project(out.z);
@@ -60,7 +62,8 @@ HybridResult<T> ObjectiveOnBatch(const FlowClasModel<T>& model, ObjectiveMode mo
   template HybridResult<T> ObjectiveOnBatch(const FlowClasModel<T>&, ObjectiveMode,               \
                                             const HybridObjectiveOptions&, const Var<T>&,         \
                                             const Tensor<uint8_t>&, const Var<T>&,                \
-                                            const Tensor<uint8_t>&, std::mt19937_64*);
+                                            const Tensor<uint8_t>&, std::mt19937_64*,          \
+                                            const CrossProcessSum*);
 FLOWCLAS_FOR_EACH_REAL(FLOWCLAS_INSTANTIATE)
 #undef FLOWCLAS_INSTANTIATE
 

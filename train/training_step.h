@@ -27,12 +27,14 @@ namespace flowclas::train {
 // mix_features B x C x h x w and out_features B' x C x h x w (constants: the frozen encoder's);
 // labels at image resolution. The outlier inputs may be empty for modes without x_out. Throws
 // std::invalid_argument when an input the mode needs is missing or when the model's heads do not
-// fit the mode, NonFiniteError on a non-finite term.
+// fit the mode, NonFiniteError on a non-finite term. `ranks`: the sum over the ranks of a
+// data-parallel run (HybridInputs::ranks); null in one process.
 template <typename T>
 HybridResult<T> ObjectiveOnBatch(const FlowClasModel<T>& model, ObjectiveMode mode,
                                  const HybridObjectiveOptions& options, const Var<T>& mix_features,
                                  const Tensor<uint8_t>& mix_labels, const Var<T>& out_features,
-                                 const Tensor<uint8_t>& out_labels, std::mt19937_64* rng);
+                                 const Tensor<uint8_t>& out_labels, std::mt19937_64* rng,
+                                 const CrossProcessSum* ranks = nullptr);
 
 }  // namespace flowclas::train
 

@@ -7,11 +7,13 @@
 // Tolerance: the N = 2 and N = 1 parameters agree to |a - b| <= 1e-6 + 1e-5 |b| after 5 steps
 // (max measured: see docs/distributed.md). They differ by float rounding only: the gradients are
 // sums in another order, the synchronised BatchNorm adds the ranks' partial sums. The comparison
-// runs with ce_weight = lovasz_weight = 0: cross-entropy and Lovasz-Softmax are means over each
-// rank's pixels, averaged over the ranks as DDP does, not the whole batch's (train/data_parallel.h).
+// runs with lovasz_weight = 0: Lovasz-Softmax is each rank's own, averaged over the ranks as DDP
+// does, not the whole batch's (train/data_parallel.h); L_ml and L_ce (and through L_ce the
+// synchronised BatchNorm's backward) are the whole batch's.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -58,19 +60,27 @@ Result Train(int ranks, const std::string& args) {
              kTrain + " " + args);
 }
 
-// Small and fast; mode segmentation with its synchronised BatchNorm, NLL only (see the top).
+// Small and fast; mode segmentation with its synchronised BatchNorm, NLL + CE (see the top).
 const std::string kSeg =
     "--steps=5 --blocks=1 --batch=4 --crop_height=64 --crop_width=128 --loader_threads=0 "
-    "--threads=1 --mode=segmentation --ce_weight=0 --lovasz_weight=0 --lr=1e-3 --warmup=0.5";
+    "--threads=1 --mode=segmentation --lovasz_weight=0 --lr=1e-3 --warmup=0.5";
 
 // The largest |a - b| / (1e-6 + 1e-5 |b|) over every float tensor of the two checkpoints' models
-// (parameters, BatchNorm running statistics); <= 1 passes.
+// (parameters, BatchNorm running statistics); <= 1 passes. Except the bias of the segmentation
+// head's first conv, which feeds a BatchNorm in training: its gradient is 0 in exact arithmetic
+// (the batch mean removes it), so what it gets is rounding noise, which AdamW's g / sqrt(v)
+// turns into steps of about lr either way; N = 1 and N = 2 round differently, and it drifts apart
+// by up to lr per step while nothing downstream depends on it. It and the BatchNorm's running
+// mean, which adds it, are held to |a - b| <= 5 steps x lr (1e-3) instead. `where` names the
+// worst entry of each kind.
 double WorstDifference(const std::string& a_path, const std::string& b_path, std::string* where) {
   const flowclas::Archive a = flowclas::Archive::Load(a_path), b = flowclas::Archive::Load(b_path);
-  double worst = 0;
+  double worst = 0, worst_of[2] = {0, 0};
+  std::string where_of[2];
   int compared = 0;
   for (const std::string& name : b.Names()) {
     if (name.rfind("model.", 0) != 0) continue;
+    const bool drifts = name == "model.seg.conv1.bias" || name == "model.seg.bn.running_mean";
     flowclas::Tensor<float> tb;
     try {
       tb = b.GetTensor<float>(name);
@@ -80,15 +90,19 @@ double WorstDifference(const std::string& a_path, const std::string& b_path, std
     const flowclas::Tensor<float> ta = a.GetTensor<float>(name, tb.shape());
     ++compared;
     for (int64_t i = 0; i < tb.numel(); ++i) {
-      const double d = std::fabs(double(ta[i]) - tb[i]) / (1e-6 + 1e-5 * std::fabs(tb[i]));
-      if (d > worst) {
-        worst = d;
-        *where = name + "[" + std::to_string(i) + "] " + std::to_string(ta[i]) + " vs " +
-                 std::to_string(tb[i]);
+      const double d = std::fabs(double(ta[i]) - tb[i]) /
+                       (drifts ? 5e-3 : 1e-6 + 1e-5 * std::fabs(tb[i]));
+      worst = std::max(worst, d);
+      if (d > worst_of[drifts]) {
+        worst_of[drifts] = d;
+        where_of[drifts] = std::to_string(d) + " of the tolerance at " + name + "[" +
+                           std::to_string(i) + "] " + std::to_string(ta[i]) + " vs " +
+                           std::to_string(tb[i]);
       }
     }
   }
   EXPECT_GT(compared, 10) << "no float tensors compared in " << b_path;
+  *where = "rounding: " + where_of[0] + "; drifting bias: " + where_of[1];
   return worst;
 }
 
@@ -108,8 +122,7 @@ class Distributed : public ::testing::Test {
   void ExpectClose(const std::string& a, const std::string& b) {
     std::string where;
     const double worst = WorstDifference(Path(a + "/checkpoint.bin"), Path(b + "/checkpoint.bin"), &where);
-    std::printf("%s vs %s: worst |a-b| / (1e-6 + 1e-5 |b|) = %.3g at %s\n", a.c_str(), b.c_str(),
-                worst, where.c_str());
+    std::printf("%s vs %s: worst %s\n", a.c_str(), b.c_str(), where.c_str());
     EXPECT_LE(worst, 1.0) << where;
   }
   fs::path dir_;
