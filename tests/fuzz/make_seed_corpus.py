@@ -153,3 +153,8 @@ hdr = json.dumps({"__metadata__": {"format": "pt"},
                   "b": {"dtype": "BF16", "shape": [3], "data_offsets": [8, 14]},
                   "c": {"dtype": "I64", "shape": [], "data_offsets": [16, 24]}}).encode()
 write("safetensors", "mixed.safetensors", struct.pack("<Q", len(hdr)) + hdr + bytes(range(24)))
+
+# --- official_checkpoint: the small released-layout fixtures (tests/reference/
+# make_official_checkpoint_fixtures.py), the valid one and each near miss.
+for path in sorted(Path("tests/reference/fixtures/official").glob("small_*.ckpt")):
+    write("official_checkpoint", path.name, path.read_bytes())
