@@ -285,6 +285,10 @@ void PrintStart(const train::TrainingRun& run, const train::RunInputs& in) {
 }
 
 int Run() {
+  // Ctrl-C / SIGTERM at any moment from here on stops the run after its current step (the first,
+  // when it comes during start-up) with a checkpoint.
+  std::signal(SIGINT, OnSignal);
+  std::signal(SIGTERM, OnSignal);
   // A new run applies its preset to the flags; a resumed one takes its saved flags and settings
   // (read once here, then compared with the resolved configuration below).
   std::optional<train::RunConfig> saved;
@@ -307,8 +311,6 @@ int Run() {
   PrintStart(run, inputs);
   const int64_t first_step = run.trainer().step();
   const int64_t total = config.trainer.schedule.total_steps;
-  std::signal(SIGINT, OnSignal);
-  std::signal(SIGTERM, OnSignal);
   Progress progress(first_step, total, FLAGS_log_every);
   const bool complete = run.Train(
       {.on_step =

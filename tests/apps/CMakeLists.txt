@@ -12,3 +12,9 @@ find_package(nlohmann_json REQUIRED)
 add_project_test(crash_safety_test DEPS nlohmann_json::nlohmann_json)
 add_dependencies(crash_safety_test app_flowclas_train)
 target_compile_definitions(crash_safety_test PRIVATE FLOWCLAS_APPS_DIR="${PROJECT_BINARY_DIR}/apps")
+
+# flowclas_train on real data (ONNX encoder, loader threads, a loaded machine) interrupted with
+# SIGINT at random moments (FLOWCLAS_SOAK_INTERRUPTS, 3 by default) and resumed.
+add_project_test(interrupt_soak_test DEPS nlohmann_json::nlohmann_json)
+add_dependencies(interrupt_soak_test app_flowclas_train)
+target_compile_definitions(interrupt_soak_test PRIVATE FLOWCLAS_APPS_DIR="${PROJECT_BINARY_DIR}/apps")

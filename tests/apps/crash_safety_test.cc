@@ -24,11 +24,17 @@
 #include <vector>
 
 #include "graph/archive.h"
+#include "tests/apps/train_child.h"
 
 namespace flowclas {
 namespace {
 
 namespace fs = std::filesystem;
+using testing::ReadBytes;
+using testing::StartTrain;
+using testing::WaitTrain;
+using testing::With;
+using testing::FreshRunDir;
 
 // A tiny run of `steps` steps.
 std::vector<std::string> Tiny(int steps) {
@@ -37,54 +43,7 @@ std::vector<std::string> Tiny(int steps) {
           "--log_every=100"};
 }
 
-struct Child {
-  pid_t pid = -1;
-};
-
-// Starts flowclas_train with `args`; `setup` runs in the child before exec (limits, identity).
-Child Start(const std::vector<std::string>& args, const std::function<void()>& setup = {},
-            const std::string& slow_write_us = "") {
-  Child c;
-  c.pid = fork();
-  if (c.pid == 0) {
-    if (setup) setup();
-    if (!slow_write_us.empty()) setenv("FLOWCLAS_SLOW_WRITE_US", slow_write_us.c_str(), 1);
-    if (!freopen("/dev/null", "w", stdout)) _exit(125);
-    std::vector<std::string> all = {std::string(FLOWCLAS_APPS_DIR) + "/flowclas_train"};
-    all.insert(all.end(), args.begin(), args.end());
-    std::vector<char*> argv;
-    for (std::string& a : all) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    execv(argv[0], argv.data());
-    _exit(127);
-  }
-  return c;
-}
-
-int Wait(const Child& c) {
-  int status = 0;
-  waitpid(c.pid, &status, 0);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -WTERMSIG(status);
-}
-
-std::string ReadBytes(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-std::vector<std::string> With(std::vector<std::string> a, const std::vector<std::string>& b) {
-  a.insert(a.end(), b.begin(), b.end());
-  return a;
-}
-
-fs::path FreshDir(const std::string& name) {
-  const fs::path dir =
-      fs::path(::testing::TempDir()) / ("crash_safety_" + std::to_string(getpid()) + "_" + name);
-  fs::remove_all(dir);
-  return dir;
-}
+fs::path FreshDir(const std::string& name) { return FreshRunDir("crash_safety_" + name); }
 
 TEST(CrashSafety, RandomKillsThenResumeEndLikeTheStraightRun) {
   const char* env = std::getenv("FLOWCLAS_CRASH_KILLS");
@@ -92,7 +51,7 @@ TEST(CrashSafety, RandomKillsThenResumeEndLikeTheStraightRun) {
   const int steps = 16 + 6 * kills;  // long enough that every kill lands before the end
   const std::vector<std::string> tiny = Tiny(steps);
   const fs::path straight = FreshDir("straight"), killed = FreshDir("killed");
-  ASSERT_EQ(Wait(Start(With(tiny, {"--run_dir=" + straight.string()}))), 0);
+  ASSERT_EQ(WaitTrain(StartTrain(With(tiny, {"--run_dir=" + straight.string()}))), 0);
   const std::string reference = ReadBytes(straight / "checkpoint.bin");
   ASSERT_FALSE(reference.empty());
 
@@ -104,10 +63,11 @@ TEST(CrashSafety, RandomKillsThenResumeEndLikeTheStraightRun) {
     const std::vector<std::string> args =
         resumable ? std::vector<std::string>{"--resume=" + killed.string()}
                   : With(tiny, {"--run_dir=" + killed.string()});
-    const Child c = Start(args, {}, "20000");  // 20 ms per 4 KiB: a checkpoint takes ~0.1-1 s
+    // 20 ms per 4 KiB written: a checkpoint takes ~0.1-1 s.
+    const testing::TrainChild c = StartTrain(args, {.slow_write_us = "20000"});
     std::this_thread::sleep_for(std::chrono::milliseconds(delay_ms(rng)));
     kill(c.pid, SIGKILL);
-    const int code = Wait(c);
+    const int code = WaitTrain(c);
     if (code == 0) break;  // it finished before the kill
     ++survived;
     inside_a_write += fs::exists(killed / "checkpoint.bin.tmp");
@@ -118,7 +78,7 @@ TEST(CrashSafety, RandomKillsThenResumeEndLikeTheStraightRun) {
   std::cout << "[ crash    ] " << survived << " SIGKILLs survived, " << inside_a_write
             << " of them inside a checkpoint write\n";
   const bool resumable = fs::exists(killed / "checkpoint.bin");
-  ASSERT_EQ(Wait(Start(resumable ? std::vector<std::string>{"--resume=" + killed.string()}
+  ASSERT_EQ(WaitTrain(StartTrain(resumable ? std::vector<std::string>{"--resume=" + killed.string()}
                                  : With(tiny, {"--run_dir=" + killed.string()}))),
             0);
   EXPECT_EQ(ReadBytes(killed / "checkpoint.bin"), reference) << "final checkpoint differs";
@@ -134,14 +94,14 @@ TEST(CrashSafety, RandomKillsThenResumeEndLikeTheStraightRun) {
 
 TEST(CrashSafety, FullDiskIsAnErrorAndKeepsTheCheckpoint) {
   const fs::path dir = FreshDir("full_disk");
-  ASSERT_EQ(Wait(Start(With(Tiny(4), {"--run_dir=" + dir.string()}))), 0);
+  ASSERT_EQ(WaitTrain(StartTrain(With(Tiny(4), {"--run_dir=" + dir.string()}))), 0);
   const std::string before = ReadBytes(dir / "checkpoint.bin");
   const rlim_t limit = before.size() / 2;  // room for config.json and the log, not a checkpoint
-  const int code = Wait(Start({"--resume=" + dir.string(), "--steps=8"}, [limit] {
+  const int code = WaitTrain(StartTrain({"--resume=" + dir.string(), "--steps=8"}, {.setup = [limit] {
     signal(SIGXFSZ, SIG_IGN);  // a write past the limit then fails with EFBIG instead of killing
     const rlimit r{limit, limit};
     setrlimit(RLIMIT_FSIZE, &r);
-  }));
+  }}));
   EXPECT_EQ(code, 1);
   EXPECT_EQ(ReadBytes(dir / "checkpoint.bin"), before);
   EXPECT_FALSE(fs::exists(dir / "checkpoint.bin.tmp"));
@@ -150,15 +110,15 @@ TEST(CrashSafety, FullDiskIsAnErrorAndKeepsTheCheckpoint) {
 
 TEST(CrashSafety, ReadOnlyRunFolderIsAnErrorAndKeepsTheCheckpoint) {
   const fs::path dir = FreshDir("read_only");
-  ASSERT_EQ(Wait(Start(With(Tiny(4), {"--run_dir=" + dir.string()}))), 0);
+  ASSERT_EQ(WaitTrain(StartTrain(With(Tiny(4), {"--run_dir=" + dir.string()}))), 0);
   const std::string before = ReadBytes(dir / "checkpoint.bin");
   fs::permissions(dir, fs::perms::owner_read | fs::perms::owner_exec | fs::perms::group_read |
                            fs::perms::group_exec | fs::perms::others_read | fs::perms::others_exec);
   // Root ignores permissions, so as root the child drops to nobody; otherwise the mode bits suffice.
   const bool as_root = geteuid() == 0;
-  const int code = Wait(Start({"--resume=" + dir.string(), "--steps=8"}, [as_root] {
+  const int code = WaitTrain(StartTrain({"--resume=" + dir.string(), "--steps=8"}, {.setup = [as_root] {
     if (as_root && (setgid(65534) != 0 || setuid(65534) != 0)) _exit(126);
-  }));
+  }}));
   fs::permissions(dir, fs::perms::owner_all, fs::perm_options::add);
   ASSERT_NE(code, 126) << "could not drop to user nobody";
   ASSERT_NE(code, 127) << "nobody cannot run " << FLOWCLAS_APPS_DIR << "/flowclas_train";
