@@ -63,13 +63,17 @@ include(cmake/project_helpers.cmake)
 # Libraries, in dependency order (each folder's CMakeLists.txt defines flowclas_<folder>). A tree
 # may build a subset with its tests, e.g. the sanitizer trees of .ci/run: -DFLOWCLAS_FOLDERS="graph;data;eval"
 # (a folder needs the ones it depends on; tests/fuzz comes with data, eval and graph).
-set(FLOWCLAS_FOLDERS "graph;layers;losses;optim;data;eval;train;apps" CACHE STRING
+set(FLOWCLAS_FOLDERS "graph;layers;losses;optim;data;eval;train;deploy;export;apps" CACHE STRING
     "The library folders (and their tests) to build")
 foreach(dir ${FLOWCLAS_FOLDERS})
   if(EXISTS ${PROJECT_SOURCE_DIR}/${dir}/CMakeLists.txt)
     add_subdirectory(${dir})
   endif()
 endforeach()
+
+# cmake --install: the libraries behind FlowClas::flowclas, include/flowclas/, the binaries and the
+# package config (cmake/install.cmake).
+include(cmake/install.cmake)
 
 if(FLOWCLAS_BUILD_TESTS)
   enable_testing()

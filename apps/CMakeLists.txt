@@ -1,8 +1,8 @@
-# The flowclas_* binaries and the support they share (start-up and help, progress, scoring).
+# The flowclas_* binaries and the support they share (start-up and help, progress, image inputs).
 find_package(nlohmann_json REQUIRED)
 add_project_library(flowclas_app_support
-  SOURCES app_main.cc progress.cc scoring.cc image_inputs.cc
-  DEPS flowclas_train flowclas_eval gflags nlohmann_json::nlohmann_json)
+  SOURCES app_main.cc progress.cc image_inputs.cc
+  DEPS flowclas_deploy flowclas_eval gflags nlohmann_json::nlohmann_json)
 
 # Targets are app_<name> (flowclas_eval is also the eval library's target); the binaries keep
 # their names: build/apps/flowclas_train, ...
@@ -15,3 +15,5 @@ endfunction()
 add_flowclas_app(flowclas_train train_main.cc)
 add_flowclas_app(flowclas_infer infer_main.cc)
 add_flowclas_app(flowclas_eval eval_main.cc)
+add_flowclas_app(flowclas_export export_main.cc)
+target_link_libraries(app_flowclas_export PRIVATE flowclas_export)

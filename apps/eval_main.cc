@@ -26,7 +26,7 @@
 #include "apps/app_main.h"
 #include "apps/image_inputs.h"
 #include "apps/progress.h"
-#include "apps/scoring.h"
+#include "deploy/scoring.h"
 #include "eval/benchmark_export.h"
 #include "eval/binned_metrics.h"
 #include "eval/exact_metrics.h"
@@ -108,8 +108,8 @@ int Run() {
     }
   }
   const std::vector<Benchmark> benchmarks = ParseBenchmarks(FLAGS_benchmarks);
-  const TrainedScorer trained(FLAGS_checkpoint, FLAGS_encoder, FLAGS_formula);
-  const Scorer& scorer = trained.scorer();
+  const deploy::TrainedScorer trained(FLAGS_checkpoint, FLAGS_encoder, FLAGS_formula);
+  const deploy::Scorer& scorer = trained.scorer();
   const std::string& checkpoint_path = trained.checkpoint_path();
   // Open every benchmark before the long work, so a bad spec fails at once.
   std::vector<std::unique_ptr<ImageInputs>> inputs;
@@ -147,10 +147,10 @@ int Run() {
     Progress progress(0, inputs[d]->size(), 5);
     for (int64_t i = 0; i < inputs[d]->size(); ++i) {
       const data::Sample s = inputs[d]->Get(i);
-      ScoredImage scored = scorer.Score(s.image);
+      deploy::ScoredImage scored = scorer.Score(s.image);
       if (FLAGS_smooth)
         eval::SmoothScoresFromMasksOrSegments(
-            MaskPathFor(FLAGS_masks.empty() ? "" : (fs::path(FLAGS_masks) / bench.name).string(), s.name),
+            deploy::MaskPathFor(FLAGS_masks.empty() ? "" : (fs::path(FLAGS_masks) / bench.name).string(), s.name),
             s.image, &scored.scores);
       const std::string frame = bench.name + "/" + s.name;
       if (FLAGS_mode == "exact")

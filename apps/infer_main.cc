@@ -16,7 +16,7 @@
 #include "apps/app_main.h"
 #include "apps/image_inputs.h"
 #include "apps/progress.h"
-#include "apps/scoring.h"
+#include "deploy/scoring.h"
 #include "eval/graph_segmenter.h"
 #include "eval/heatmap.h"
 #include "eval/npy_io.h"
@@ -46,8 +46,8 @@ const AppInfo kInfo = {"flowclas_infer",
 
 int Run() {
   if (FLAGS_threads > 0) SetNumThreads(FLAGS_threads);
-  const TrainedScorer trained(FLAGS_checkpoint, FLAGS_encoder, FLAGS_formula);
-  const Scorer& scorer = trained.scorer();
+  const deploy::TrainedScorer trained(FLAGS_checkpoint, FLAGS_encoder, FLAGS_formula);
+  const deploy::Scorer& scorer = trained.scorer();
   const std::string& checkpoint_path = trained.checkpoint_path();
   const ImageInputs inputs(FLAGS_images);
   const std::string out = FLAGS_out.empty()
@@ -57,9 +57,9 @@ int Run() {
   Progress progress(0, inputs.size(), 1);
   for (int64_t i = 0; i < inputs.size(); ++i) {
     const data::Sample s = inputs.Get(i);
-    ScoredImage scored = scorer.Score(s.image);
+    deploy::ScoredImage scored = scorer.Score(s.image);
     if (FLAGS_smooth)
-      eval::SmoothScoresFromMasksOrSegments(MaskPathFor(FLAGS_masks, s.name), s.image, &scored.scores);
+      eval::SmoothScoresFromMasksOrSegments(deploy::MaskPathFor(FLAGS_masks, s.name), s.image, &scored.scores);
     const std::string stem = (std::filesystem::path(out) / s.name).string();
     eval::WriteNpy(stem + "_score.npy", scored.scores);
     eval::WriteNpy(stem + "_loglik.npy", scored.log_likelihood);

@@ -26,3 +26,10 @@ if(TARGET flowclas_data)
   add_executable(coco_scale_load coco_scale_load.cc)
   target_link_libraries(coco_scale_load PRIVATE flowclas_data)
 endif()
+
+# The exported ONNX graph under OpenCV DNN against the native scorer: time and score difference
+# (and the synthetic scene .ci/install_check.sh scores with the installed example).
+if(TARGET flowclas_deploy)
+  add_executable(onnx_vs_native onnx_vs_native.cc)
+  target_link_libraries(onnx_vs_native PRIVATE flowclas_deploy gflags)
+endif()

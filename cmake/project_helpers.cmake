@@ -1,8 +1,9 @@
-# add_project_library(name SOURCES... DEPS...): one static library per top-level folder.
+# add_project_library(name SOURCES... DEPS...): one static library per top-level folder. The
+# source-tree include directory is for the build only: installed consumers see include/flowclas/.
 function(add_project_library name)
   cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
   add_library(${name} STATIC ${ARG_SOURCES})
-  target_include_directories(${name} PUBLIC ${PROJECT_SOURCE_DIR})
+  target_include_directories(${name} PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>)
   target_link_libraries(${name} PUBLIC ${ARG_DEPS})
 endfunction()
 

@@ -56,8 +56,21 @@ OnnxEncoder::OnnxEncoder(const EncoderDescription& description, const OnnxEncode
   }
 }
 
+std::vector<float> OnnxEncoder::input_scale() const {
+  std::vector<float> a(3);
+  for (int c = 0; c < 3; ++c) a[c] = static_cast<float>(desc_.scale / desc_.std[c]);
+  return a;
+}
+
+std::vector<float> OnnxEncoder::input_offset() const {
+  std::vector<float> o(3);
+  for (int c = 0; c < 3; ++c) o[c] = static_cast<float>(-desc_.mean[c] / desc_.std[c]);
+  return o;
+}
+
 cv::Mat OnnxEncoder::MakeBlob(const std::vector<cv::Mat>& images) const {
   CheckBatch(images, name());
+  const std::vector<float> scale = input_scale(), offset = input_offset();
   const Padding pad = PaddingToMultiple(images[0].size(), desc_.input_multiple);
   const cv::Size ps = PaddedSize(images[0].size(), desc_.input_multiple);
   const int sizes[4] = {static_cast<int>(images.size()), 3, ps.height, ps.width};
@@ -68,8 +81,7 @@ cv::Mat OnnxEncoder::MakeBlob(const std::vector<cv::Mat>& images) const {
     float* dst = blob.ptr<float>() + int64_t(b) * 3 * plane;
     for (int c = 0; c < 3; ++c) {
       const int src_c = desc_.bgr ? 2 - c : c;  // images are RGB
-      const float a = static_cast<float>(desc_.scale / desc_.std[c]);
-      const float o = static_cast<float>(-desc_.mean[c] / desc_.std[c]);
+      const float a = scale[c], o = offset[c];
       for (int r = 0; r < ps.height; ++r) {
         const cv::Vec3b* row = padded.ptr<cv::Vec3b>(r);
         float* out = dst + int64_t(c) * plane + int64_t(r) * ps.width;

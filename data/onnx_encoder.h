@@ -45,6 +45,12 @@ class OnnxEncoder : public Encoder {
   int input_multiple() const override { return desc_.input_multiple; }
   std::string name() const override { return desc_.name + ":" + tap_name_; }
   const std::string& model_path() const { return model_path_; }
+  const EncoderDescription& description() const { return desc_; }
+  const std::string& tap_name() const { return tap_name_; }
+  // The network's input normalisation per input channel c (the model's channel order):
+  // blob = pixel * input_scale()[c] + input_offset()[c], i.e. (pixel * scale - mean) / std.
+  std::vector<float> input_scale() const;
+  std::vector<float> input_offset() const;
 
   // The normalised NCHW float blob the network sees (after padding); exposed for tests.
   cv::Mat MakeBlob(const std::vector<cv::Mat>& images) const;

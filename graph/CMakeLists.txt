@@ -8,7 +8,9 @@ file(GLOB FLOWCLAS_GRAPH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*
 find_package(nlohmann_json REQUIRED)
 add_project_library(flowclas_graph SOURCES ${FLOWCLAS_GRAPH_SOURCES}
                     DEPS Eigen3::Eigen Threads::Threads)
-target_include_directories(flowclas_graph PUBLIC ${CERES_JET_INCLUDE_DIR})
+# Build only: an installed consumer needs no ceres header, and an exported -isystem /usr/include
+# would break <cmath>'s #include_next.
+target_include_directories(flowclas_graph PUBLIC $<BUILD_INTERFACE:${CERES_JET_INCLUDE_DIR}>)
 
 # Float/double GEMM (graph/ops/gemm.cc) goes to OpenBLAS when Debian's libopenblas-dev is there: it
 # picks AVX2/AVX-512 kernels at run time, which the portable Eigen build cannot. Eigen stays the

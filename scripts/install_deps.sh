@@ -10,4 +10,5 @@ $SUDO apt-get install -y -q --no-install-recommends \
   build-essential cmake pkg-config \
   libeigen3-dev libceres-dev libgflags-dev libgoogle-glog-dev \
   libgtest-dev libgmock-dev libbenchmark-dev \
-  libopencv-dev libopencv-contrib-dev nlohmann-json3-dev libhdf5-dev libopenblas-dev libdnnl-dev
+  libopencv-dev libopencv-contrib-dev nlohmann-json3-dev libhdf5-dev libopenblas-dev libdnnl-dev \
+  libonnx-dev libprotobuf-dev protobuf-compiler python3-onnx

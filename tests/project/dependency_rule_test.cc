@@ -6,6 +6,10 @@
 //   data/     graph/ (+ OpenCV)
 //   eval/     graph/'s thread helpers and its atomic file writer, nothing else of ours
 //   train/    graph/ layers/ losses/ optim/ data/ eval/
+//   deploy/   graph/ layers/ data/ train/ (+ include/flowclas/, the public headers, which use
+//             nothing of ours: only the standard library and OpenCV's core)
+//   export/   graph/ layers/ (+ ONNX's protobuf schema)
+//   examples/ nothing of ours but the installed <flowclas/...> headers
 //   apps/     everything;  nothing outside apps/ includes apps/ (tests and benchmarks use train/)
 //   gflags    in apps/ and bench/ only
 //
@@ -42,9 +46,16 @@ const std::map<std::string, FolderRule> kRule = {
     {"data", {{"graph", "data"}, {}}},
     {"eval", {{"eval"}, {"graph/parallel.h", "graph/atomic_file.h"}}},
     {"train", {{"graph", "layers", "losses", "optim", "data", "eval", "train"}, {}}},
-    {"apps", {{"graph", "layers", "losses", "optim", "data", "eval", "train", "apps"}, {}, true}},
-    {"tests", {{"graph", "layers", "losses", "optim", "data", "eval", "train", "tests"}, {}}},
-    {"bench", {{"graph", "layers", "losses", "optim", "data", "eval", "train", "bench"}, {}, true}},
+    {"deploy", {{"graph", "layers", "data", "train", "deploy"}, {}}},
+    {"export", {{"graph", "layers", "export"}, {}}},
+    {"include", {{}, {}}},
+    {"examples", {{}, {}}},
+    {"apps", {{"graph", "layers", "losses", "optim", "data", "eval", "train", "deploy", "export",
+               "apps"}, {}, true}},
+    {"tests", {{"graph", "layers", "losses", "optim", "data", "eval", "train", "deploy", "export",
+                "tests"}, {}}},
+    {"bench", {{"graph", "layers", "losses", "optim", "data", "eval", "train", "deploy", "export",
+                "bench"}, {}, true}},
 };
 
 // "file:line: what" for every include of `root`'s sources that the rule forbids.

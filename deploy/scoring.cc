@@ -1,4 +1,4 @@
-#include "apps/scoring.h"
+#include "deploy/scoring.h"
 
 #include <filesystem>
 #include <stdexcept>
@@ -7,7 +7,7 @@
 #include "graph/enum_names.h"
 #include "train/trainer.h"
 
-namespace flowclas::apps {
+namespace flowclas::deploy {
 
 Scorer::Scorer(const FlowClasModel<float>& model, const data::Encoder& encoder, ScoreFormula formula)
     : model_(model), encoder_(encoder), formula_(formula) {
@@ -73,4 +73,4 @@ std::string CheckpointEncoder(const Archive& checkpoint, const std::string& over
   return checkpoint.GetString("config.encoder");
 }
 
-}  // namespace flowclas::apps
+}  // namespace flowclas::deploy

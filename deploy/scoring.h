@@ -1,7 +1,8 @@
-#ifndef FLOWCLAS_APPS_SCORING_H_
-#define FLOWCLAS_APPS_SCORING_H_
+#ifndef FLOWCLAS_DEPLOY_SCORING_H_
+#define FLOWCLAS_DEPLOY_SCORING_H_
 
-// Scoring one image at its native resolution, as evaluation does (section 6 of the method page):
+// Scoring one image at its native resolution (shared by flowclas_infer, flowclas_eval and the
+// public Detector of include/flowclas/detector.h), as evaluation does (section 6 of the method page):
 // pad the image to the encoder's input multiple, encode, compute the per-pixel anomaly score at the
 // padded size (bilinear upsampling of the per-token score), crop the padding away.
 //
@@ -16,7 +17,7 @@
 #include "graph/archive.h"
 #include "layers/flowclas_model.h"
 
-namespace flowclas::apps {
+namespace flowclas::deploy {
 
 struct ScoredImage {
   cv::Mat scores;          // CV_32FC1 at the image's size; higher = more anomalous
@@ -44,6 +45,8 @@ class TrainedScorer {
   TrainedScorer(const std::string& checkpoint, const std::string& encoder_spec,
                 const std::string& formula);
   const Scorer& scorer() const { return *scorer_; }
+  const FlowClasModel<float>& model() const { return *model_; }
+  const data::Encoder& encoder() const { return *encoder_; }
   const std::string& checkpoint_path() const { return checkpoint_path_; }
 
  private:
@@ -62,6 +65,6 @@ std::string CheckpointPath(const std::string& run_or_file);
 // The encoder spec stored in a checkpoint by flowclas_train (or `override_spec` when non-empty).
 std::string CheckpointEncoder(const Archive& checkpoint, const std::string& override_spec);
 
-}  // namespace flowclas::apps
+}  // namespace flowclas::deploy
 
-#endif  // FLOWCLAS_APPS_SCORING_H_
+#endif  // FLOWCLAS_DEPLOY_SCORING_H_

@@ -1,0 +1,191 @@
+// The ONNX export (export/onnx_export.h) run as users run it: the written file loaded by OpenCV
+// DNN (cv::dnn::readNetFromONNX), fed the encoder's features and matched with the C++ model's
+// anomaly score and log-likelihood to 1e-4, on synthetic scenes with the tiny trained run, and on
+// a real frame through a real ONNX encoder, both with the features as input and with the
+// encoder's graph chained in front, when ../shared/data has them (else skipped, saying so).
+#include "export/onnx_export.h"
+
+#include <gtest/gtest.h>
+
+#include <random>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <opencv2/dnn.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "data/encoder_factory.h"
+#include "data/onnx_encoder.h"
+#include "data/synthetic_scene.h"
+#include "deploy/scoring.h"
+#include "tests/test_data.h"
+#include "tests/tiny_run.h"
+
+namespace flowclas::export_onnx {
+namespace {
+
+cv::Mat AsBlob(const Tensor<float>& t) {
+  const int dims[] = {static_cast<int>(t.dim(0)), static_cast<int>(t.dim(1)),
+                      static_cast<int>(t.dim(2)), static_cast<int>(t.dim(3))};
+  return cv::Mat(4, dims, CV_32F, const_cast<float*>(t.data())).clone();
+}
+
+double MaxAbsDiff(const cv::Mat& blob, const Tensor<float>& t) {
+  EXPECT_EQ(static_cast<int64_t>(blob.total()), t.numel());
+  double m = 0;
+  for (int64_t i = 0; i < t.numel(); ++i)
+    m = std::max(m, static_cast<double>(std::abs(blob.ptr<float>()[i] - t.data()[i])));
+  return m;
+}
+
+// Exports `model` for images of `padded` size, scores `images` through OpenCV DNN and the C++
+// model, returns the largest score / log-likelihood differences.
+std::pair<double, double> MatchThroughOpenCvDnn(const FlowClasModel<float>& model,
+                                                const data::Encoder& encoder,
+                                                const std::vector<cv::Mat>& images,
+                                                ScoreFormula formula, const std::string& name) {
+  const cv::Size padded = data::PaddedSize(images[0].size(), encoder.input_multiple());
+  const cv::Size grid = encoder.FeatureSize(images[0].size());
+  const std::string path = ::testing::TempDir() + "/" + name + ".onnx";
+  WriteOnnx(ScoringModel(model, {.feature_height = grid.height, .feature_width = grid.width,
+                                 .image_height = padded.height, .image_width = padded.width,
+                                 .formula = formula}),
+            path);
+  cv::dnn::Net net = cv::dnn::readNetFromONNX(path);
+  double score_diff = 0, ll_diff = 0;
+  for (const cv::Mat& image : images) {
+    const Tensor<float> f = encoder.Encode({data::PadImage(
+        image, data::PaddingToMultiple(image.size(), encoder.input_multiple()))});
+    net.setInput(AsBlob(f), "features");
+    std::vector<cv::Mat> out;
+    net.forward(out, std::vector<std::string>{"score", "log_likelihood"});
+    score_diff = std::max(score_diff, MaxAbsDiff(out[0], model.AnomalyScore(f, padded.height,
+                                                                            padded.width, formula)));
+    ll_diff = std::max(ll_diff, MaxAbsDiff(out[1], model.LogLikelihood(f)));
+  }
+  std::cout << name << ": " << std::filesystem::file_size(path) << " bytes, max |score diff| "
+            << score_diff << ", max |log-likelihood diff| " << ll_diff << "\n";
+  return {score_diff, ll_diff};
+}
+
+std::vector<cv::Mat> SyntheticImages() {
+  data::SyntheticSceneOptions o;
+  o.height = 64;
+  o.width = 128;
+  std::vector<cv::Mat> images;
+  for (uint64_t seed = 0; seed < 3; ++seed) images.push_back(data::GenerateAnomalyScene(seed, o).image);
+  return images;
+}
+
+TEST(OnnxExport, OpenCvDnnMatchesTheModelOnSyntheticScenes) {
+  const deploy::TrainedScorer trained(testing::TinyTrainedRun(), "", "official");
+  for (ScoreFormula formula : {ScoreFormula::kOfficial, ScoreFormula::kPaper}) {
+    const auto [score, ll] = MatchThroughOpenCvDnn(trained.model(), trained.encoder(),
+                                                   SyntheticImages(), formula,
+                                                   std::string("tiny_") + NameOf(formula));
+    EXPECT_LT(score, 1e-4);
+    // log p_Z sums C per-dimension log-densities: each to 1e-4.
+    EXPECT_LT(ll, 1e-4 * static_cast<double>(trained.model().options().flow.channels));
+  }
+}
+
+TEST(OnnxExport, TheOnnxCheckerAcceptsTheExport) {
+  if (std::system("/usr/bin/python3 -c 'import onnx' 2> /dev/null") != 0)
+    GTEST_SKIP() << "no /usr/bin/python3 with onnx (Debian's python3-onnx): checker not run";
+  const deploy::TrainedScorer trained(testing::TinyTrainedRun(), "", "official");
+  const std::string path = ::testing::TempDir() + "/checked.onnx";
+  WriteOnnx(ScoringModel(trained.model(), {.feature_height = 8, .feature_width = 16,
+                                           .image_height = 64, .image_width = 128}),
+            path);
+  EXPECT_EQ(std::system(("/usr/bin/python3 " FLOWCLAS_SOURCE_DIR "/scripts/check_onnx.py " + path)
+                            .c_str()),
+            0);
+}
+
+TEST(OnnxExport, SimpleSubnetAndScaledClampMapToo) {
+  FlowClasModelOptions o;
+  o.flow.channels = 16;
+  o.flow.blocks = 2;
+  o.flow.subnet = SubnetKind::kSimple;
+  o.flow.coupling.clamp_kind = SoftClampKind::kTanhScaled;
+  o.projection_channels = 0;
+  o.num_classes = 0;
+  FlowClasModel<float> model(o);
+  // Non-zero last convs: perturb every parameter so the couplings do something.
+  std::mt19937 rng(1);
+  std::normal_distribution<float> noise(0.0f, 0.05f);
+  for (const Var<float>& p : model.Parameters()) {
+    Tensor<float>& v = const_cast<Tensor<float>&>(p.value());
+    for (int64_t i = 0; i < v.numel(); ++i) v.data()[i] += noise(rng);
+  }
+  Tensor<float> f(Shape{1, 16, 6, 10});
+  for (int64_t i = 0; i < f.numel(); ++i) f.data()[i] = noise(rng) * 20 + 0.1f * (i % 7);
+  model.InitializeFromData(f);
+  const std::string path = ::testing::TempDir() + "/simple.onnx";
+  WriteOnnx(ScoringModel(model, {.feature_height = 6, .feature_width = 10, .image_height = 48,
+                                 .image_width = 80}),
+            path);
+  cv::dnn::Net net = cv::dnn::readNetFromONNX(path);
+  net.setInput(AsBlob(f), "features");
+  std::vector<cv::Mat> out;
+  net.forward(out, std::vector<std::string>{"score", "log_likelihood"});
+  EXPECT_LT(MaxAbsDiff(out[0], model.AnomalyScore(f, 48, 80)), 1e-4);
+  EXPECT_LT(MaxAbsDiff(out[1], model.LogLikelihood(f)), 1e-3);
+}
+
+TEST(OnnxExport, OpenCvDnnMatchesOnARealFrameWithARealEncoderChainedInFront) {
+  REQUIRE_SHARED_DATA(frame_dir, "fishyscapes_static");
+  std::unique_ptr<data::Encoder> opened;
+  try {
+    opened = data::OpenEncoder("espnetv2_s2.0_cityscapes");
+  } catch (const std::exception& e) {
+    GTEST_SKIP() << "no real encoder (" << e.what() << "): real-frame ONNX check skipped";
+  }
+  const auto& encoder = dynamic_cast<const data::OnnxEncoder&>(*opened);
+  cv::Mat frame;
+  for (const auto& entry : std::filesystem::recursive_directory_iterator(frame_dir))
+    if (entry.path().extension() == ".png" || entry.path().extension() == ".jpg") {
+      frame = cv::imread(entry.path().string(), cv::IMREAD_COLOR);
+      if (!frame.empty()) break;
+    }
+  if (frame.empty()) GTEST_SKIP() << frame_dir << " holds no colour image: skipped";
+  cv::cvtColor(frame, frame, cv::COLOR_BGR2RGB);
+  cv::resize(frame, frame, cv::Size(512, 256), 0, 0, cv::INTER_AREA);
+  const Tensor<float> f = encoder.Encode({frame});
+  // An untrained flow on the real features, its Actnorms initialised from them (as training does).
+  FlowClasModelOptions o;
+  o.flow.channels = encoder.channels();
+  o.flow.blocks = 2;
+  o.projection_channels = 0;
+  o.num_classes = 0;
+  FlowClasModel<float> model(o);
+  model.InitializeFromData(f);
+  const auto [score, ll] = MatchThroughOpenCvDnn(model, encoder, {frame}, ScoreFormula::kOfficial,
+                                                 "real_features");
+  EXPECT_LT(score, 1e-4);
+
+  // The encoder's own graph in front: raw pixel values in, the same scores out.
+  EncoderGraph e{.tap = encoder.tap_name(), .scale = encoder.input_scale(),
+                 .offset = encoder.input_offset()};
+  std::ifstream in(encoder.model_path(), std::ios::binary);
+  ASSERT_TRUE(e.model.ParseFromIstream(&in)) << encoder.model_path();
+  const std::string path = ::testing::TempDir() + "/real_chained.onnx";
+  WriteOnnx(ChainEncoder(e,
+                         ScoringModel(model, {.feature_height = f.dim(2), .feature_width = f.dim(3),
+                                              .image_height = 256, .image_width = 512}),
+                         256, 512),
+            path);
+  cv::dnn::Net net = cv::dnn::readNetFromONNX(path);
+  net.setInput(cv::dnn::blobFromImage(frame, 1.0, cv::Size(), cv::Scalar(),
+                                      /*swapRB=*/encoder.description().bgr, /*crop=*/false),
+               "image");
+  const cv::Mat chained = net.forward("score");
+  const double diff = MaxAbsDiff(chained, model.AnomalyScore(f, 256, 512));
+  std::cout << "real_chained: " << std::filesystem::file_size(path) << " bytes, max |score diff| "
+            << diff << "\n";
+  EXPECT_LT(diff, 1e-4);
+}
+
+}  // namespace
+}  // namespace flowclas::export_onnx

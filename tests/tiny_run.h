@@ -1,0 +1,41 @@
+#ifndef FLOWCLAS_TESTS_TINY_RUN_H_
+#define FLOWCLAS_TESTS_TINY_RUN_H_
+
+// A trained run folder for the tests that load one (the Detector, the ONNX export): 4 steps of
+// the built-in encoder on 64 x 128 synthetic scenes, 2 flow blocks of the residual subnet, so the
+// couplings' last convs are no longer zero. Trained once per test binary, under TempDir().
+
+#include <filesystem>
+#include <string>
+
+#include "train/training_run.h"
+
+namespace flowclas::testing {
+
+inline const std::string& TinyTrainedRun() {
+  static const std::string dir = [] {
+    train::RunConfig c;
+    c.data.inliers = "synthetic,size=8,height=64,width=128:train";
+    c.data.outliers = "synthetic,size=8,height=64,width=128";
+    c.data.loader.batch_size = 2;
+    c.data.loader.mix.height = 64;
+    c.data.loader.mix.width = 128;
+    c.trainer.model.flow.blocks = 2;
+    c.trainer.model.projection_channels = 8;
+    c.trainer.objective.alpha = 1e-4;
+    c.trainer.schedule = {.max_lr = 1e-3, .total_steps = 4};
+    c.checkpoint_every = 4;
+    const train::RunInputs inputs = train::OpenRunInputs(c.data);
+    train::ResolveRunConfig(&c, inputs, {});
+    const std::string out = ::testing::TempDir() + "/flowclas_tiny_run";
+    std::filesystem::remove_all(out);
+    std::filesystem::create_directories(out);
+    train::TrainingRun(c, inputs, out).Train();
+    return out;
+  }();
+  return dir;
+}
+
+}  // namespace flowclas::testing
+
+#endif  // FLOWCLAS_TESTS_TINY_RUN_H_
