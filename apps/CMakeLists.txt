@@ -1,5 +1,9 @@
 # The flowclas_* binaries and the support they share (start-up and help, progress, image inputs).
 find_package(nlohmann_json REQUIRED)
+if(NOT TARGET flowclas_deploy OR NOT TARGET flowclas_export)
+  message(FATAL_ERROR "apps/ needs deploy/ and export/ in FLOWCLAS_FOLDERS (a tree configured "
+                      "before they existed keeps the old list: reconfigure with -UFLOWCLAS_FOLDERS)")
+endif()
 add_project_library(flowclas_app_support
   SOURCES app_main.cc progress.cc image_inputs.cc
   DEPS flowclas_deploy flowclas_eval gflags nlohmann_json::nlohmann_json)

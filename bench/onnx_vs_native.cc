@@ -1,7 +1,9 @@
 // The exported ONNX graph under OpenCV DNN against the native scorer, on one synthetic anomaly
 // scene of --height x --width: the time per image of each (median of --repeats, after one
-// warm-up), the largest score difference, and the export's size. The encoder runs natively for
-// both (the graph starts at the features), so the times compare the scoring path only.
+// warm-up), the largest score difference, and the export's size. With --input=features (a graph
+// exported with --chain_encoder=false, or any non-ONNX encoder) both start from the same
+// features, so the times compare the scoring path after the encoder; with --input=image (the
+// encoder chained in front) they compare encoder + scoring.
 //
 //   onnx_vs_native --checkpoint=runs/latest --onnx=model.onnx [--scene_out=scene.png]
 //
@@ -19,6 +21,7 @@
 #include <opencv2/imgproc.hpp>
 #include <vector>
 
+#include "data/onnx_encoder.h"
 #include "data/synthetic_scene.h"
 #include "deploy/scoring.h"
 
@@ -27,6 +30,7 @@ DEFINE_string(onnx, "", "the graph flowclas_export wrote for --height x --width 
 DEFINE_int32(height, 256, "scene height");
 DEFINE_int32(width, 512, "scene width");
 DEFINE_int32(repeats, 5, "timed runs of each");
+DEFINE_string(input, "features", "the graph's input: features | image (encoder chained in front)");
 DEFINE_string(scene_out, "", "also write the scene here (PNG)");
 
 namespace {
@@ -65,22 +69,34 @@ int main(int argc, char** argv) {
   const int dims[] = {1, static_cast<int>(f.dim(1)), static_cast<int>(f.dim(2)), static_cast<int>(f.dim(3))};
   const cv::Mat blob(4, dims, CV_32F, const_cast<float*>(f.data()));
 
+  const bool image_input = FLAGS_input == "image";
+  const auto* onnx_encoder = dynamic_cast<const data::OnnxEncoder*>(&encoder);
+  if (image_input && !onnx_encoder) {
+    std::fprintf(stderr, "--input=image needs an ONNX encoder (%s is not)\n", encoder.name().c_str());
+    return 2;
+  }
   Tensor<float> native;
   const double native_ms = MedianMs([&] {
-    native = trained.model().AnomalyScore(f, padded.rows, padded.cols);
+    native = trained.model().AnomalyScore(image_input ? encoder.Encode({padded}) : f, padded.rows,
+                                          padded.cols);
   });
   cv::dnn::Net net = cv::dnn::readNetFromONNX(FLAGS_onnx);
+  const cv::Mat pixels = image_input
+      ? cv::dnn::blobFromImage(padded, 1.0, cv::Size(), cv::Scalar(), onnx_encoder->description().bgr,
+                               false)
+      : cv::Mat();
   cv::Mat dnn;
   const double dnn_ms = MedianMs([&] {
-    net.setInput(blob, "features");
+    if (image_input) net.setInput(pixels, "image");
+    else net.setInput(blob, "features");
     dnn = net.forward("score");
   });
   double diff = 0;
   for (int64_t i = 0; i < native.numel(); ++i)
     diff = std::max(diff, static_cast<double>(std::abs(native.data()[i] - dnn.ptr<float>()[i])));
-  std::printf("%s: features 1 x %d x %d x %d -> score %d x %d; export %ju bytes; "
+  std::printf("%s: %sfeatures 1 x %d x %d x %d -> score %d x %d; export %ju bytes; "
               "native %.2f ms, OpenCV DNN %.2f ms (%.2fx); max |score diff| %.3g\n",
-              FLAGS_onnx.c_str(), dims[1], dims[2], dims[3], padded.rows, padded.cols,
+              FLAGS_onnx.c_str(), image_input ? "image -> " : "", dims[1], dims[2], dims[3], padded.rows, padded.cols,
               static_cast<uintmax_t>(std::filesystem::file_size(FLAGS_onnx)), native_ms, dnn_ms,
               dnn_ms / native_ms, diff);
   return diff < 1e-4 ? 0 : 1;
