@@ -252,28 +252,47 @@ onnx::ModelProto ScoringModel(const FlowClasModel<float>& model, const ScoringMo
 
 namespace {
 
-// Raises an opset-10 graph to opset 11: only Clip changed among the ops encoders use here.
+// Clip(x, lo, hi) from Relu and scalar Add / Mul; its last node writes `out`. u = lo +
+// Relu(x - lo) (at least lo), y = hi - Relu(hi - u) (at most hi); an infinite bound drops its
+// half. OpenCV 4.6 imports Clip only with opset-10 attributes, which the opset-11 checker refuses;
+// an encoder's Clip is usually ReLU6 (lo = 0, where the first half is exact, the second within an
+// ulp of hi).
+void EmitClip(OnnxGraph& g, const std::string& x, float lo, float hi, const std::string& out) {
+  std::string y = x;
+  if (std::isfinite(lo))
+    y = g.Node("Add", {g.Node("Relu", {g.Node("Add", {y, g.Scalar(-lo)})}), g.Scalar(lo)});
+  if (std::isfinite(hi)) {
+    const std::string below = g.Node("Relu", {g.Node("Add", {g.Node("Mul", {y, g.Scalar(-1.0f)}),
+                                                             g.Scalar(hi)})});
+    y = g.Node("Add", {g.Node("Mul", {below, g.Scalar(-1.0f)}), g.Scalar(hi)});
+  }
+  onnx::NodeProto* last;
+  g.Node("Identity", {y}, &last);
+  last->set_output(0, out);
+}
+
+// Raises an opset-10 graph to opset 11: among the ops encoders use here only Clip changed, and it
+// is rewritten (EmitClip); nodes stay in their order.
 void RaiseOpset10To11(onnx::GraphProto* graph) {
   static const std::set<std::string> kSame = {"Add", "AveragePool", "BatchNormalization",
                                               "Concat", "Constant", "Conv", "Mul", "PRelu",
                                               "Relu", "MaxPool", "GlobalAveragePool", "Clip"};
   OnnxGraph g(graph, "flowclas_clip_");
-  std::vector<onnx::NodeProto> nodes(graph->node().begin(), graph->node().end());
-  for (onnx::NodeProto& n : nodes) {
+  const std::vector<onnx::NodeProto> nodes(graph->node().begin(), graph->node().end());
+  graph->clear_node();
+  for (const onnx::NodeProto& n : nodes) {
     if (!kSame.count(n.op_type()))
       throw std::invalid_argument("ONNX export: the encoder's opset-10 op " + n.op_type() +
                                   " is not known to mean the same at opset 11; re-export the "
                                   "encoder at opset >= 11 or export without it");
-    if (n.op_type() != "Clip") continue;
-    float lo = -std::numeric_limits<float>::max(), hi = std::numeric_limits<float>::max();
-    for (const onnx::AttributeProto& a : n.attribute())
-      (a.name() == "min" ? lo : hi) = a.f();
-    n.clear_attribute();
-    n.add_input(g.Scalar(lo));
-    n.add_input(g.Scalar(hi));
+    if (n.op_type() != "Clip") {
+      *graph->add_node() = n;
+      continue;
+    }
+    float lo = -std::numeric_limits<float>::infinity(), hi = std::numeric_limits<float>::infinity();
+    for (const onnx::AttributeProto& a : n.attribute()) (a.name() == "min" ? lo : hi) = a.f();
+    EmitClip(g, n.input(0), lo, hi, n.output(0));
   }
-  graph->clear_node();
-  for (onnx::NodeProto& n : nodes) *graph->add_node() = std::move(n);
 }
 
 }  // namespace

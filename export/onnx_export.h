@@ -58,8 +58,8 @@ struct EncoderGraph {
 //   outputs                                those of `scoring`
 // The encoder's nodes are kept as they are (its other outputs dropped, its shape annotations
 // cleared, since the image size is the export's); a normalisation (Mul, Add) feeds its input.
-// Encoders of opset 10 are raised to 11 (their Clip min / max attributes become inputs) when all
-// their ops mean the same in both; anything else this cannot vouch for throws.
+// Encoders of opset 10 are raised to 11 when all their ops mean the same in both but Clip, which
+// is rewritten with Relu (OpenCV 4.6 reads only opset-10 Clip); anything else throws.
 onnx::ModelProto ChainEncoder(const EncoderGraph& encoder, const onnx::ModelProto& scoring,
                               int64_t image_height, int64_t image_width);
 

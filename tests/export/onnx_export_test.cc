@@ -90,17 +90,24 @@ TEST(OnnxExport, OpenCvDnnMatchesTheModelOnSyntheticScenes) {
   }
 }
 
+bool HaveOnnxChecker() {
+  return std::system("/usr/bin/python3 -c 'import onnx' 2> /dev/null") == 0;
+}
+
+// scripts/check_onnx.py on `path`: the ONNX checker, as .ci/install_check.sh runs it.
+int RunOnnxChecker(const std::string& path) {
+  return std::system(("/usr/bin/python3 " FLOWCLAS_SOURCE_DIR "/scripts/check_onnx.py " + path).c_str());
+}
+
 TEST(OnnxExport, TheOnnxCheckerAcceptsTheExport) {
-  if (std::system("/usr/bin/python3 -c 'import onnx' 2> /dev/null") != 0)
+  if (!HaveOnnxChecker())
     GTEST_SKIP() << "no /usr/bin/python3 with onnx (Debian's python3-onnx): checker not run";
   const deploy::TrainedScorer trained(testing::TinyTrainedRun(), "", "official");
   const std::string path = ::testing::TempDir() + "/checked.onnx";
   WriteOnnx(ScoringModel(trained.model(), {.feature_height = 8, .feature_width = 16,
                                            .image_height = 64, .image_width = 128}),
             path);
-  EXPECT_EQ(std::system(("/usr/bin/python3 " FLOWCLAS_SOURCE_DIR "/scripts/check_onnx.py " + path)
-                            .c_str()),
-            0);
+  EXPECT_EQ(RunOnnxChecker(path), 0);
 }
 
 TEST(OnnxExport, SimpleSubnetAndScaledClampMapToo) {
@@ -134,26 +141,11 @@ TEST(OnnxExport, SimpleSubnetAndScaledClampMapToo) {
   EXPECT_LT(MaxAbsDiff(out[1], model.LogLikelihood(f)), 1e-3);
 }
 
-TEST(OnnxExport, OpenCvDnnMatchesOnARealFrameWithARealEncoderChainedInFront) {
-  REQUIRE_SHARED_DATA(frame_dir, "fishyscapes_static");
-  std::unique_ptr<data::Encoder> opened;
-  try {
-    opened = data::OpenEncoder("espnetv2_s2.0_cityscapes");
-  } catch (const std::exception& e) {
-    GTEST_SKIP() << "no real encoder (" << e.what() << "): real-frame ONNX check skipped";
-  }
-  const auto& encoder = dynamic_cast<const data::OnnxEncoder&>(*opened);
-  cv::Mat frame;
-  for (const auto& entry : std::filesystem::recursive_directory_iterator(frame_dir))
-    if (entry.path().extension() == ".png" || entry.path().extension() == ".jpg") {
-      frame = cv::imread(entry.path().string(), cv::IMREAD_COLOR);
-      if (!frame.empty()) break;
-    }
-  if (frame.empty()) GTEST_SKIP() << frame_dir << " holds no colour image: skipped";
-  cv::cvtColor(frame, frame, cv::COLOR_BGR2RGB);
-  cv::resize(frame, frame, cv::Size(512, 256), 0, 0, cv::INTER_AREA);
+// An untrained 2-block flow on `encoder`'s features of `frame` (its Actnorms initialised from
+// them, as training does), exported with the features as input and with the encoder chained in
+// front; both matched through OpenCV DNN and (when it is installed) the ONNX checker.
+void CheckWithRealEncoder(const data::OnnxEncoder& encoder, const cv::Mat& frame) {
   const Tensor<float> f = encoder.Encode({frame});
-  // An untrained flow on the real features, its Actnorms initialised from them (as training does).
   FlowClasModelOptions o;
   o.flow.channels = encoder.channels();
   o.flow.blocks = 2;
@@ -162,7 +154,7 @@ TEST(OnnxExport, OpenCvDnnMatchesOnARealFrameWithARealEncoderChainedInFront) {
   FlowClasModel<float> model(o);
   model.InitializeFromData(f);
   const auto [score, ll] = MatchThroughOpenCvDnn(model, encoder, {frame}, ScoreFormula::kOfficial,
-                                                 "real_features");
+                                                 "real_features_" + encoder.name());
   EXPECT_LT(score, 1e-4);
 
   // The encoder's own graph in front: raw pixel values in, the same scores out.
@@ -173,18 +165,44 @@ TEST(OnnxExport, OpenCvDnnMatchesOnARealFrameWithARealEncoderChainedInFront) {
   const std::string path = ::testing::TempDir() + "/real_chained.onnx";
   WriteOnnx(ChainEncoder(e,
                          ScoringModel(model, {.feature_height = f.dim(2), .feature_width = f.dim(3),
-                                              .image_height = 256, .image_width = 512}),
-                         256, 512),
+                                              .image_height = frame.rows, .image_width = frame.cols}),
+                         frame.rows, frame.cols),
             path);
   cv::dnn::Net net = cv::dnn::readNetFromONNX(path);
   net.setInput(cv::dnn::blobFromImage(frame, 1.0, cv::Size(), cv::Scalar(),
                                       /*swapRB=*/encoder.description().bgr, /*crop=*/false),
                "image");
   const cv::Mat chained = net.forward("score");
-  const double diff = MaxAbsDiff(chained, model.AnomalyScore(f, 256, 512));
-  std::cout << "real_chained: " << std::filesystem::file_size(path) << " bytes, max |score diff| "
-            << diff << "\n";
+  const double diff = MaxAbsDiff(chained, model.AnomalyScore(f, frame.rows, frame.cols));
+  std::cout << "real_chained_" << encoder.name() << ": " << std::filesystem::file_size(path)
+            << " bytes, max |score diff| " << diff << "\n";
   EXPECT_LT(diff, 1e-4);
+  if (HaveOnnxChecker()) EXPECT_EQ(RunOnnxChecker(path), 0);
+}
+
+// ESPNetv2 (opset 11) and MobileNet (opset 10, raised to 11 when chained).
+TEST(OnnxExport, OpenCvDnnMatchesOnARealFrameWithRealEncoders) {
+  REQUIRE_SHARED_DATA(frame_dir, "fishyscapes_static");
+  cv::Mat frame;
+  for (const auto& entry : std::filesystem::recursive_directory_iterator(frame_dir))
+    if (entry.path().extension() == ".png" || entry.path().extension() == ".jpg") {
+      frame = cv::imread(entry.path().string(), cv::IMREAD_COLOR);
+      if (!frame.empty()) break;
+    }
+  if (frame.empty()) GTEST_SKIP() << frame_dir << " holds no colour image: skipped";
+  cv::cvtColor(frame, frame, cv::COLOR_BGR2RGB);
+  cv::resize(frame, frame, cv::Size(512, 256), 0, 0, cv::INTER_AREA);
+  for (const char* name : {"espnetv2_s2.0_cityscapes", "mobilenet_v1_0.75_imagenet"}) {
+    std::unique_ptr<data::Encoder> opened;
+    try {
+      opened = data::OpenEncoder(name);
+    } catch (const std::exception& e) {
+      std::cout << "no encoder " << name << " (" << e.what() << "): not checked\n";
+      continue;
+    }
+    SCOPED_TRACE(name);
+    CheckWithRealEncoder(dynamic_cast<const data::OnnxEncoder&>(*opened), frame);
+  }
 }
 
 }  // namespace
