@@ -22,8 +22,8 @@ fi
 
 # 1. The installed package, used from outside the tree.
 cmake --install build --prefix "$work/prefix"
-test -f "$work/prefix/include/flowclas/detector.h"
-test ! -e "$work/prefix/include/flowclas/scoring.h"   # private headers stay private
+# The one public header, and no private one.
+test "$(cd "$work/prefix/include" && find . -type f)" = "./flowclas/detector.h"
 cmake -S examples/score_image -B "$work/example" -DCMAKE_PREFIX_PATH="$work/prefix" \
   -DCMAKE_BUILD_TYPE=Release
 cmake --build "$work/example" -j2

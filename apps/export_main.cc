@@ -25,7 +25,8 @@ DEFINE_string(checkpoint, "", "run folder or checkpoint.bin from flowclas_train 
 DEFINE_string(out, "", "the ONNX file to write (required)");
 DEFINE_string(encoder, "", "encoder spec; empty: the one the checkpoint was trained with");
 DEFINE_string(formula, "official", "score: official 1 - exp(mean(-u^2/2 - log sigma)) | paper");
-DEFINE_bool(chain_encoder, true, "put the encoder's ONNX graph in front when it has one; "
+DEFINE_bool(chain_encoder, true,
+            "put the encoder's ONNX graph in front when it has one; "
             "otherwise (or false) the graph's input is the encoder's features");
 DEFINE_int32(height, 256, "image height the graph scores (padded up to the encoder's multiple)");
 DEFINE_int32(width, 512, "image width the graph scores (padded up to the encoder's multiple)");
@@ -49,8 +50,10 @@ int Run() {
   const cv::Size padded = data::PaddedSize(image, encoder.input_multiple());
   const cv::Size features = encoder.FeatureSize(image);
   onnx::ModelProto m = export_onnx::ScoringModel(
-      trained.model(), {.feature_height = features.height, .feature_width = features.width,
-                        .image_height = padded.height, .image_width = padded.width,
+      trained.model(), {.feature_height = features.height,
+                        .feature_width = features.width,
+                        .image_height = padded.height,
+                        .image_width = padded.width,
                         .formula = ParseEnum<ScoreFormula>(FLAGS_formula)});
   const auto* onnx_encoder = dynamic_cast<const data::OnnxEncoder*>(&encoder);
   const bool chained = FLAGS_chain_encoder && onnx_encoder;
@@ -68,10 +71,9 @@ int Run() {
             << (chained ? "image 1 x 3 x " + std::to_string(padded.height) + " x " +
                               std::to_string(padded.width) + " -> "
                         : std::string())
-            << encoder.name() << " features 1 x " << encoder.channels()
-            << " x " << features.height << " x " << features.width << " -> score 1 x 1 x "
-            << padded.height << " x " << padded.width << ", "
-            << std::filesystem::file_size(FLAGS_out) << " bytes\n";
+            << encoder.name() << " features 1 x " << encoder.channels() << " x " << features.height
+            << " x " << features.width << " -> score 1 x 1 x " << padded.height << " x "
+            << padded.width << ", " << std::filesystem::file_size(FLAGS_out) << " bytes\n";
   std::cout << FLAGS_out << "\n";
   return 0;
 }

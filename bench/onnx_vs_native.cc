@@ -42,7 +42,8 @@ double MedianMs(F f) {
   for (int i = 0; i < FLAGS_repeats; ++i) {
     const auto t0 = std::chrono::steady_clock::now();
     f();
-    ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+    ms.push_back(
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
   }
   std::nth_element(ms.begin(), ms.begin() + ms.size() / 2, ms.end());
   return ms[ms.size() / 2];
@@ -64,15 +65,18 @@ int main(int argc, char** argv) {
     cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
     cv::imwrite(FLAGS_scene_out, bgr);
   }
-  const cv::Mat padded = data::PadImage(rgb, data::PaddingToMultiple(rgb.size(), encoder.input_multiple()));
+  const cv::Mat padded =
+      data::PadImage(rgb, data::PaddingToMultiple(rgb.size(), encoder.input_multiple()));
   const Tensor<float> f = encoder.Encode({padded});
-  const int dims[] = {1, static_cast<int>(f.dim(1)), static_cast<int>(f.dim(2)), static_cast<int>(f.dim(3))};
+  const int dims[] = {1, static_cast<int>(f.dim(1)), static_cast<int>(f.dim(2)),
+                      static_cast<int>(f.dim(3))};
   const cv::Mat blob(4, dims, CV_32F, const_cast<float*>(f.data()));
 
   const bool image_input = FLAGS_input == "image";
   const auto* onnx_encoder = dynamic_cast<const data::OnnxEncoder*>(&encoder);
   if (image_input && !onnx_encoder) {
-    std::fprintf(stderr, "--input=image needs an ONNX encoder (%s is not)\n", encoder.name().c_str());
+    std::fprintf(stderr, "--input=image needs an ONNX encoder (%s is not)\n",
+                 encoder.name().c_str());
     return 2;
   }
   Tensor<float> native;
@@ -82,22 +86,25 @@ int main(int argc, char** argv) {
   });
   cv::dnn::Net net = cv::dnn::readNetFromONNX(FLAGS_onnx);
   const cv::Mat pixels = image_input
-      ? cv::dnn::blobFromImage(padded, 1.0, cv::Size(), cv::Scalar(), onnx_encoder->description().bgr,
-                               false)
-      : cv::Mat();
+                             ? cv::dnn::blobFromImage(padded, 1.0, cv::Size(), cv::Scalar(),
+                                                      onnx_encoder->description().bgr, false)
+                             : cv::Mat();
   cv::Mat dnn;
   const double dnn_ms = MedianMs([&] {
-    if (image_input) net.setInput(pixels, "image");
-    else net.setInput(blob, "features");
+    if (image_input)
+      net.setInput(pixels, "image");
+    else
+      net.setInput(blob, "features");
     dnn = net.forward("score");
   });
   double diff = 0;
   for (int64_t i = 0; i < native.numel(); ++i)
     diff = std::max(diff, static_cast<double>(std::abs(native.data()[i] - dnn.ptr<float>()[i])));
-  std::printf("%s: %sfeatures 1 x %d x %d x %d -> score %d x %d; export %ju bytes; "
-              "native %.2f ms, OpenCV DNN %.2f ms (%.2fx); max |score diff| %.3g\n",
-              FLAGS_onnx.c_str(), image_input ? "image -> " : "", dims[1], dims[2], dims[3], padded.rows, padded.cols,
-              static_cast<uintmax_t>(std::filesystem::file_size(FLAGS_onnx)), native_ms, dnn_ms,
-              dnn_ms / native_ms, diff);
+  std::printf(
+      "%s: %sfeatures 1 x %d x %d x %d -> score %d x %d; export %ju bytes; "
+      "native %.2f ms, OpenCV DNN %.2f ms (%.2fx); max |score diff| %.3g\n",
+      FLAGS_onnx.c_str(), image_input ? "image -> " : "", dims[1], dims[2], dims[3], padded.rows,
+      padded.cols, static_cast<uintmax_t>(std::filesystem::file_size(FLAGS_onnx)), native_ms,
+      dnn_ms, dnn_ms / native_ms, diff);
   return diff < 1e-4 ? 0 : 1;
 }

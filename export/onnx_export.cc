@@ -1,7 +1,7 @@
 #include "export/onnx_export.h"
 
-#include <cmath>
 #include <algorithm>
+#include <cmath>
 #include <limits>
 #include <map>
 #include <set>
@@ -11,6 +11,7 @@
 #include "export/onnx_graph.h"
 #include "graph/atomic_file.h"
 #include "layers/actnorm.h"
+#include "layers/affine_coupling.h"
 #include "layers/permutation.h"
 
 namespace flowclas::export_onnx {
@@ -34,7 +35,8 @@ Params ParamsOf(const Module<float>& m) {
 
 const Tensor<float>& Get(const Params& p, const std::string& name, const std::string& who) {
   const auto it = p.find(name);
-  if (it == p.end()) throw std::invalid_argument("ONNX export: " + who + " has no parameter " + name);
+  if (it == p.end())
+    throw std::invalid_argument("ONNX export: " + who + " has no parameter " + name);
   return *it->second;
 }
 
@@ -53,7 +55,8 @@ std::vector<int64_t> PerChannel(int64_t c) { return {1, c, 1, 1}; }
 std::string EmitConv(OnnxGraph& g, const std::string& x, const Tensor<float>& weight,
                      const Tensor<float>* bias) {
   const int64_t k = weight.dim(2);
-  std::vector<std::string> in = {x, g.Constant(Values(weight), {weight.dim(0), weight.dim(1), k, k})};
+  std::vector<std::string> in = {x,
+                                 g.Constant(Values(weight), {weight.dim(0), weight.dim(1), k, k})};
   if (bias) in.push_back(g.Constant(Values(*bias), {bias->numel()}));
   onnx::NodeProto* n;
   const std::string y = g.Node("Conv", in, &n);
@@ -139,9 +142,10 @@ std::string EmitActnorm(OnnxGraph& g, const std::string& x, const Actnorm<float>
   const int64_t c = b.numel();
   const std::string centred =
       g.Node("Add", {x, g.Constant(Map(b, [](float v) { return -v; }), PerChannel(c))});
-  return g.Node("Mul", {centred, g.Constant(Map(Get(p, "log_s", "Actnorm"),
-                                                [](float v) { return std::exp(-v); }),
-                                            PerChannel(c))});
+  return g.Node(
+      "Mul",
+      {centred, g.Constant(Map(Get(p, "log_s", "Actnorm"), [](float v) { return std::exp(-v); }),
+                           PerChannel(c))});
 }
 
 // Permutation (layers/permutation.h): y[:, c] = x[:, perm[c]], a 1x1 Conv with a 0/1 matrix.
@@ -155,8 +159,9 @@ std::string EmitPermutation(OnnxGraph& g, const std::string& x, const Permutatio
 
 // AffineCoupling (layers/affine_coupling.h): y = [x1, x2 exp(s) + t], s = clamp tanh(s_raw)
 // (or clamp tanh(s_raw / clamp)), (s_raw, t) = subnet(x1).
-std::string EmitAffineCoupling(OnnxGraph& g, const std::string& x, const FlowLayer<float>& layer,
-                               int64_t c, const FlowOptions& flow) {
+std::string EmitAffineCoupling(OnnxGraph& g, const std::string& x,
+                               const AffineCoupling<float>& layer, int64_t c,
+                               const FlowOptions& flow) {
   const Params p = ParamsOf(layer);
   const int64_t c1 = c - c / 2, c2 = c / 2;
   const std::string x1 = SliceChannels(g, x, 0, c1), x2 = SliceChannels(g, x, c1, c);
@@ -184,10 +189,11 @@ std::string EmitMeanLogDensity(OnnxGraph& g, const std::string& z, const Params&
   const std::string centred =
       g.Node("Add", {z, g.Constant(Map(mu, [](float v) { return -v; }), PerChannel(c))});
   const std::string u = g.Node(
-      "Mul", {centred, g.Constant(Map(log_sigma, [](float v) { return std::exp(-v); }), PerChannel(c))});
+      "Mul",
+      {centred, g.Constant(Map(log_sigma, [](float v) { return std::exp(-v); }), PerChannel(c))});
   const std::string half_u2 = g.Node("Mul", {g.Node("Mul", {u, u}), g.Scalar(-0.5f)});
-  const std::string per_dim =
-      g.Node("Add", {half_u2, g.Constant(Map(log_sigma, [](float v) { return -v; }), PerChannel(c))});
+  const std::string per_dim = g.Node(
+      "Add", {half_u2, g.Constant(Map(log_sigma, [](float v) { return -v; }), PerChannel(c))});
   return ChannelMean(g, per_dim, c);
 }
 
@@ -195,8 +201,8 @@ std::string EmitMeanLogDensity(OnnxGraph& g, const std::string& z, const Params&
 std::string EmitUpsample(OnnxGraph& g, const std::string& x, int64_t height, int64_t width) {
   onnx::NodeProto* n;
   // Opset 11 asks for roi and scales even when sizes are given: empty tensors.
-  const std::string y = g.Node("Resize", {x, g.Constant({}, {0}), g.Constant({}, {0}),
-                                          g.Int64s({1, 1, height, width})}, &n);
+  const std::string y = g.Node(
+      "Resize", {x, g.Constant({}, {0}), g.Constant({}, {0}), g.Int64s({1, 1, height, width})}, &n);
   OnnxGraph::SetString(n, "mode", "linear");
   OnnxGraph::SetString(n, "coordinate_transformation_mode", "half_pixel");
   return y;
@@ -206,51 +212,6 @@ std::string EmitUpsample(OnnxGraph& g, const std::string& x, int64_t height, int
 std::string OneMinus(OnnxGraph& g, const std::string& v) {
   return g.Node("Add", {g.Node("Mul", {v, g.Scalar(-1.0f)}), g.Scalar(1.0f)});
 }
-
-}  // namespace
-
-onnx::ModelProto ScoringModel(const FlowClasModel<float>& model, const ScoringModelOptions& o) {
-  if (o.feature_height <= 0 || o.feature_width <= 0 || o.image_height <= 0 || o.image_width <= 0)
-    throw std::invalid_argument("ONNX export: feature and image sizes must be positive");
-  const FlowOptions& flow = model.options().flow;
-  const int64_t c = flow.channels;
-  onnx::ModelProto m;
-  m.set_ir_version(onnx::IR_VERSION);
-  m.set_producer_name("flowclas-cpp");
-  m.add_opset_import()->set_version(kOpset);
-  onnx::GraphProto* graph_proto = m.mutable_graph();
-  graph_proto->set_name("flowclas_scoring");
-  OnnxGraph g(graph_proto);
-
-  std::string h = EmitChannelLayerNorm(g, g.Input("features", {1, c, o.feature_height, o.feature_width}),
-                                       ParamsOf(model));
-  for (size_t i = 0; i < model.flow().num_layers(); ++i) {
-    const FlowLayer<float>& layer = model.flow().layer(i);
-    if (const auto* a = dynamic_cast<const Actnorm<float>*>(&layer))
-      h = EmitActnorm(g, h, *a);
-    else if (const auto* pm = dynamic_cast<const Permutation<float>*>(&layer))
-      h = EmitPermutation(g, h, *pm);
-    else if (layer.Name() == "AffineCoupling")
-      h = EmitAffineCoupling(g, h, layer, c, flow);
-    else
-      throw std::invalid_argument("ONNX export: no mapping for flow layer " + layer.Name());
-  }
-  const std::string mean = EmitMeanLogDensity(g, h, ParamsOf(model.base()));
-  const float half_log_2pi = static_cast<float>(0.5 * std::log(2.0 * M_PI));
-  const std::string score =
-      o.formula == ScoreFormula::kOfficial
-          ? OneMinus(g, EmitUpsample(g, g.Node("Exp", {mean}), o.image_height, o.image_width))
-          : OneMinus(g, g.Node("Exp", {EmitUpsample(g, g.Node("Add", {mean, g.Scalar(-half_log_2pi)}),
-                                                    o.image_height, o.image_width)}));
-  g.Output(score, "score", {1, 1, o.image_height, o.image_width});
-  // log p_Z = C * mean - C/2 log(2 pi).
-  const std::string ll = g.Node("Add", {g.Node("Mul", {mean, g.Scalar(static_cast<float>(c))}),
-                                        g.Scalar(-static_cast<float>(c) * half_log_2pi)});
-  g.Output(ll, "log_likelihood", {1, 1, o.feature_height, o.feature_width});
-  return m;
-}
-
-namespace {
 
 // Clip(x, lo, hi) from Relu and scalar Add / Mul; its last node writes `out`. u = lo +
 // Relu(x - lo) (at least lo), y = hi - Relu(hi - u) (at most hi); an infinite bound drops its
@@ -262,8 +223,8 @@ void EmitClip(OnnxGraph& g, const std::string& x, float lo, float hi, const std:
   if (std::isfinite(lo))
     y = g.Node("Add", {g.Node("Relu", {g.Node("Add", {y, g.Scalar(-lo)})}), g.Scalar(lo)});
   if (std::isfinite(hi)) {
-    const std::string below = g.Node("Relu", {g.Node("Add", {g.Node("Mul", {y, g.Scalar(-1.0f)}),
-                                                             g.Scalar(hi)})});
+    const std::string below =
+        g.Node("Relu", {g.Node("Add", {g.Node("Mul", {y, g.Scalar(-1.0f)}), g.Scalar(hi)})});
     y = g.Node("Add", {g.Node("Mul", {below, g.Scalar(-1.0f)}), g.Scalar(hi)});
   }
   onnx::NodeProto* last;
@@ -274,9 +235,9 @@ void EmitClip(OnnxGraph& g, const std::string& x, float lo, float hi, const std:
 // Raises an opset-10 graph to opset 11: among the ops encoders use here only Clip changed, and it
 // is rewritten (EmitClip); nodes stay in their order.
 void RaiseOpset10To11(onnx::GraphProto* graph) {
-  static const std::set<std::string> kSame = {"Add", "AveragePool", "BatchNormalization",
-                                              "Concat", "Constant", "Conv", "Mul", "PRelu",
-                                              "Relu", "MaxPool", "GlobalAveragePool", "Clip"};
+  static const std::set<std::string> kSame = {
+      "Add",  "AveragePool", "BatchNormalization", "Concat", "Constant", "Conv", "Mul", "PRelu",
+      "Relu", "MaxPool",     "GlobalAveragePool",  "Clip"};
   OnnxGraph g(graph, "flowclas_clip_");
   const std::vector<onnx::NodeProto> nodes(graph->node().begin(), graph->node().end());
   graph->clear_node();
@@ -297,6 +258,48 @@ void RaiseOpset10To11(onnx::GraphProto* graph) {
 
 }  // namespace
 
+onnx::ModelProto ScoringModel(const FlowClasModel<float>& model, const ScoringModelOptions& o) {
+  if (o.feature_height <= 0 || o.feature_width <= 0 || o.image_height <= 0 || o.image_width <= 0)
+    throw std::invalid_argument("ONNX export: feature and image sizes must be positive");
+  const FlowOptions& flow = model.options().flow;
+  const int64_t c = flow.channels;
+  onnx::ModelProto m;
+  m.set_ir_version(onnx::IR_VERSION);
+  m.set_producer_name("flowclas-cpp");
+  m.add_opset_import()->set_version(kOpset);
+  onnx::GraphProto* graph_proto = m.mutable_graph();
+  graph_proto->set_name("flowclas_scoring");
+  OnnxGraph g(graph_proto);
+
+  std::string h = EmitChannelLayerNorm(
+      g, g.Input("features", {1, c, o.feature_height, o.feature_width}), ParamsOf(model));
+  for (size_t i = 0; i < model.flow().num_layers(); ++i) {
+    const FlowLayer<float>& layer = model.flow().layer(i);
+    if (const auto* a = dynamic_cast<const Actnorm<float>*>(&layer))
+      h = EmitActnorm(g, h, *a);
+    else if (const auto* pm = dynamic_cast<const Permutation<float>*>(&layer))
+      h = EmitPermutation(g, h, *pm);
+    else if (const auto* ac = dynamic_cast<const AffineCoupling<float>*>(&layer))
+      h = EmitAffineCoupling(g, h, *ac, c, flow);
+    else
+      throw std::invalid_argument("ONNX export: no mapping for flow layer " + layer.Name());
+  }
+  const std::string mean = EmitMeanLogDensity(g, h, ParamsOf(model.base()));
+  const float half_log_2pi = static_cast<float>(0.5 * std::log(2.0 * M_PI));
+  const std::string score =
+      o.formula == ScoreFormula::kOfficial
+          ? OneMinus(g, EmitUpsample(g, g.Node("Exp", {mean}), o.image_height, o.image_width))
+          : OneMinus(g,
+                     g.Node("Exp", {EmitUpsample(g, g.Node("Add", {mean, g.Scalar(-half_log_2pi)}),
+                                                 o.image_height, o.image_width)}));
+  g.Output(score, "score", {1, 1, o.image_height, o.image_width});
+  // log p_Z = C * mean - C/2 log(2 pi).
+  const std::string ll = g.Node("Add", {g.Node("Mul", {mean, g.Scalar(static_cast<float>(c))}),
+                                        g.Scalar(-static_cast<float>(c) * half_log_2pi)});
+  g.Output(ll, "log_likelihood", {1, 1, o.feature_height, o.feature_width});
+  return m;
+}
+
 onnx::ModelProto ChainEncoder(const EncoderGraph& encoder, const onnx::ModelProto& scoring,
                               int64_t image_height, int64_t image_width) {
   onnx::ModelProto m = encoder.model;
@@ -304,7 +307,8 @@ onnx::ModelProto ChainEncoder(const EncoderGraph& encoder, const onnx::ModelProt
   for (const onnx::OperatorSetIdProto& o : m.opset_import())
     if (o.domain().empty() || o.domain() == "ai.onnx") opset = o.version();
   onnx::GraphProto* graph = m.mutable_graph();
-  if (opset == 10) RaiseOpset10To11(graph);
+  if (opset == 10)
+    RaiseOpset10To11(graph);
   else if (opset < 10 || opset > 17)
     throw std::invalid_argument("ONNX export: encoder opset " + std::to_string(opset) +
                                 " (chaining supports 10 to 17)");
@@ -318,7 +322,10 @@ onnx::ModelProto ChainEncoder(const EncoderGraph& encoder, const onnx::ModelProt
   for (const onnx::TensorProto& t : graph->initializer()) weights.insert(t.name());
   std::string image_in;
   for (const onnx::ValueInfoProto& v : graph->input())
-    if (!weights.count(v.name())) { image_in = v.name(); break; }
+    if (!weights.count(v.name())) {
+      image_in = v.name();
+      break;
+    }
   if (image_in.empty()) throw std::invalid_argument("ONNX export: the encoder has no image input");
   std::vector<onnx::ValueInfoProto> kept;
   for (const onnx::ValueInfoProto& v : graph->input())
@@ -330,8 +337,10 @@ onnx::ModelProto ChainEncoder(const EncoderGraph& encoder, const onnx::ModelProt
   const std::string image = g.Input("image", {1, 3, image_height, image_width});
   for (const onnx::ValueInfoProto& v : kept) *graph->add_input() = v;
   onnx::NodeProto* add;
-  g.Node("Add", {g.Node("Mul", {image, g.Constant(encoder.scale, PerChannel(3))}),
-                 g.Constant(encoder.offset, PerChannel(3))}, &add);
+  g.Node("Add",
+         {g.Node("Mul", {image, g.Constant(encoder.scale, PerChannel(3))}),
+          g.Constant(encoder.offset, PerChannel(3))},
+         &add);
   add->set_output(0, image_in);
   // Nodes are in topological order: the normalisation's two (added last) go first.
   std::vector<onnx::NodeProto> nodes(graph->node().begin(), graph->node().end());
@@ -358,7 +367,8 @@ onnx::ModelProto ChainEncoder(const EncoderGraph& encoder, const onnx::ModelProt
 
 void WriteOnnx(const onnx::ModelProto& m, const std::string& path) {
   std::string bytes;
-  if (!m.SerializeToString(&bytes)) throw std::runtime_error(path + ": could not serialise the ONNX model");
+  if (!m.SerializeToString(&bytes))
+    throw std::runtime_error(path + ": could not serialise the ONNX model");
   WriteFileAtomically(path, bytes);
 }
 

@@ -41,7 +41,8 @@ struct ScoringModelOptions {
 };
 
 // Throws std::invalid_argument on non-positive sizes or a model this exporter cannot map.
-onnx::ModelProto ScoringModel(const FlowClasModel<float>& model, const ScoringModelOptions& options);
+onnx::ModelProto ScoringModel(const FlowClasModel<float>& model,
+                              const ScoringModelOptions& options);
 
 // An ONNX encoder to chain in front (an OpenCV DNN encoder of data/encoders/, whose model files
 // are ONNX already): its output `tap` is the features, and its input is normalised per channel

@@ -36,7 +36,8 @@ void OnnxGraph::Output(const std::string& value, const std::string& name,
   SetFloatTensorType(out, dims);
 }
 
-std::string OnnxGraph::Constant(const std::vector<float>& values, const std::vector<int64_t>& dims) {
+std::string OnnxGraph::Constant(const std::vector<float>& values,
+                                const std::vector<int64_t>& dims) {
   int64_t n = 1;
   for (int64_t d : dims) n *= d;
   if (n != static_cast<int64_t>(values.size()))
@@ -87,7 +88,8 @@ void OnnxGraph::SetInt(onnx::NodeProto* node, const std::string& name, int64_t v
   a->set_i(value);
 }
 
-void OnnxGraph::SetString(onnx::NodeProto* node, const std::string& name, const std::string& value) {
+void OnnxGraph::SetString(onnx::NodeProto* node, const std::string& name,
+                          const std::string& value) {
   onnx::AttributeProto* a = node->add_attribute();
   a->set_name(name);
   a->set_type(onnx::AttributeProto::STRING);

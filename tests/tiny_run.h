@@ -3,8 +3,10 @@
 
 // A trained run folder for the tests that load one (the Detector, the ONNX export): 4 steps of
 // the built-in encoder on 64 x 128 synthetic scenes, 2 flow blocks of the residual subnet, so the
-// couplings' last convs are no longer zero. Trained once per test binary, under TempDir().
+// couplings' last convs are no longer zero. Trained once per test process, in a folder of its own
+// under TempDir() (ctest -j runs a binary's tests as concurrent processes), removed at exit.
 
+#include <unistd.h>
 #include <filesystem>
 #include <string>
 
@@ -13,7 +15,11 @@
 namespace flowclas::testing {
 
 inline const std::string& TinyTrainedRun() {
-  static const std::string dir = [] {
+  struct RunFolder {
+    ~RunFolder() { std::filesystem::remove_all(path); }
+    std::string path;
+  };
+  static const RunFolder dir{[] {
     train::RunConfig c;
     c.data.inliers = "synthetic,size=8,height=64,width=128:train";
     c.data.outliers = "synthetic,size=8,height=64,width=128";
@@ -27,13 +33,13 @@ inline const std::string& TinyTrainedRun() {
     c.checkpoint_every = 4;
     const train::RunInputs inputs = train::OpenRunInputs(c.data);
     train::ResolveRunConfig(&c, inputs, {});
-    const std::string out = ::testing::TempDir() + "/flowclas_tiny_run";
+    const std::string out = ::testing::TempDir() + "/flowclas_tiny_run_" + std::to_string(getpid());
     std::filesystem::remove_all(out);
     std::filesystem::create_directories(out);
     train::TrainingRun(c, inputs, out).Train();
     return out;
-  }();
-  return dir;
+  }()};
+  return dir.path;
 }
 
 }  // namespace flowclas::testing

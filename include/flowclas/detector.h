@@ -50,14 +50,15 @@ namespace flowclas {
 enum class ColorOrder { kBgr, kRgb };  // channel order of a CV_8UC3 image (cv::imread gives BGR)
 
 struct DetectorOptions {
-  std::string encoder;             // encoder spec; empty: the one the run was trained with
+  std::string encoder;               // encoder spec; empty: the one the run was trained with
   std::string formula = "official";  // "official" | "paper" (section 6 of the method)
-  float threshold = 0.5f;          // mask = anomaly >= threshold
-  int threads = 0;                 // compute threads for the process (0: all cores)
+  float threshold = 0.5f;            // mask = anomaly >= threshold
+  int threads = 0;  // > 0: resizes the process-wide compute pool (before any scoring starts)
 };
 
 struct Detection {
-  cv::Mat anomaly;         // CV_32FC1 at the image's size, in [0, 1]; higher = more anomalous
+  cv::Mat anomaly;         // CV_32FC1 at the image's size, 1 - p: higher = more anomalous, at
+                           // most 1 (below 0 only where the per-dimension density p exceeds 1)
   cv::Mat log_likelihood;  // CV_32FC1 log p_Z per feature cell (the padded image's grid)
   cv::Mat mask;            // CV_8UC1 at the image's size: 255 where anomaly >= threshold
 };

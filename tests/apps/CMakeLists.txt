@@ -2,7 +2,7 @@
 # exit; resume is bit-for-bit and takes the run's saved settings; --help opens with each binary's
 # own flags.
 add_project_test(cli_test)
-add_dependencies(cli_test app_flowclas_train app_flowclas_infer app_flowclas_eval)
+add_dependencies(cli_test app_flowclas_train app_flowclas_infer app_flowclas_eval app_flowclas_export)
 target_compile_definitions(cli_test PRIVATE FLOWCLAS_APPS_DIR="${PROJECT_BINARY_DIR}/apps")
 
 # flowclas_train under SIGKILL at random moments (FLOWCLAS_CRASH_KILLS, 3 by default), a full disk

@@ -134,7 +134,8 @@ TEST_F(Cli, HelpOpensWithTheBinarysOwnFlagsByTopic) {
   };
   for (const App& app : {App{"flowclas_train", "presets", "crop_height"},
                          App{"flowclas_eval", "input", "benchmarks"},
-                         App{"flowclas_infer", "input", "images"}}) {
+                         App{"flowclas_infer", "input", "images"},
+                         App{"flowclas_export", "input", "chain_encoder"}}) {
     const Result short_help = RunApp(app.name + " --helpshort");
     EXPECT_EQ(short_help.exit_code, 0) << short_help.output;
     EXPECT_EQ(short_help.output.rfind(app.name + ": ", 0), 0u) << short_help.output;
@@ -191,6 +192,22 @@ TEST_F(Cli, InferWritesScoresAndHeatmaps) {
   }
   EXPECT_EQ(npy, 4);  // score + log-likelihood per image
   EXPECT_EQ(png, 2);
+}
+
+TEST_F(Cli, ExportWritesAnOnnxFileAndNamesBadInput) {
+  Result r = RunApp("flowclas_export --checkpoint=" + Path("missing.bin") + " --out=" + Path("m.onnx"));
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.output.find(Path("missing.bin")), std::string::npos) << r.output;
+  r = RunApp("flowclas_train" + kTiny + " --run_dir=" + Path("run"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  r = RunApp("flowclas_export --checkpoint=" + Path("run"));
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.output.find("--out is required"), std::string::npos) << r.output;
+  r = RunApp("flowclas_export --checkpoint=" + Path("run") + " --height=64 --width=128 --out=" +
+             Path("m.onnx"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("score 1 x 1 x 64 x 128"), std::string::npos) << r.output;
+  EXPECT_GT(fs::file_size(Path("m.onnx")), 0u);
 }
 
 TEST_F(Cli, EvalWritesTheReport) {

@@ -84,14 +84,16 @@ TEST(Detector, ConcurrentScoreCallsGetTheSerialResults) {
   std::vector<cv::Mat> images;
   std::vector<Detection> serial;
   for (int i = 0; i < kThreads * kPerThread; ++i) {
-    images.push_back(Bgr(data::GenerateAnomalyScene(100 + i, SceneSize(64 + 8 * (i % 3), 128)).image));
+    images.push_back(
+        Bgr(data::GenerateAnomalyScene(100 + i, SceneSize(64 + 8 * (i % 3), 128)).image));
     serial.push_back(detector.Score(images.back()));
   }
   std::vector<Detection> parallel(images.size());
   std::vector<std::thread> threads;
   for (int t = 0; t < kThreads; ++t)
     threads.emplace_back([&, t] {
-      for (int i = t; i < kThreads * kPerThread; i += kThreads) parallel[i] = detector.Score(images[i]);
+      for (int i = t; i < kThreads * kPerThread; i += kThreads)
+        parallel[i] = detector.Score(images[i]);
     });
   for (std::thread& t : threads) t.join();
   for (size_t i = 0; i < images.size(); ++i) {

@@ -7,13 +7,13 @@
 
 #include <gtest/gtest.h>
 
-#include <random>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <opencv2/dnn.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <random>
 
 #include "data/encoder_factory.h"
 #include "data/onnx_encoder.h"
@@ -48,20 +48,23 @@ std::pair<double, double> MatchThroughOpenCvDnn(const FlowClasModel<float>& mode
   const cv::Size padded = data::PaddedSize(images[0].size(), encoder.input_multiple());
   const cv::Size grid = encoder.FeatureSize(images[0].size());
   const std::string path = ::testing::TempDir() + "/" + name + ".onnx";
-  WriteOnnx(ScoringModel(model, {.feature_height = grid.height, .feature_width = grid.width,
-                                 .image_height = padded.height, .image_width = padded.width,
+  WriteOnnx(ScoringModel(model, {.feature_height = grid.height,
+                                 .feature_width = grid.width,
+                                 .image_height = padded.height,
+                                 .image_width = padded.width,
                                  .formula = formula}),
             path);
   cv::dnn::Net net = cv::dnn::readNetFromONNX(path);
   double score_diff = 0, ll_diff = 0;
   for (const cv::Mat& image : images) {
-    const Tensor<float> f = encoder.Encode({data::PadImage(
-        image, data::PaddingToMultiple(image.size(), encoder.input_multiple()))});
+    const Tensor<float> f = encoder.Encode(
+        {data::PadImage(image, data::PaddingToMultiple(image.size(), encoder.input_multiple()))});
     net.setInput(AsBlob(f), "features");
     std::vector<cv::Mat> out;
     net.forward(out, std::vector<std::string>{"score", "log_likelihood"});
-    score_diff = std::max(score_diff, MaxAbsDiff(out[0], model.AnomalyScore(f, padded.height,
-                                                                            padded.width, formula)));
+    score_diff =
+        std::max(score_diff,
+                 MaxAbsDiff(out[0], model.AnomalyScore(f, padded.height, padded.width, formula)));
     ll_diff = std::max(ll_diff, MaxAbsDiff(out[1], model.LogLikelihood(f)));
   }
   std::cout << name << ": " << std::filesystem::file_size(path) << " bytes, max |score diff| "
@@ -74,16 +77,17 @@ std::vector<cv::Mat> SyntheticImages() {
   o.height = 64;
   o.width = 128;
   std::vector<cv::Mat> images;
-  for (uint64_t seed = 0; seed < 3; ++seed) images.push_back(data::GenerateAnomalyScene(seed, o).image);
+  for (uint64_t seed = 0; seed < 3; ++seed)
+    images.push_back(data::GenerateAnomalyScene(seed, o).image);
   return images;
 }
 
 TEST(OnnxExport, OpenCvDnnMatchesTheModelOnSyntheticScenes) {
   const deploy::TrainedScorer trained(testing::TinyTrainedRun(), "", "official");
   for (ScoreFormula formula : {ScoreFormula::kOfficial, ScoreFormula::kPaper}) {
-    const auto [score, ll] = MatchThroughOpenCvDnn(trained.model(), trained.encoder(),
-                                                   SyntheticImages(), formula,
-                                                   std::string("tiny_") + NameOf(formula));
+    const auto [score, ll] =
+        MatchThroughOpenCvDnn(trained.model(), trained.encoder(), SyntheticImages(), formula,
+                              std::string("tiny_") + NameOf(formula));
     EXPECT_LT(score, 1e-4);
     // log p_Z sums C per-dimension log-densities: each to 1e-4.
     EXPECT_LT(ll, 1e-4 * static_cast<double>(trained.model().options().flow.channels));
@@ -96,7 +100,8 @@ bool HaveOnnxChecker() {
 
 // scripts/check_onnx.py on `path`: the ONNX checker, as .ci/install_check.sh runs it.
 int RunOnnxChecker(const std::string& path) {
-  return std::system(("/usr/bin/python3 " FLOWCLAS_SOURCE_DIR "/scripts/check_onnx.py " + path).c_str());
+  return std::system(
+      ("/usr/bin/python3 " FLOWCLAS_SOURCE_DIR "/scripts/check_onnx.py " + path).c_str());
 }
 
 TEST(OnnxExport, TheOnnxCheckerAcceptsTheExport) {
@@ -104,8 +109,9 @@ TEST(OnnxExport, TheOnnxCheckerAcceptsTheExport) {
     GTEST_SKIP() << "no /usr/bin/python3 with onnx (Debian's python3-onnx): checker not run";
   const deploy::TrainedScorer trained(testing::TinyTrainedRun(), "", "official");
   const std::string path = ::testing::TempDir() + "/checked.onnx";
-  WriteOnnx(ScoringModel(trained.model(), {.feature_height = 8, .feature_width = 16,
-                                           .image_height = 64, .image_width = 128}),
+  WriteOnnx(ScoringModel(
+                trained.model(),
+                {.feature_height = 8, .feature_width = 16, .image_height = 64, .image_width = 128}),
             path);
   EXPECT_EQ(RunOnnxChecker(path), 0);
 }
@@ -130,9 +136,10 @@ TEST(OnnxExport, SimpleSubnetAndScaledClampMapToo) {
   for (int64_t i = 0; i < f.numel(); ++i) f.data()[i] = noise(rng) * 20 + 0.1f * (i % 7);
   model.InitializeFromData(f);
   const std::string path = ::testing::TempDir() + "/simple.onnx";
-  WriteOnnx(ScoringModel(model, {.feature_height = 6, .feature_width = 10, .image_height = 48,
-                                 .image_width = 80}),
-            path);
+  WriteOnnx(
+      ScoringModel(
+          model, {.feature_height = 6, .feature_width = 10, .image_height = 48, .image_width = 80}),
+      path);
   cv::dnn::Net net = cv::dnn::readNetFromONNX(path);
   net.setInput(AsBlob(f), "features");
   std::vector<cv::Mat> out;
@@ -158,14 +165,16 @@ void CheckWithRealEncoder(const data::OnnxEncoder& encoder, const cv::Mat& frame
   EXPECT_LT(score, 1e-4);
 
   // The encoder's own graph in front: raw pixel values in, the same scores out.
-  EncoderGraph e{.tap = encoder.tap_name(), .scale = encoder.input_scale(),
-                 .offset = encoder.input_offset()};
+  EncoderGraph e{
+      .tap = encoder.tap_name(), .scale = encoder.input_scale(), .offset = encoder.input_offset()};
   std::ifstream in(encoder.model_path(), std::ios::binary);
   ASSERT_TRUE(e.model.ParseFromIstream(&in)) << encoder.model_path();
   const std::string path = ::testing::TempDir() + "/real_chained.onnx";
   WriteOnnx(ChainEncoder(e,
-                         ScoringModel(model, {.feature_height = f.dim(2), .feature_width = f.dim(3),
-                                              .image_height = frame.rows, .image_width = frame.cols}),
+                         ScoringModel(model, {.feature_height = f.dim(2),
+                                              .feature_width = f.dim(3),
+                                              .image_height = frame.rows,
+                                              .image_width = frame.cols}),
                          frame.rows, frame.cols),
             path);
   cv::dnn::Net net = cv::dnn::readNetFromONNX(path);
@@ -177,7 +186,9 @@ void CheckWithRealEncoder(const data::OnnxEncoder& encoder, const cv::Mat& frame
   std::cout << "real_chained_" << encoder.name() << ": " << std::filesystem::file_size(path)
             << " bytes, max |score diff| " << diff << "\n";
   EXPECT_LT(diff, 1e-4);
-  if (HaveOnnxChecker()) EXPECT_EQ(RunOnnxChecker(path), 0);
+  if (HaveOnnxChecker()) {
+    EXPECT_EQ(RunOnnxChecker(path), 0);
+  }
 }
 
 // ESPNetv2 (opset 11) and MobileNet (opset 10, raised to 11 when chained).
