@@ -3,6 +3,7 @@
 #include "flowclas/detector.h"
 
 #include <algorithm>
+#include <functional>
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
 
