@@ -2,7 +2,7 @@
 # exit; resume is bit-for-bit and takes the run's saved settings; --help opens with each binary's
 # own flags; a released FlowCLAS checkpoint (the small fixture) scores benchmarks.
 add_project_test(cli_test)
-add_dependencies(cli_test app_flowclas_train app_flowclas_infer app_flowclas_eval)
+add_dependencies(cli_test app_flowclas_train app_flowclas_infer app_flowclas_eval app_flowclas_export)
 target_compile_definitions(cli_test PRIVATE FLOWCLAS_APPS_DIR="${PROJECT_BINARY_DIR}/apps"
                            FLOWCLAS_FIXTURE_DIR="${PROJECT_SOURCE_DIR}/tests/reference/fixtures")
 
