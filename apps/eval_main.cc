@@ -34,7 +34,7 @@
 #include "apps/app_main.h"
 #include "apps/image_inputs.h"
 #include "apps/progress.h"
-#include "apps/scoring.h"
+#include "deploy/scoring.h"
 #include "dist/process_group.h"
 #include "eval/benchmark_export.h"
 #include "eval/binned_metrics.h"
@@ -169,8 +169,8 @@ int Run(const dist::ProcessGroup& world) {
     }
   }
   const std::vector<Benchmark> benchmarks = ParseBenchmarks(FLAGS_benchmarks);
-  const TrainedScorer trained(FLAGS_checkpoint, FLAGS_encoder, FLAGS_formula);
-  const Scorer& scorer = trained.scorer();
+  const deploy::TrainedScorer trained(FLAGS_checkpoint, FLAGS_encoder, FLAGS_formula);
+  const deploy::Scorer& scorer = trained.scorer();
   const std::string& checkpoint_path = trained.checkpoint_path();
   // Open every benchmark before the long work, so a bad spec fails at once.
   std::vector<std::unique_ptr<ImageInputs>> inputs;
@@ -235,10 +235,10 @@ int Run(const dist::ProcessGroup& world) {
       cv::Mat image;
       if (mine < frames) {
         data::Sample s = inputs[d]->Get(mine);
-        ScoredImage scored = scorer.Score(s.image);
+        deploy::ScoredImage scored = scorer.Score(s.image);
         if (FLAGS_smooth)
           eval::SmoothScoresFromMasksOrSegments(
-              MaskPathFor(FLAGS_masks.empty() ? "" : (fs::path(FLAGS_masks) / bench.name).string(), s.name),
+              deploy::MaskPathFor(FLAGS_masks.empty() ? "" : (fs::path(FLAGS_masks) / bench.name).string(), s.name),
               s.image, &scored.scores);
         f = {s.name, scored.scores, s.labels};
         image = s.image;

@@ -32,3 +32,10 @@ if(TARGET flowclas_train)
   add_executable(allreduce_bandwidth allreduce_bandwidth.cc)
   target_link_libraries(allreduce_bandwidth PRIVATE flowclas_train)
 endif()
+
+# The exported ONNX graph under OpenCV DNN against the native scorer: time and score difference
+# (and the synthetic scene .ci/install_check.sh scores with the installed example).
+if(TARGET flowclas_deploy)
+  add_executable(onnx_vs_native onnx_vs_native.cc)
+  target_link_libraries(onnx_vs_native PRIVATE flowclas_deploy gflags)
+endif()

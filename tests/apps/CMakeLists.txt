@@ -2,7 +2,7 @@
 # exit; resume is bit-for-bit and takes the run's saved settings; --help opens with each binary's
 # own flags; a released FlowCLAS checkpoint (the small fixture) scores benchmarks.
 add_project_test(cli_test)
-add_dependencies(cli_test app_flowclas_train app_flowclas_infer app_flowclas_eval)
+add_dependencies(cli_test app_flowclas_train app_flowclas_infer app_flowclas_eval app_flowclas_export)
 target_compile_definitions(cli_test PRIVATE FLOWCLAS_APPS_DIR="${PROJECT_BINARY_DIR}/apps"
                            FLOWCLAS_FIXTURE_DIR="${PROJECT_SOURCE_DIR}/tests/reference/fixtures")
 
@@ -19,3 +19,9 @@ target_compile_definitions(crash_safety_test PRIVATE FLOWCLAS_APPS_DIR="${PROJEC
 add_project_test(distributed_test DEPS flowclas_dist flowclas_data)
 add_dependencies(distributed_test app_flowclas_train app_flowclas_eval)
 target_compile_definitions(distributed_test PRIVATE FLOWCLAS_APPS_DIR="${PROJECT_BINARY_DIR}/apps")
+
+# flowclas_train on real data (ONNX encoder, loader threads, a loaded machine) interrupted with
+# SIGINT at random moments (FLOWCLAS_SOAK_INTERRUPTS, 3 by default) and resumed.
+add_project_test(interrupt_soak_test DEPS nlohmann_json::nlohmann_json)
+add_dependencies(interrupt_soak_test app_flowclas_train)
+target_compile_definitions(interrupt_soak_test PRIVATE FLOWCLAS_APPS_DIR="${PROJECT_BINARY_DIR}/apps")

@@ -53,11 +53,20 @@ Result RunCommand(const std::string& cmd) {
 
 const std::string kTrain = std::string(FLOWCLAS_APPS_DIR) + "/flowclas_train";
 
+// mpirun and its options. In an AddressSanitizer tree the ranks run without LeakSanitizer: Open
+// MPI keeps allocations from MPI_Init to exit that it never frees, which is no finding of ours
+// (ASan's other checks stay on; the single-process runs, which never initialise MPI, keep it).
+#if defined(__SANITIZE_ADDRESS__)
+const std::string kMpirun =
+    "ASAN_OPTIONS=\"$ASAN_OPTIONS:detect_leaks=0\" mpirun --allow-run-as-root --oversubscribe";
+#else
+const std::string kMpirun = "mpirun --allow-run-as-root --oversubscribe";
+#endif
+
 // flowclas_train on `ranks` processes (a plain process for 1).
 Result Train(int ranks, const std::string& args) {
   if (ranks == 1) return RunCommand(kTrain + " " + args);
-  return RunCommand("mpirun --allow-run-as-root --oversubscribe -np " + std::to_string(ranks) + " " +
-             kTrain + " " + args);
+  return RunCommand(kMpirun + " -np " + std::to_string(ranks) + " " + kTrain + " " + args);
 }
 
 // Small and fast; mode segmentation with its synchronised BatchNorm, NLL + CE (see the top).
@@ -218,7 +227,7 @@ TEST_F(Distributed, EvaluationOnTwoRanksWritesWhatOneProcessWrites) {
                            "--threads=1 --out=";
   Result r = RunCommand(eval + Path("e1"));
   ASSERT_EQ(r.exit_code, 0) << r.output;
-  r = RunCommand("mpirun --allow-run-as-root --oversubscribe -np 2 " + eval + Path("e2"));
+  r = RunCommand(kMpirun + " -np 2 " + eval + Path("e2"));
   ASSERT_EQ(r.exit_code, 0) << r.output;
   auto bytes = [](const std::string& path) {
     std::ifstream in(path, std::ios::binary);

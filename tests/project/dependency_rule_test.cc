@@ -7,6 +7,10 @@
 //   eval/     graph/'s thread helpers and its atomic file writer, nothing else of ours
 //   dist/     nothing of ours (MPI)
 //   train/    graph/ layers/ losses/ optim/ data/ eval/ dist/
+//   deploy/   graph/ layers/ data/ train/ (+ include/flowclas/, the public headers, which use
+//             nothing of ours: only the standard library and OpenCV's core)
+//   export/   graph/ layers/ (+ ONNX's protobuf schema)
+//   examples/ nothing of ours but the installed <flowclas/...> headers
 //   apps/     everything;  nothing outside apps/ includes apps/ (tests and benchmarks use train/)
 //   gflags    in apps/ and bench/ only
 //
@@ -44,9 +48,16 @@ const std::map<std::string, FolderRule> kRule = {
     {"eval", {{"eval"}, {"graph/parallel.h", "graph/atomic_file.h", "data/image_io.h"}}},
     {"dist", {{"dist"}, {}}},
     {"train", {{"graph", "layers", "losses", "optim", "data", "eval", "dist", "train"}, {}}},
-    {"apps", {{"graph", "layers", "losses", "optim", "data", "eval", "dist", "train", "apps"}, {}, true}},
-    {"tests", {{"graph", "layers", "losses", "optim", "data", "eval", "dist", "train", "tests"}, {}}},
-    {"bench", {{"graph", "layers", "losses", "optim", "data", "eval", "dist", "train", "bench"}, {}, true}},
+    {"deploy", {{"graph", "layers", "data", "train", "deploy"}, {}}},
+    {"export", {{"graph", "layers", "export"}, {}}},
+    {"include", {{}, {}}},
+    {"examples", {{}, {}}},
+    {"apps", {{"graph", "layers", "losses", "optim", "data", "eval", "dist", "train", "deploy",
+               "export", "apps"}, {}, true}},
+    {"tests", {{"graph", "layers", "losses", "optim", "data", "eval", "dist", "train", "deploy",
+                "export", "tests"}, {}}},
+    {"bench", {{"graph", "layers", "losses", "optim", "data", "eval", "dist", "train", "deploy",
+                "export", "bench"}, {}, true}},
 };
 
 // "file:line: what" for every include of `root`'s sources that the rule forbids.
