@@ -89,10 +89,13 @@ void LoadOpenBlas(Blas* blas) {
 }
 #endif
 
+// Set by AvoidOneDnnSgemm(): float products go to OpenBLAS.
+std::atomic<bool> avoid_onednn{false};
+
 #ifdef FLOWCLAS_DNNL_PATH
 void LoadDnnl(Blas* blas) {
   const char* choice = std::getenv("FLOWCLAS_SGEMM");
-  if (choice && std::strcmp(choice, "openblas") == 0) return;
+  if ((choice && std::strcmp(choice, "openblas") == 0) || avoid_onednn) return;
   void* lib = dlopen(FLOWCLAS_DNNL_PATH, RTLD_NOW | RTLD_LOCAL);
   if (!lib) return;
   const auto sgemm = reinterpret_cast<DnnlSgemmFn>(dlsym(lib, "dnnl_sgemm"));
@@ -120,6 +123,8 @@ const Blas& GetBlas() {
   return blas;
 }
 
+bool UseOneDnn() { return GetBlas().dnnl_sgemm != nullptr && !avoid_onednn; }
+
 // -1 until first asked: the default depends on whether the library loads.
 std::atomic<int> active_backend{-1};
 
@@ -128,7 +133,7 @@ void BlasGemm(bool ta, bool tb, int64_t m, int64_t n, int64_t k, const float* a,
               const float* b, int64_t ldb, bool accumulate, float* c, int64_t ldc) {
   const Blas& blas = GetBlas();
 #ifdef FLOWCLAS_DNNL_PATH
-  if (blas.dnnl_sgemm) {
+  if (UseOneDnn()) {
     // One OpenMP thread per calling thread, once: ParallelFor already spreads the products.
     thread_local const bool single_threaded = (blas.omp_set_num_threads(1), true);
     (void)single_threaded;
@@ -138,9 +143,13 @@ void BlasGemm(bool ta, bool tb, int64_t m, int64_t n, int64_t k, const float* a,
   }
 #endif
 #ifdef FLOWCLAS_OPENBLAS_PATH
-  blas.sgemm(CblasRowMajor, ta ? CblasTrans : CblasNoTrans, tb ? CblasTrans : CblasNoTrans, m, n,
-             k, 1.f, a, lda, b, ldb, accumulate ? 1.f : 0.f, c, ldc);
+  if (blas.sgemm) {
+    blas.sgemm(CblasRowMajor, ta ? CblasTrans : CblasNoTrans, tb ? CblasTrans : CblasNoTrans, m,
+               n, k, 1.f, a, lda, b, ldb, accumulate ? 1.f : 0.f, c, ldc);
+    return;
+  }
 #endif
+  EigenGemm(ta, tb, m, n, k, a, lda, b, ldb, accumulate, c, ldc);  // oneDNN avoided, no OpenBLAS
 }
 #endif
 
@@ -179,8 +188,10 @@ void SetGemmBackend(GemmBackend backend) {
 
 const char* GemmBackendName(GemmBackend backend) {
   if (backend == GemmBackend::kEigen) return "eigen";
-  return GetBlas().dnnl_sgemm ? "onednn" : "openblas";
+  return UseOneDnn() ? "onednn" : GetBlas().sgemm ? "openblas" : "eigen";
 }
+
+void AvoidOneDnnSgemm() { avoid_onednn = true; }
 
 template <typename S>
 void Gemm(bool trans_a, bool trans_b, int64_t m, int64_t n, int64_t k, const S* a, int64_t lda,

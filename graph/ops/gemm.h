@@ -39,6 +39,13 @@ void SetGemmBackend(GemmBackend backend);
 // "eigen", or for kBlas the float library: "onednn" or "openblas".
 const char* GemmBackendName(GemmBackend backend);
 
+// From now on float products of kBlas go to OpenBLAS instead of oneDNN (and oneDNN is not loaded
+// if it was not yet). OpenCV DNN's encoders call it: a process that runs both OpenCV DNN's forward
+// and oneDNN's sgemm corrupts its heap (glibc aborts with "corrupted size vs. prev_size" or the
+// process dies of SIGSEGV, in 22 of 160 short real-data runs; 0 of 80 with OpenBLAS, 0 of 20
+// with the built-in encoder; docs/robustness.md). The cost is OpenBLAS's slower float GEMM.
+void AvoidOneDnnSgemm();
+
 template <typename S>
 void Gemm(bool trans_a, bool trans_b, int64_t m, int64_t n, int64_t k, const S* a, int64_t lda,
           const S* b, int64_t ldb, bool accumulate, S* c, int64_t ldc);

@@ -10,6 +10,8 @@
 #include <sstream>
 #include <string>
 
+#include "tests/tiny_run.h"
+
 namespace flowclas::train {
 namespace {
 
@@ -27,17 +29,9 @@ int CountLines(const std::string& path) {
   return n;
 }
 
+// The tests' tiny run, checkpointed every 2 of its 4 steps.
 RunConfig TinyRun() {
-  RunConfig c;
-  c.data.inliers = "synthetic,size=8,height=64,width=128:train";
-  c.data.outliers = "synthetic,size=8,height=64,width=128";
-  c.data.loader.batch_size = 2;
-  c.data.loader.mix.height = 64;
-  c.data.loader.mix.width = 128;
-  c.trainer.model.flow.blocks = 2;
-  c.trainer.model.projection_channels = 8;
-  c.trainer.objective.alpha = 1e-4;
-  c.trainer.schedule = {.max_lr = 1e-3, .total_steps = 4};
+  RunConfig c = testing::TinyRunConfig();
   c.checkpoint_every = 2;
   return c;
 }
