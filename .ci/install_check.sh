@@ -24,6 +24,8 @@ fi
 cmake --install build --prefix "$work/prefix"
 # The one public header, and no private one.
 test "$(cd "$work/prefix/include" && find . -type f)" = "./flowclas/detector.h"
+# The encoder descriptions, for a program that runs without this source tree.
+test -s "$work/prefix/share/flowclas/encoders/espnetv2_s2.0_cityscapes.json"
 cmake -S examples/score_image -B "$work/example" -DCMAKE_PREFIX_PATH="$work/prefix" \
   -DCMAKE_BUILD_TYPE=Release
 cmake --build "$work/example" -j2

@@ -4,6 +4,7 @@
 #   <prefix>/lib/libflowclas_*.a                    the static libraries behind it
 #   <prefix>/lib/cmake/FlowClas/FlowClasConfig.cmake   find_package(FlowClas) -> FlowClas::flowclas
 #   <prefix>/bin/flowclas_{train,infer,eval,export}
+#   <prefix>/share/flowclas/encoders/*.json         the committed encoder descriptions
 #
 # Static libraries: nothing to ship or set up at run time beyond Debian's shared dependencies, and
 # no -fPIC rebuild of the whole tree. Their link dependencies (OpenCV, glog, Eigen, nlohmann_json,
@@ -26,6 +27,10 @@ set(FLOWCLAS_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/FlowClas)
 install(TARGETS ${FLOWCLAS_INSTALLED_LIBRARIES} EXPORT FlowClasTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/include/flowclas DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+# Found by data::EncoderDescriptionDir() at the configured prefix, or through
+# $FLOWCLAS_ENCODER_DIR after an install to another one (cmake --install --prefix).
+install(DIRECTORY ${PROJECT_SOURCE_DIR}/data/encoders/ DESTINATION ${FLOWCLAS_ENCODER_INSTALL_DIR}
+        FILES_MATCHING PATTERN "*.json")
 install(EXPORT FlowClasTargets NAMESPACE FlowClas:: DESTINATION ${FLOWCLAS_CMAKE_DIR})
 configure_package_config_file(${PROJECT_SOURCE_DIR}/cmake/FlowClasConfig.cmake.in
                               ${PROJECT_BINARY_DIR}/FlowClasConfig.cmake

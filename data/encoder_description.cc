@@ -97,7 +97,13 @@ EncoderDescription LoadEncoderDescription(const std::string& path) {
   return ParseEncoderDescription(ss.str(), path);
 }
 
-std::string EncoderDescriptionDir() { return FLOWCLAS_ENCODER_DESCRIPTION_DIR; }
+std::string EncoderDescriptionDir() {
+  const char* env = std::getenv("FLOWCLAS_ENCODER_DIR");
+  if (env && *env) return env;
+  std::error_code ec;
+  if (fs::is_directory(FLOWCLAS_ENCODER_DESCRIPTION_DIR, ec)) return FLOWCLAS_ENCODER_DESCRIPTION_DIR;
+  return FLOWCLAS_INSTALLED_ENCODER_DIR;
+}
 
 std::string ResolveModelPath(const EncoderDescription& d, const std::string& model_dir) {
   std::vector<fs::path> candidates;

@@ -61,7 +61,9 @@ EncoderDescription ParseEncoderDescription(const std::string& json_text,
                                            const std::string& source_file);
 EncoderDescription LoadEncoderDescription(const std::string& path);
 
-// The committed descriptions' folder (data/encoders of the source tree).
+// The committed descriptions' folder: $FLOWCLAS_ENCODER_DIR when set; else data/encoders of the
+// source tree the library was built from, while it exists; else the installed copy
+// (<prefix>/share/flowclas/encoders at the prefix the tree was configured with).
 std::string EncoderDescriptionDir();
 
 // The model file's path; throws naming the description and every place tried when absent.

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdlib>
+
 #include "data/encoder.h"
 #include "data/encoder_factory.h"
 
@@ -101,6 +103,16 @@ TEST(EncoderPadding, PadsSymmetricallyToTheMultiple) {
   EXPECT_EQ(y.at<uint8_t>(0, 0), 255);
   EXPECT_EQ(y.at<uint8_t>(0, 15), 3);
   EXPECT_EQ(q.ContentRect({33, 32}), cv::Rect(15, 0, 33, 32));
+}
+
+// An installed library finds the descriptions where $FLOWCLAS_ENCODER_DIR says (after
+// cmake --install --prefix to another place than the configured one).
+TEST(EncoderDescription, TheDescriptionFolderCanBeGivenAtRunTime) {
+  const std::string built_in = EncoderDescriptionDir();
+  setenv("FLOWCLAS_ENCODER_DIR", "/opt/somewhere/share/flowclas/encoders", 1);
+  EXPECT_EQ(EncoderDescriptionDir(), "/opt/somewhere/share/flowclas/encoders");
+  unsetenv("FLOWCLAS_ENCODER_DIR");
+  EXPECT_EQ(EncoderDescriptionDir(), built_in);
 }
 
 }  // namespace
