@@ -167,7 +167,7 @@ std::map<std::string, ZipEntry> ReadZip(const std::string& path, const unsigned 
     if (eocd < 20 || LoadLE<uint32_t>(d + eocd - 20) != 0x07064b50u)
       Fail(path, "corrupt zip64 (no locator)");
     const uint64_t rec = LoadLE<uint64_t>(d + eocd - 20 + 8);
-    if (rec > n - 56 || LoadLE<uint32_t>(d + rec) != 0x06064b50u)
+    if (n < 56 || rec > n - 56 || LoadLE<uint32_t>(d + rec) != 0x06064b50u)
       Fail(path, "corrupt zip64 end-of-central-directory record");
     count = LoadLE<uint64_t>(d + rec + 32);
     cd_size = LoadLE<uint64_t>(d + rec + 40);

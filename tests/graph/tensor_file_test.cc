@@ -147,6 +147,18 @@ TEST(TensorFile, RefusesForeignGlobalsCompressionAndUnknownOpcodes) {
   ExpectFileError([&] { TensorFile::Open(c.path()); }, "os.system");
 }
 
+// Found by the official_checkpoint fuzz target: a 53-byte file whose end record asks for zip64
+// made the record's range check wrap around (n - 56 with n < 56) and read far outside the file.
+TEST(TensorFile, RefusesAZip64RecordInAFileTooShortToHoldOne) {
+  std::string bytes = "PK\x03\x04"s + std::string(4, '\0') + "PK\x06\x07"s + std::string(4, '\0') +
+                      "I'"s + std::string(6, '\0') + "\x01"s + std::string(3, '\0');
+  bytes += "PK\x05\x06"s + std::string(4, '\0') + "\xff\xff"s + std::string(6, '\xff') +
+           std::string(7, '\0');
+  ASSERT_LT(bytes.size(), 56u);
+  TempFile t(bytes);
+  EXPECT_THROW(TensorFile::Open(t.path()), TensorFileError);
+}
+
 TEST(TensorFile, RefusesTruncatedAndInconsistentZips) {
   const std::string good = ReadAll(Vit("vit_a.pth"));
   for (size_t keep : {size_t{0}, size_t{10}, good.size() / 2, good.size() - 30, good.size() - 1}) {
