@@ -26,11 +26,14 @@ option(FLOWCLAS_BUILD_BENCH "Build the Google Benchmark programs" ON)
 add_compile_options(-Wall -Wextra -Wno-unused-parameter -Wno-missing-field-initializers)
 if(FLOWCLAS_NATIVE)
   add_compile_options(-march=native)
-  # GCC 12's AVX-512 intrinsics header trips its own -Wmaybe-uninitialized on the _mm512_undefined_*
-  # values Eigen's packet math passes through (GCC bug 105593, fixed in GCC 13).
-  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
-    add_compile_options(-Wno-maybe-uninitialized)
-  endif()
+endif()
+# GCC 12's -Wmaybe-uninitialized has false positives in its own headers that our flags reach: the
+# AVX-512 intrinsics' _mm512_undefined_* values Eigen's packet math passes through (-march=native;
+# GCC bug 105593, fixed in GCC 13), and std::regex's std::function members at the sanitizer trees'
+# -O1 (tests/project/dependency_rule_test.cc).
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13 AND
+   (FLOWCLAS_NATIVE OR FLOWCLAS_SANITIZE))
+  add_compile_options(-Wno-maybe-uninitialized)
 endif()
 
 # Sanitizers: FLOWCLAS_SANITIZE=address,undefined (or thread) instruments every target and stops
