@@ -11,30 +11,17 @@
 #include <fstream>
 #include <sstream>
 
+#include "tests/apps/train_child.h"
+
 namespace {
 
 namespace fs = std::filesystem;
 
-struct Result {
-  int exit_code;
-  std::string output;  // stdout and stderr
-};
+using Result = flowclas::testing::CommandResult;
+using flowclas::testing::ReadBytes;
 
 Result RunApp(const std::string& args) {
-  const std::string cmd = std::string(FLOWCLAS_APPS_DIR) + "/" + args + " 2>&1";
-  FILE* pipe = popen(cmd.c_str(), "r");
-  std::string out;
-  char buf[4096];
-  while (size_t n = fread(buf, 1, sizeof(buf), pipe)) out.append(buf, n);
-  const int status = pclose(pipe);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
-}
-
-std::string ReadBytes(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
+  return flowclas::testing::RunCommand(std::string(FLOWCLAS_APPS_DIR) + "/" + args);
 }
 
 // A tiny, fast training configuration.

@@ -29,27 +29,14 @@
 #include "data/train_loader.h"
 #include "dist/process_group.h"
 #include "graph/archive.h"
+#include "tests/apps/train_child.h"
 
 namespace {
 
 namespace fs = std::filesystem;
 
-struct Result {
-  int exit_code;
-  std::string output;  // stdout and stderr
-  double seconds;
-};
-
-Result RunCommand(const std::string& cmd) {
-  const auto start = std::chrono::steady_clock::now();
-  FILE* pipe = popen((cmd + " 2>&1").c_str(), "r");
-  std::string out;
-  char buf[4096];
-  while (size_t n = fread(buf, 1, sizeof(buf), pipe)) out.append(buf, n);
-  const int status = pclose(pipe);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out,
-          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count()};
-}
+using Result = flowclas::testing::CommandResult;
+using flowclas::testing::RunCommand;
 
 const std::string kTrain = std::string(FLOWCLAS_APPS_DIR) + "/flowclas_train";
 

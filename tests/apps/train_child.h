@@ -8,6 +8,11 @@
 //   const int code = WaitTrain(c);          // exit code, or -signal when a signal ended it
 //
 // The child's stdout goes to /dev/null, its stderr to `stderr_path` (or stays the test's).
+//
+// And for the tests that only need a command's outcome:
+//
+//   const CommandResult r = RunCommand(apps + "/flowclas_eval --checkpoint=" + dir);
+//   EXPECT_EQ(r.exit_code, 1);  EXPECT_NE(r.output.find("error"), std::string::npos);
 
 #include <signal.h>
 #include <sys/wait.h>
@@ -80,6 +85,24 @@ inline int WaitTrainAtMost(const TrainChild& c, std::chrono::seconds limit) {
     }
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
+}
+
+struct CommandResult {
+  int exit_code;       // -1 when a signal ended it
+  std::string output;  // stdout and stderr
+  double seconds;      // wall time
+};
+
+// Runs `cmd` through the shell with stderr joined to stdout, and waits for it.
+inline CommandResult RunCommand(const std::string& cmd) {
+  const auto start = std::chrono::steady_clock::now();
+  FILE* pipe = popen((cmd + " 2>&1").c_str(), "r");
+  std::string out;
+  char buf[4096];
+  while (size_t n = fread(buf, 1, sizeof(buf), pipe)) out.append(buf, n);
+  const int status = pclose(pipe);
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out,
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count()};
 }
 
 inline std::string ReadBytes(const std::filesystem::path& p) {
