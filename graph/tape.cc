@@ -20,6 +20,7 @@ template <typename T>
 void Var<T>::AccumulateGrad(const Tensor<T>& g) const {
   if (g.shape() != shape())
     ThrowShapeError("AccumulateGrad", "gradient shape differs from value shape", g.shape(), shape());
+  ++node_->accumulations;
   if (!node_->grad.defined() && g.unique()) {
     node_->grad = g;  // a freshly made gradient is adopted without a copy
     return;
@@ -61,7 +62,8 @@ void Tape<T>::Record(const Var<T>& y, BackwardFn backward) {
 }
 
 template <typename T>
-void Tape<T>::Backward(const Var<T>& root, const Tensor<T>& seed, bool retain) {
+void Tape<T>::Backward(const Var<T>& root, const Tensor<T>& seed, const BackwardOptions& options) {
+  const bool retain = options.retain_tape;
   if (!root.requires_grad())
     throw std::invalid_argument("Backward: the root does not require a gradient (nothing taped)");
   if (!seed.defined() && root.numel() != 1)
@@ -75,6 +77,7 @@ void Tape<T>::Backward(const Var<T>& root, const Tensor<T>& seed, bool retain) {
     if (!it->y->grad.defined()) continue;  // does not lead to the root
     const Tensor<T> g_y = it->y->grad;
     it->backward(g_y);
+    if (options.after_entry) options.after_entry();
     if (!retain) {  // free activations and intermediate gradients as soon as they are spent
       it->backward = nullptr;
       if (it->y != root.shared_node()) it->y->grad = Tensor<T>();

@@ -39,6 +39,16 @@ class NoGradScope {
   static bool Active();
 };
 
+struct BackwardOptions {
+  // Keep the tape so Backward can run again (after clearing gradients) over the same graph.
+  bool retain_tape = false;
+  // Called on the calling thread after each entry of this pass has run its backward (entries that
+  // do not lead to the root are skipped without a call). Nested passes (a TapeScope's Backward
+  // inside a closure) take their own options, so it sees only this pass's entries, each complete.
+  // The data-parallel gradient reducer (train/gradient_reducer.h) starts its allreduces from it.
+  std::function<void()> after_entry;
+};
+
 template <typename T>
 class Tape {
  public:
@@ -51,7 +61,7 @@ class Tape {
   void Clear() { entries_.clear(); }
 
   // Propagates `seed` (d root / d root, ones when undefined) from `root` back through every entry.
-  void Backward(const Var<T>& root, const Tensor<T>& seed, bool retain);
+  void Backward(const Var<T>& root, const Tensor<T>& seed, const BackwardOptions& options);
 
  private:
   struct Entry {
@@ -117,20 +127,15 @@ void RecordPair(Var<T>& y1, Var<T>& y2,
   });
 }
 
-struct BackwardOptions {
-  // Keep the tape so Backward can run again (after clearing gradients) over the same graph.
-  bool retain_tape = false;
-};
-
 // Reverse pass from `root`. A non-scalar root needs a seed of its shape (the vector in J^T g).
 // Gradients of intermediate values are reset first, so a retained tape gives the same result twice.
 template <typename T>
 void Backward(const Var<T>& root, const BackwardOptions& options = {}) {
-  Tape<T>::Current().Backward(root, Tensor<T>(), options.retain_tape);
+  Tape<T>::Current().Backward(root, Tensor<T>(), options);
 }
 template <typename T>
 void Backward(const Var<T>& root, const Tensor<T>& seed, const BackwardOptions& options = {}) {
-  Tape<T>::Current().Backward(root, seed, options.retain_tape);
+  Tape<T>::Current().Backward(root, seed, options);
 }
 
 }  // namespace flowclas

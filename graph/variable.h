@@ -24,6 +24,7 @@ struct VarNode {
   Tensor<T> grad;  // undefined until something flows into it
   bool requires_grad = false;
   bool is_leaf = true;  // false for values produced by a recorded op
+  int64_t accumulations = 0;  // AccumulateGrad and GradBuffer calls, ever (see Var::accumulations)
   std::string name;
 };
 
@@ -61,11 +62,16 @@ class Var {
   // into. Gradients of Vars that do not require one are never requested. (Var is a handle, so
   // these are const: they change the shared node, not the handle.)
   Tensor<T>& GradBuffer() const {
+    ++node_->accumulations;
     if (!node_->grad.defined()) node_->grad = Tensor<T>(node_->value.shape());
     return node_->grad;
   }
   // grad += g (g must have this Var's shape). Takes g's storage when there is no gradient yet.
   void AccumulateGrad(const Tensor<T>& g) const;
+  // How many times AccumulateGrad or GradBuffer has been called on this Var: every write into a
+  // gradient goes through one of them, so a change means a contribution arrived (ZeroGrad does not
+  // reset it). train/gradient_reducer.h counts a parameter's contributions per backward with it.
+  int64_t accumulations() const { return node_->accumulations; }
 
   VarNode<T>* node() const { return node_.get(); }
   const std::shared_ptr<VarNode<T>>& shared_node() const { return node_; }

@@ -3,6 +3,9 @@
 
 #include <gtest/gtest.h>
 
+#include <utility>
+#include <vector>
+
 #include "graph/ops/elementwise.h"
 #include "graph/ops/pointwise.h"
 
@@ -130,6 +133,39 @@ TEST(Tape, TapeScopeRunsANestedBackwardInsideABackwardClosure) {
   EXPECT_DOUBLE_EQ(a.grad()[0], 2 * 2.0 * 5.0);
   EXPECT_DOUBLE_EQ(b.grad()[0], 4.0);
   EXPECT_EQ(Tape<double>::Current().size(), 0u);
+}
+
+TEST(Tape, AfterEntryRunsAfterEachOuterEntryOnlyWithEverythingItAccumulated) {
+  // z = (a * a) * b through a custom op whose backward runs a nested pass (as the flow's
+  // invertible backward does): the hook sees the outer entries only, each one finished.
+  Var<double> a = Scalar(2.0, true);
+  Var<double> b = Scalar(5.0, true);
+  Var<double> unused = Scalar(1.0, true);
+  Var<double> y(Tensor<double>(Shape{1}, 4.0));
+  Record(y, [a](const Tensor<double>& g) {
+    TapeScope<double> scope;
+    Backward(Mul(a, a), g);  // one nested entry, two contributions to a
+  });
+  Var<double> z = Mul(y, b);
+  Mul(unused, b);  // an entry that does not lead to z: skipped, no call
+  std::vector<std::pair<int64_t, int64_t>> seen;  // (a, b) accumulations at each call
+  Backward(z, {.after_entry = [&] { seen.push_back({a.accumulations(), b.accumulations()}); }});
+  // Entries run in reverse: z = y * b (b gets its one contribution), then y's closure.
+  ASSERT_EQ(seen.size(), 2u);
+  EXPECT_EQ(seen[0], std::make_pair(int64_t(0), int64_t(1)));
+  EXPECT_EQ(seen[1], std::make_pair(int64_t(2), int64_t(1)));
+  EXPECT_EQ(unused.accumulations(), 0);
+  EXPECT_DOUBLE_EQ(a.grad()[0], 2 * 2.0 * 5.0);
+}
+
+TEST(Tape, AccumulationsCountEveryWriteIntoAGradientAndSurviveZeroGrad) {
+  Var<double> a = Scalar(3.0, true);
+  Backward(Add(a, a));  // two contributions
+  EXPECT_EQ(a.accumulations(), 2);
+  a.GradBuffer()[0] += 1;  // the other way into a gradient
+  EXPECT_EQ(a.accumulations(), 3);
+  a.ZeroGrad();
+  EXPECT_EQ(a.accumulations(), 3);
 }
 
 }  // namespace
