@@ -81,6 +81,8 @@ DEFINE_int64(stop_after, 0, "stop with a checkpoint after this many steps of thi
 DEFINE_int32(log_every, 10, "steps between log lines when not on a terminal");
 DEFINE_int64(check_sync_every, 100, "under mpirun: steps between checks that every rank holds the "
              "same parameters (a checksum); 0 = never");
+DEFINE_double(bucket_mib, 16, "under mpirun: MiB of gradients per allreduce bucket (summed while "
+              "the backward runs, train/gradient_reducer.h)");
 
 namespace flowclas::apps {
 namespace {
@@ -98,15 +100,16 @@ const AppInfo kInfo = {
                     "nll"}},
      {"optimisation", {"lr", "steps", "epochs", "warmup", "weight_decay", "clip_norm"}},
      {"run", {"run_dir", "runs_root", "resume", "checkpoint_every", "stop_after", "log_every",
-              "threads", "check_sync_every"}}}};
+              "threads", "check_sync_every", "bucket_mib"}}}};
 
 // What may be given with --resume: the step count, compute, logging and where to stop.
 const std::set<std::string> kResumeFlags = {"resume", "run_dir", "runs_root", "steps", "epochs",
                                             "threads", "loader_threads", "log_every",
-                                            "checkpoint_every", "stop_after", "check_sync_every"};
+                                            "checkpoint_every", "stop_after", "check_sync_every",
+                                            "bucket_mib"};
 // Of those, the ones that belong to one invocation and are never taken from the saved run.
 const std::set<std::string> kInvocationFlags = {"resume", "run_dir", "runs_root", "stop_after",
-                                                "check_sync_every"};
+                                                "check_sync_every", "bucket_mib"};
 
 std::atomic<bool> g_interrupted{false};
 void OnSignal(int) { g_interrupted = true; }
@@ -164,7 +167,8 @@ void CheckPositive() {
   for (auto [flag, v] : {std::pair{"crop_height", double(FLAGS_crop_height)},
                          {"crop_width", double(FLAGS_crop_width)}, {"batch", double(FLAGS_batch)},
                          {"blocks", double(FLAGS_blocks)}, {"lr", FLAGS_lr}, {"tau", FLAGS_tau},
-                         {"clamp", FLAGS_clamp}, {"checkpoint_every", double(FLAGS_checkpoint_every)}})
+                         {"clamp", FLAGS_clamp}, {"checkpoint_every", double(FLAGS_checkpoint_every)},
+                         {"bucket_mib", FLAGS_bucket_mib}})
     if (!(v > 0))
       throw std::invalid_argument(std::string("--") + flag + " must be positive, got " +
                                   std::to_string(v));
@@ -315,7 +319,10 @@ int Run(const dist::ProcessGroup& world) {
   if (saved) CheckResumable(*saved, config, ResumedFolder());
 
   train::TrainingRun run(config, inputs, paths.run_dir, paths.resume_from, command,
-                         {.group = &world, .check_sync_every = FLAGS_check_sync_every});
+                         {.group = &world,
+                          .check_sync_every = FLAGS_check_sync_every,
+                          .bucket_floats = static_cast<int64_t>(FLAGS_bucket_mib * (1 << 20) /
+                                                                sizeof(float))});
   // Rank 0 alone speaks (and writes, train/training_run.h).
   const bool speaker = world.is_root();
   if (speaker) PrintStart(run, inputs);

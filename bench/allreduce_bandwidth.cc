@@ -11,7 +11,7 @@
 #include <vector>
 
 #include "dist/process_group.h"
-#include "train/data_parallel.h"
+#include "train/gradient_reducer.h"
 
 namespace {
 

@@ -51,6 +51,13 @@ class ProcessGroup {
   void AllreduceMax(double* data, int64_t n) const;
 
   // A sum that runs while the caller does other work; Wait() before reading `data`.
+  //
+  // The started sums run on a communicator of their own (a duplicate of the world's), so a rank
+  // may start one before or after a blocking collective that another rank starts it after or
+  // before: only the started sums' order among themselves must be the same on every rank (a
+  // mismatch there sums the wrong buffers together, or hangs). Open MPI has no progress thread by
+  // default: a started sum advances only inside MPI calls, so call Test() now and then while
+  // working (train/gradient_reducer.h does, between the entries of the backward).
   class Pending {
    public:
     Pending() = default;
@@ -58,6 +65,9 @@ class ProcessGroup {
     Pending& operator=(Pending&& other) noexcept;
     ~Pending();  // waits
     void Wait();
+    // Advances the sum (and every other one started) without blocking; true once it is done
+    // (then `data` holds the sum and Wait() returns at once).
+    bool Test();
 
    private:
     friend class ProcessGroup;

@@ -30,6 +30,9 @@ void Allreduce(S* data, int64_t n, MPI_Datatype type, MPI_Op op) {
           "MPI_Allreduce");
 }
 
+// The communicator of the started sums (see Pending in the header).
+MPI_Comm started_sums = MPI_COMM_NULL;
+
 }  // namespace
 
 const ProcessGroup& ProcessGroup::World() {
@@ -39,6 +42,7 @@ const ProcessGroup& ProcessGroup::World() {
     Check(MPI_Init_thread(nullptr, nullptr, MPI_THREAD_FUNNELED, &provided), "MPI_Init_thread");
     // Errors come back as codes (Check turns them into exceptions, RunOrAbort into an abort).
     MPI_Comm_set_errhandler(MPI_COMM_WORLD, MPI_ERRORS_RETURN);
+    Check(MPI_Comm_dup(MPI_COMM_WORLD, &started_sums), "MPI_Comm_dup");
     std::atexit([] {
       int finalized = 0;
       MPI_Finalized(&finalized);
@@ -75,7 +79,7 @@ ProcessGroup::Pending ProcessGroup::StartAllreduceSum(float* data, int64_t n) co
     return p;
   }
   auto* request = new MPI_Request;
-  Check(MPI_Iallreduce(MPI_IN_PLACE, data, int(n), MPI_FLOAT, MPI_SUM, MPI_COMM_WORLD, request),
+  Check(MPI_Iallreduce(MPI_IN_PLACE, data, int(n), MPI_FLOAT, MPI_SUM, started_sums, request),
         "MPI_Iallreduce");
   p.request_ = request;
   return p;
@@ -88,6 +92,17 @@ void ProcessGroup::Pending::Wait() {
   const int code = MPI_Wait(request, MPI_STATUS_IGNORE);
   delete request;
   Check(code, "MPI_Wait");
+}
+
+bool ProcessGroup::Pending::Test() {
+  if (!request_) return true;
+  auto* request = static_cast<MPI_Request*>(request_);
+  int done = 0;
+  Check(MPI_Test(request, &done, MPI_STATUS_IGNORE), "MPI_Test");
+  if (!done) return false;
+  request_ = nullptr;  // MPI_Test has freed the request
+  delete request;
+  return true;
 }
 
 void ProcessGroup::Broadcast(void* data, int64_t bytes, int root) const {

@@ -26,6 +26,7 @@ void ProcessGroup::AllreduceMin(double*, int64_t) const {}
 void ProcessGroup::AllreduceMax(double*, int64_t) const {}
 ProcessGroup::Pending ProcessGroup::StartAllreduceSum(float*, int64_t) const { return {}; }
 void ProcessGroup::Pending::Wait() {}
+bool ProcessGroup::Pending::Test() { return true; }
 void ProcessGroup::Broadcast(void*, int64_t, int) const {}
 void ProcessGroup::Broadcast(std::string*, int) const {}
 void ProcessGroup::Allgather(const float* mine, int64_t n, float* all) const {

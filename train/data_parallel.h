@@ -5,7 +5,7 @@
 //
 // Each of the N ranks trains on its B/N slots of every global batch (data/train_loader.h:
 // TrainLoaderOptions::shard), so the ranks together see exactly the samples one process would.
-// After the backward, AverageGradients makes every rank's gradients the mean of the ranks':
+// In the backward, every rank's gradients become the mean of the ranks':
 //
 //   g = (1/N) sum_r g_r
 //
@@ -17,13 +17,14 @@
 // the official Lightning run) computes them. Every rank then takes the same AdamW step on the
 // same gradients, so the parameters stay bit-identical.
 //
-// The gradients are packed into one float buffer in parameter order and summed in buckets of
-// kBucketFloats, each an MPI_Iallreduce started as soon as it is packed; the packing of the next
-// bucket overlaps the previous one's sum. They are not started during the backward: the tape runs
-// closures in reverse recording order and has no per-parameter "gradient final" hook (a parameter
-// shared by several ops gets contributions at several points), so the buckets go after it.
-// A parameter without a gradient on some rank counts as zero there; one without a gradient on
-// every rank keeps none (AdamW then skips it on every rank, as one process would).
+// The mean is taken by a GradientReducer (train/gradient_reducer.h) from inside the backward:
+// one fused float buffer in reverse parameter order, summed in buckets of kBucketFloats by
+// MPI_Iallreduce, each bucket started as soon as the tape has run every op that contributed to its
+// parameters in the previous step, so the sums overlap the rest of the backward from step 2 on;
+// a bucket whose parameters got another contribution after its start (the graph changed) is
+// summed again after the backward, so the result is always exact. A parameter without a gradient
+// on some rank counts as zero there; one without a gradient on every rank keeps none (AdamW then
+// skips it on every rank, as one process would).
 //
 // ParameterChecksum hashes the bits of every parameter; RequireInSync compares it across the
 // ranks and throws RanksDivergedError naming the step when they differ.
@@ -35,6 +36,7 @@
 
 #include "dist/process_group.h"
 #include "graph/variable.h"
+#include "train/gradient_reducer.h"
 
 namespace flowclas::train {
 
@@ -42,18 +44,8 @@ namespace flowclas::train {
 struct DataParallelOptions {
   const dist::ProcessGroup* group = nullptr;  // null or a group of one: this process alone
   int64_t check_sync_every = 100;             // steps between RequireInSync; 0 = never
+  int64_t bucket_floats = kBucketFloats;      // GradientReducer's bucket size
 };
-
-inline constexpr int64_t kBucketFloats = int64_t(1) << 22;  // 16 MiB
-
-struct GradientSyncTiming {
-  double seconds = 0;          // packing, summing and unpacking
-  double wait_seconds = 0;     // of which waiting for sums that had not finished
-};
-
-// g <- (1/N) sum_r g_r for every parameter, on every rank (see above). A group of one: no-op.
-GradientSyncTiming AverageGradients(const dist::ProcessGroup& group,
-                                    const std::vector<Var<float>>& params);
 
 // Rank r's `local` (b x ...) stacked in rank order along the batch axis: N b x ..., on every rank.
 Tensor<float> GatherBatch(const dist::ProcessGroup& group, const Tensor<float>& local);

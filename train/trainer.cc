@@ -59,7 +59,8 @@ FlowClasModelOptions ModelForMode(FlowClasModelOptions model, ObjectiveMode mode
   return model;
 }
 
-Trainer::Trainer(const TrainerOptions& options, const dist::ProcessGroup* group)
+Trainer::Trainer(const TrainerOptions& options, const dist::ProcessGroup* group,
+                 int64_t bucket_floats)
     : options_(CheckHeads(options)),
       group_(group && group->size() > 1 ? group : nullptr),
       model_(options.model),
@@ -69,6 +70,7 @@ Trainer::Trainer(const TrainerOptions& options, const dist::ProcessGroup* group)
   if (group_) {
     ranks_sum_ = [g = group_](double* data, int64_t n) { g->AllreduceSum(data, n); };
     model_.set_batch_norm_sync(&ranks_sum_);
+    reducer_.emplace(*group_, bucket_floats);
   }
 }
 
@@ -109,13 +111,15 @@ StepReport Trainer::Step(const data::TrainBatch& batch) {
                                   Var<float>(batch.features_out), batch.labels_out,
                                   group_ && group_->rank() > 0 ? &rank_rng : &rng_,
                                   group_ ? &ranks_sum_ : nullptr);
-  Backward(report.terms.loss);
   const std::vector<Var<float>> params = model_.Parameters();
-  if (group_) {
-    const GradientSyncTiming sync = AverageGradients(*group_, params);
-    report.sync_seconds = sync.seconds;
-    report.sync_wait_seconds = sync.wait_seconds;
+  if (reducer_) {
+    // The gradients' mean over the ranks, summed while the backward runs.
+    reducer_->BeginBackward(params);
+    Backward(report.terms.loss, {.after_entry = [this] { reducer_->AfterEntry(); }});
+    report.sync = reducer_->FinishBackward();
     AverageReportedTerms(&report.terms);
+  } else {
+    Backward(report.terms.loss);
   }
   report.grad_norm =
       options_.clip_norm > 0 ? ClipGradNorm(params, options_.clip_norm) : GradNorm(params);

@@ -35,6 +35,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <random>
 
 #include "data/train_loader.h"
@@ -44,6 +45,7 @@
 #include "losses/hybrid_objective.h"
 #include "optim/adamw.h"
 #include "optim/schedule.h"
+#include "train/gradient_reducer.h"
 #include "train/mode_spec.h"
 
 namespace flowclas::train {
@@ -68,15 +70,16 @@ struct StepReport {
   double lr = 0;
   double grad_norm = 0;  // before clipping
   HybridResult<float> terms;
-  double sync_seconds = 0;       // averaging the gradients over the ranks (0 in one process)
-  double sync_wait_seconds = 0;  // of which waiting for the sums
+  GradientSyncTiming sync;  // averaging the gradients over the ranks (zeros in one process)
 };
 
 class Trainer {
  public:
   // Throws std::invalid_argument when the model's heads are not the mode's. `group`: the ranks
   // of a data-parallel run (must outlive the Trainer); null: this process alone.
-  explicit Trainer(const TrainerOptions& options, const dist::ProcessGroup* group = nullptr);
+  // `bucket_floats`: the gradient reducer's bucket size (train/gradient_reducer.h).
+  explicit Trainer(const TrainerOptions& options, const dist::ProcessGroup* group = nullptr,
+                   int64_t bucket_floats = kBucketFloats);
 
   StepReport Step(const data::TrainBatch& batch);
   int64_t step() const { return step_; }
@@ -98,6 +101,7 @@ class Trainer {
   TrainerOptions options_;
   const dist::ProcessGroup* group_;
   CrossProcessSum ranks_sum_;  // the ranks' sum: synchronised BatchNorm, L_ce's share
+  std::optional<GradientReducer> reducer_;  // with a group of more than one
   FlowClasModel<float> model_;
   AdamW<float> optimizer_;
   Schedule schedule_;

@@ -67,7 +67,7 @@ TrainingRun::TrainingRun(const RunConfig& config, const RunInputs& inputs,
       inputs_(inputs),
       parallel_(parallel),
       run_dir_(run_dir),
-      trainer_(config.trainer, parallel.group) {
+      trainer_(config.trainer, parallel.group, parallel.bucket_floats) {
   const int ranks = trainer_.ranks();
   if (config_.data.loader.batch_size % ranks != 0)
     throw std::invalid_argument("--batch=" + std::to_string(config_.data.loader.batch_size) +
@@ -121,8 +121,12 @@ bool TrainingRun::Train(const RunHooks& hooks) {
                {"lr", r.lr}, {"grad_norm", r.grad_norm}, {"it_per_s", it_per_s},
                {"peak_rss_mib", PeakRssMib()}};
     if (trainer_.ranks() > 1) {
-      line["sync_s"] = r.sync_seconds;
-      line["sync_wait_s"] = r.sync_wait_seconds;
+      line["sync_s"] = r.sync.seconds;
+      line["sync_wait_s"] = r.sync.wait_seconds;
+      line["sync_comm_s"] = r.sync.comm_seconds;
+      line["sync_buckets"] = r.sync.buckets;
+      line["sync_early"] = r.sync.started_in_backward;
+      line["sync_redone"] = r.sync.redone;
     }
     if (log) log->Write(line);
     if (hooks.on_step) hooks.on_step(r);

@@ -11,7 +11,9 @@
 // does, not the whole batch's (train/data_parallel.h); L_ml and L_ce (and through L_ce the
 // synchronised BatchNorm's backward) are the whole batch's.
 #include <gtest/gtest.h>
+#include <signal.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
@@ -23,6 +25,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <sstream>
+#include <thread>
 
 #include "data/dataset_spec.h"
 #include "data/encoder_factory.h"
@@ -36,24 +39,15 @@ namespace {
 namespace fs = std::filesystem;
 
 using Result = flowclas::testing::CommandResult;
+using flowclas::testing::Mpirun;
 using flowclas::testing::RunCommand;
 
 const std::string kTrain = std::string(FLOWCLAS_APPS_DIR) + "/flowclas_train";
 
-// mpirun and its options. In an AddressSanitizer tree the ranks run without LeakSanitizer: Open
-// MPI keeps allocations from MPI_Init to exit that it never frees, which is no finding of ours
-// (ASan's other checks stay on; the single-process runs, which never initialise MPI, keep it).
-#if defined(__SANITIZE_ADDRESS__)
-const std::string kMpirun =
-    "ASAN_OPTIONS=\"$ASAN_OPTIONS:detect_leaks=0\" mpirun --allow-run-as-root --oversubscribe";
-#else
-const std::string kMpirun = "mpirun --allow-run-as-root --oversubscribe";
-#endif
-
 // flowclas_train on `ranks` processes (a plain process for 1).
 Result Train(int ranks, const std::string& args) {
   if (ranks == 1) return RunCommand(kTrain + " " + args);
-  return RunCommand(kMpirun + " -np " + std::to_string(ranks) + " " + kTrain + " " + args);
+  return RunCommand(Mpirun(ranks) + " " + kTrain + " " + args);
 }
 
 // Small and fast; mode segmentation with its synchronised BatchNorm, NLL + CE (see the top).
@@ -206,6 +200,51 @@ TEST_F(Distributed, AnErrorOnOneRankEndsEveryRank) {
   EXPECT_EQ(checkpoint.GetInts("step").at(0), 1);
 }
 
+TEST_F(Distributed, SigtermToMpirunStopsEveryRankWithOneCheckpoint) {
+  // Open MPI 4.1's mpirun sends SIGTERM on to every rank and SIGKILL odls_base_sigkill_timeout
+  // seconds later (1 by default; docs/distributed.md says to raise it, as here). flowclas_train
+  // takes SIGTERM as SIGINT: the ranks agree to stop after the step in progress and rank 0
+  // writes the checkpoint (--checkpoint_every is beyond the run: it is the only one).
+  const std::string run = Path("term"), err = Path("term.err");
+  const std::string cmd = "exec " + Mpirun(2) + " --mca odls_base_sigkill_timeout 60 " + kTrain +
+                          " " + kSeg + " --steps=1000 --log_every=1 --checkpoint_every=100000 " +
+                          "--run_dir=" + run + " > " + err + " 2>&1";
+  const flowclas::testing::TrainChild mpirun{fork()};
+  if (mpirun.pid == 0) {
+    execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  auto logged = [&] {
+    std::ifstream log(run + "/log.jsonl");
+    int lines = 0;
+    for (std::string line; std::getline(log, line);) ++lines;
+    return lines;
+  };
+  for (int i = 0; i < 1200 && logged() < 3; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  ASSERT_GE(logged(), 3) << flowclas::testing::ReadBytes(err);
+  kill(mpirun.pid, SIGTERM);
+  const auto sent = std::chrono::steady_clock::now();
+  const int code = flowclas::testing::WaitTrainAtMost(mpirun, std::chrono::seconds(60));
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - sent).count();
+  const std::string said = flowclas::testing::ReadBytes(err);
+  std::printf("mpirun ended %.1f s after SIGTERM with %d\n", seconds, code);
+  ASSERT_NE(code, flowclas::testing::kHung) << said;
+  // What a rank says when it stops: the step, the checkpoint. mpirun's own status after a signal
+  // is 1 even when every rank exited 0 (it reports ranks that did not).
+  const std::string stopped = "flowclas_train: interrupted at step ";
+  const size_t at = said.find(stopped);
+  ASSERT_NE(at, std::string::npos) << said;
+  const int64_t step = std::stoll(said.substr(at + stopped.size()));
+  EXPECT_EQ(said.find("non-zero status"), std::string::npos) << said;
+  EXPECT_EQ(said.find("error"), std::string::npos) << said;
+  EXPECT_EQ(code, 1) << said;
+  const flowclas::Archive checkpoint = flowclas::Archive::Load(run + "/checkpoint.bin");
+  EXPECT_EQ(checkpoint.GetInts("step").at(0), step);
+  EXPECT_EQ(logged(), step);
+  EXPECT_TRUE(fs::exists(run + "/checkpoint.bin"));
+}
+
 TEST_F(Distributed, EvaluationOnTwoRanksWritesWhatOneProcessWrites) {
   ASSERT_EQ(Train(1, kSeg + " --run_dir=" + Path("run")).exit_code, 0);
   // 7 frames: the last round leaves rank 1 without one.
@@ -214,7 +253,7 @@ TEST_F(Distributed, EvaluationOnTwoRanksWritesWhatOneProcessWrites) {
                            "--threads=1 --out=";
   Result r = RunCommand(eval + Path("e1"));
   ASSERT_EQ(r.exit_code, 0) << r.output;
-  r = RunCommand(kMpirun + " -np 2 " + eval + Path("e2"));
+  r = RunCommand(Mpirun(2) + " " + eval + Path("e2"));
   ASSERT_EQ(r.exit_code, 0) << r.output;
   auto bytes = [](const std::string& path) {
     std::ifstream in(path, std::ios::binary);

@@ -9,7 +9,7 @@
 //
 // The child's stdout goes to /dev/null, its stderr to `stderr_path` (or stays the test's).
 //
-// And for the tests that only need a command's outcome:
+// And for the tests that only need a command's outcome (Mpirun(N) + " " + command: on N ranks):
 //
 //   const CommandResult r = RunCommand(apps + "/flowclas_eval --checkpoint=" + dir);
 //   EXPECT_EQ(r.exit_code, 1);  EXPECT_NE(r.output.find("error"), std::string::npos);
@@ -115,6 +115,19 @@ inline std::string ReadBytes(const std::filesystem::path& p) {
 inline std::vector<std::string> With(std::vector<std::string> a, const std::vector<std::string>& b) {
   a.insert(a.end(), b.begin(), b.end());
   return a;
+}
+
+// mpirun on localhost with `ranks` processes, as root if need be, more ranks than cores allowed.
+// In an AddressSanitizer tree the ranks run without LeakSanitizer: Open MPI keeps allocations from
+// MPI_Init to exit that it never frees, which is no finding of ours (ASan's other checks stay on;
+// the single-process runs, which never initialise MPI, keep it).
+inline std::string Mpirun(int ranks) {
+#if defined(__SANITIZE_ADDRESS__)
+  const std::string asan = "ASAN_OPTIONS=\"$ASAN_OPTIONS:detect_leaks=0\" ";
+#else
+  const std::string asan;
+#endif
+  return asan + "mpirun --allow-run-as-root --oversubscribe -np " + std::to_string(ranks);
 }
 
 // An empty folder under the test temp dir, unique to this process.

@@ -29,6 +29,7 @@ TEST(ProcessGroup, CollectivesOfOneRankKeepTheData) {
   world.AllreduceMin(d.data(), 2);
   world.AllreduceMax(d.data(), 2);
   world.StartAllreduceSum(f.data(), 2).Wait();
+  EXPECT_TRUE(world.StartAllreduceSum(f.data(), 2).Test());
   EXPECT_EQ(f, (std::vector<float>{1.5f, -2}));
   EXPECT_EQ(d, (std::vector<double>{3, 4}));
   std::string s = "run_dir";
