@@ -54,9 +54,8 @@ Var<float> ChainLoss(const std::vector<Var<float>>& p, int step, const Usage& us
   Var<float> h(x);
   for (int k : usage.extra_first) h = Mul(h, p[k]);
   for (int k = 0; k < kParams; ++k) {
-    if (In(usage.skipped, k)) continue;
-    h = Mul(h, p[k]);
-    if (k == kParams / 2) {
+    if (!In(usage.skipped, k)) h = Mul(h, p[k]);
+    if (k == kParams / 2) {  // on every rank, whatever it skips
       Var<float> y(h.value());
       Record(y, [h, &world](const Tensor<float>& g) {
         double s = g[0];

@@ -35,7 +35,7 @@ inline void RunOnTwoRanks() {
   ASSERT_GT(n, 0);
   exe[n] = 0;
   const ::testing::TestInfo* info = ::testing::UnitTest::GetInstance()->current_test_info();
-  const CommandResult r = RunCommand("timeout 120 " + Mpirun(2) + " " + exe + " --gtest_filter=" +
+  const CommandResult r = RunCommand("timeout 120 " + Mpirun(2) + " " + exe + " --gtest_color=no --gtest_filter=" +
                                      info->test_suite_name() + "." + info->name());
   EXPECT_EQ(r.exit_code, 0) << r.output;
   size_t passed = 0;
