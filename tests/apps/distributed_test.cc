@@ -201,12 +201,13 @@ TEST_F(Distributed, AnErrorOnOneRankEndsEveryRank) {
 }
 
 TEST_F(Distributed, SigtermToMpirunStopsEveryRankWithOneCheckpoint) {
-  // Open MPI 4.1's mpirun sends SIGTERM on to every rank and SIGKILL odls_base_sigkill_timeout
-  // seconds later (1 by default; docs/distributed.md says to raise it, as here). flowclas_train
-  // takes SIGTERM as SIGINT: the ranks agree to stop after the step in progress and rank 0
-  // writes the checkpoint (--checkpoint_every is beyond the run: it is the only one).
+  // Open MPI 4.1's mpirun, on SIGTERM, sends every rank SIGCONT at once, SIGTERM T seconds later
+  // and SIGKILL T seconds after that (T = odls_base_sigkill_timeout, 1 by default; 5 here, room
+  // for the step in progress and the checkpoint on a loaded machine). flowclas_train takes
+  // SIGTERM as SIGINT: the ranks agree to stop after the step in progress, rank 0 writes the
+  // checkpoint (--checkpoint_every is beyond the run: it is the only one) and they exit.
   const std::string run = Path("term"), err = Path("term.err");
-  const std::string cmd = "exec " + Mpirun(2) + " --mca odls_base_sigkill_timeout 60 " + kTrain +
+  const std::string cmd = "exec " + Mpirun(2) + " --mca odls_base_sigkill_timeout 5 " + kTrain +
                           " " + kSeg + " --steps=1000 --log_every=1 --checkpoint_every=100000 " +
                           "--run_dir=" + run + " > " + err + " 2>&1";
   const flowclas::testing::TrainChild mpirun{fork()};
@@ -230,19 +231,19 @@ TEST_F(Distributed, SigtermToMpirunStopsEveryRankWithOneCheckpoint) {
   const std::string said = flowclas::testing::ReadBytes(err);
   std::printf("mpirun ended %.1f s after SIGTERM with %d\n", seconds, code);
   ASSERT_NE(code, flowclas::testing::kHung) << said;
-  // What a rank says when it stops: the step, the checkpoint. mpirun's own status after a signal
-  // is 1 even when every rank exited 0 (it reports ranks that did not).
+  // Rank 0's last words (mpirun holds the ranks' output while it waits, and passes it on at the
+  // end): the step it stopped after, which the checkpoint and the log agree with.
   const std::string stopped = "flowclas_train: interrupted at step ";
   const size_t at = said.find(stopped);
   ASSERT_NE(at, std::string::npos) << said;
   const int64_t step = std::stoll(said.substr(at + stopped.size()));
-  EXPECT_EQ(said.find("non-zero status"), std::string::npos) << said;
   EXPECT_EQ(said.find("error"), std::string::npos) << said;
-  EXPECT_EQ(code, 1) << said;
   const flowclas::Archive checkpoint = flowclas::Archive::Load(run + "/checkpoint.bin");
   EXPECT_EQ(checkpoint.GetInts("step").at(0), step);
   EXPECT_EQ(logged(), step);
-  EXPECT_TRUE(fs::exists(run + "/checkpoint.bin"));
+  // mpirun's own status after a signal (the ranks exited 0: a rank that does not is reported).
+  EXPECT_EQ(said.find("non-zero status"), std::string::npos) << said;
+  EXPECT_EQ(code, 1) << said;
 }
 
 TEST_F(Distributed, EvaluationOnTwoRanksWritesWhatOneProcessWrites) {
