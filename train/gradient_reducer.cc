@@ -35,8 +35,8 @@ void GradientReducer::BeginBackward(const std::vector<Var<float>>& params) {
     buckets_.clear();
     int64_t at = 0;
     for (size_t k = params_.size(); k-- > 0;) {
-      if (buckets_.empty() || buckets_.back().floats - int64_t(buckets_.back().params.size()) >=
-                                  bucket_floats_)
+      if (buckets_.empty() ||
+          buckets_.back().floats - int64_t(buckets_.back().params.size()) >= bucket_floats_)
         buckets_.push_back({{}, at, 0});
       Bucket& b = buckets_.back();
       b.params.push_back(k);
@@ -117,8 +117,7 @@ GradientSyncTiming GradientReducer::FinishBackward() {
   timing_.wait_seconds = Since(wait);
   timing_.comm_seconds = Since(pending_.empty() ? wait : first_start_);
   // What this backward contributed is what the next one is expected to.
-  for (size_t i = 0; i < params_.size(); ++i)
-    expected_[i] = params_[i].accumulations() - base_[i];
+  for (size_t i = 0; i < params_.size(); ++i) expected_[i] = params_[i].accumulations() - base_[i];
   // Unpack the mean; a parameter no rank has a gradient for keeps none.
   const float scale = 1.0f / static_cast<float>(group_.size());
   for (const Bucket& b : buckets_) {

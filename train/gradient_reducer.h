@@ -59,11 +59,11 @@ namespace flowclas::train {
 inline constexpr int64_t kBucketFloats = int64_t(1) << 22;  // 16 MiB
 
 struct GradientSyncTiming {
-  double seconds = 0;        // the reducer's own time in the step: packing and starting in the
-                             // backward, and everything after it (waiting, redoing, unpacking)
-  double wait_seconds = 0;   // after the backward: waiting for sums, the redo agreement and redos
-  double comm_seconds = 0;   // from the first bucket's start to the last sum's end (overlapping
-                             // the backward by comm_seconds - wait_seconds, roughly)
+  double seconds = 0;       // the reducer's own time in the step: packing and starting in the
+                            // backward, and everything after it (waiting, redoing, unpacking)
+  double wait_seconds = 0;  // after the backward: waiting for sums, the redo agreement and redos
+  double comm_seconds = 0;  // from the first bucket's start to the last sum's end (overlapping
+                            // the backward by comm_seconds - wait_seconds, roughly)
   int64_t buckets = 0;
   int64_t started_in_backward = 0;  // buckets started from after_entry, before the backward ended
   int64_t redone = 0;               // buckets summed again because the graph changed
@@ -97,13 +97,13 @@ class GradientReducer {
   std::vector<Var<float>> params_;
   std::vector<Bucket> buckets_;
   std::vector<float> buffer_;
-  std::vector<int64_t> expected_;     // contributions in the last backward; -1: not known yet
-  std::vector<int64_t> base_;         // accumulations() at BeginBackward
-  std::vector<int64_t> at_start_;     // accumulations() when the parameter's bucket was packed
+  std::vector<int64_t> expected_;  // contributions in the last backward; -1: not known yet
+  std::vector<int64_t> base_;      // accumulations() at BeginBackward
+  std::vector<int64_t> at_start_;  // accumulations() when the parameter's bucket was packed
+  size_t next_ = 0;    // the next bucket to start
+  size_t cursor_ = 0;  // parameters of buckets_[next_] already seen final
+  size_t tested_ = 0;  // pending_[0 .. tested_) are done
   std::vector<dist::ProcessGroup::Pending> pending_;  // per bucket started, in bucket order
-  size_t next_ = 0;                   // the next bucket to start
-  size_t cursor_ = 0;                 // parameters of buckets_[next_] already seen final
-  size_t tested_ = 0;                 // pending_[0 .. tested_) are done
   std::chrono::steady_clock::time_point first_start_;
   GradientSyncTiming timing_;
 };

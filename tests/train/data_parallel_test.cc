@@ -31,8 +31,7 @@ TEST(RequireInSync, StopsEveryRankNamingTheStepWhenOneRankDiffers) {
   ON_TWO_RANKS();
   std::vector<Var<float>> params = SameOnEveryRank();
   // The smallest change there is: one bit of one float, on rank 1 only.
-  if (ProcessGroup::World().rank() == 1)
-    params[1].mutable_value()[4] = std::nextafter(-1.5f, 0.0f);
+  if (ProcessGroup::World().rank() == 1) params[1].mutable_value()[4] = std::nextafter(-1.5f, 0.0f);
   try {
     RequireInSync(ProcessGroup::World(), params, 7);
     ADD_FAILURE() << "rank " << ProcessGroup::World().rank() << " did not see the difference";

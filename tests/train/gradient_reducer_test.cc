@@ -22,8 +22,8 @@ namespace {
 using dist::ProcessGroup;
 
 constexpr int kParams = 8;
-constexpr int64_t kSize = 50;       // floats per parameter
-constexpr int64_t kBucket = 100;    // floats per bucket: 4 buckets of 2 parameters
+constexpr int64_t kSize = 50;     // floats per parameter
+constexpr int64_t kBucket = 100;  // floats per bucket: 4 buckets of 2 parameters
 
 std::vector<Var<float>> ChainParameters() {
   std::vector<Var<float>> p;
@@ -95,8 +95,8 @@ std::vector<Tensor<float>> PlainMean(const std::vector<Var<float>>& p, int step,
 }
 
 // One step through the reducer, checked against PlainMean bit for bit.
-GradientSyncTiming CheckedStep(GradientReducer* reducer, const std::vector<Var<float>>& p,
-                               int step, const Usage& u) {
+GradientSyncTiming CheckedStep(GradientReducer* reducer, const std::vector<Var<float>>& p, int step,
+                               const Usage& u) {
   std::vector<bool> has;
   const std::vector<Tensor<float>> want = PlainMean(p, step, u, &has);
   reducer->BeginBackward(p);

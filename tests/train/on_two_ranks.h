@@ -35,8 +35,9 @@ inline void RunOnTwoRanks() {
   ASSERT_GT(n, 0);
   exe[n] = 0;
   const ::testing::TestInfo* info = ::testing::UnitTest::GetInstance()->current_test_info();
-  const CommandResult r = RunCommand("timeout 120 " + Mpirun(2) + " " + exe + " --gtest_color=no --gtest_filter=" +
-                                     info->test_suite_name() + "." + info->name());
+  const CommandResult r = RunCommand("timeout 120 " + Mpirun(2) + " " + exe +
+                                     " --gtest_color=no --gtest_filter=" + info->test_suite_name() +
+                                     "." + info->name());
   EXPECT_EQ(r.exit_code, 0) << r.output;
   size_t passed = 0;
   for (size_t at = 0; (at = r.output.find("[  PASSED  ] 1 test", at)) != std::string::npos; ++at)
@@ -46,11 +47,11 @@ inline void RunOnTwoRanks() {
 
 }  // namespace flowclas::testing
 
-#define ON_TWO_RANKS()                                          \
-  if (::flowclas::dist::ProcessGroup::World().size() == 1) {    \
-    ::flowclas::testing::RunOnTwoRanks();                       \
-    return;                                                     \
-  }                                                             \
+#define ON_TWO_RANKS()                                       \
+  if (::flowclas::dist::ProcessGroup::World().size() == 1) { \
+    ::flowclas::testing::RunOnTwoRanks();                    \
+    return;                                                  \
+  }                                                          \
   ASSERT_EQ(::flowclas::dist::ProcessGroup::World().size(), 2)
 
 #endif  // FLOWCLAS_TESTS_TRAIN_ON_TWO_RANKS_H_
