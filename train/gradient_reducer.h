@@ -100,9 +100,9 @@ class GradientReducer {
   std::vector<int64_t> expected_;  // contributions in the last backward; -1: not known yet
   std::vector<int64_t> base_;      // accumulations() at BeginBackward
   std::vector<int64_t> at_start_;  // accumulations() when the parameter's bucket was packed
-  size_t next_ = 0;    // the next bucket to start
-  size_t cursor_ = 0;  // parameters of buckets_[next_] already seen final
-  size_t tested_ = 0;  // pending_[0 .. tested_) are done
+  size_t next_ = 0;                // the next bucket to start
+  size_t cursor_ = 0;              // parameters of buckets_[next_] already seen final
+  size_t tested_ = 0;              // pending_[0 .. tested_) are done
   std::vector<dist::ProcessGroup::Pending> pending_;  // per bucket started, in bucket order
   std::chrono::steady_clock::time_point first_start_;
   GradientSyncTiming timing_;
