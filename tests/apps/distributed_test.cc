@@ -22,6 +22,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <sstream>
@@ -134,13 +135,20 @@ TEST_F(Distributed, TwoRanksTrainAsOneProcessWithTheWholeBatch) {
 
 TEST_F(Distributed, ModeFullKeepsEveryRankBitIdenticalAfterEveryStep) {
   // --check_sync_every=1: the ranks compare their parameters' bits after every step and stop
-  // with an error when they differ.
+  // with an error when they differ. 10 KiB buckets: the model's gradients in several, which the
+  // trainer starts during the backward from the second step on (the log says how many).
   const Result r = Train(2,
                          "--steps=4 --blocks=1 --batch=4 --crop_height=64 --crop_width=128 "
                          "--loader_threads=0 --threads=1 --proj_dim=8 --check_sync_every=1 "
-                         "--run_dir=" + Path("full"));
+                         "--bucket_mib=0.01 --run_dir=" + Path("full"));
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_EQ(r.output.find("differ"), std::string::npos) << r.output;
+  const std::string log = flowclas::testing::ReadBytes(Path("full/log.jsonl"));
+  const nlohmann::json last = nlohmann::json::parse(log.substr(log.rfind('\n', log.size() - 2) + 1));
+  EXPECT_EQ(last["step"], 3);
+  EXPECT_GT(last["sync_buckets"].get<int>(), 1) << last.dump();
+  EXPECT_GT(last["sync_early"].get<int>(), 0) << last.dump();
+  EXPECT_GE(last["sync_comm_s"].get<double>(), last["sync_wait_s"].get<double>()) << last.dump();
 }
 
 TEST_F(Distributed, ResumesAcrossRankCounts) {
