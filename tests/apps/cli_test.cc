@@ -45,7 +45,8 @@ TEST_F(Cli, UnknownFlagValuesAreOneLineErrors) {
   for (const std::string& args : {std::string("flowclas_train --mode=nonsense"),
                                   std::string("flowclas_train --subnet=wide"),
                                   std::string("flowclas_train --preset=imagenet"),
-                                  std::string("flowclas_train --lr=-1")}) {
+                                  std::string("flowclas_train --lr=-1"),
+                                  std::string("flowclas_train --bucket_mib=0")}) {
     const Result r = RunApp(args + " --runs_root=" + Path("runs"));
     EXPECT_EQ(r.exit_code, 1) << args << "\n" << r.output;
     EXPECT_NE(r.output.find("flowclas_train: error: --"), std::string::npos) << r.output;
