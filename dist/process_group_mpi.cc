@@ -23,10 +23,9 @@ void Check(int code, const char* what) {
 }
 
 template <typename S>
-void Allreduce(S* data, int64_t n, MPI_Datatype type, MPI_Op op) {
+void Allreduce(S* data, int64_t n, MPI_Datatype type, MPI_Op op, MPI_Comm comm = MPI_COMM_WORLD) {
   for (int64_t at = 0; at < n; at += kMaxCount)
-    Check(MPI_Allreduce(MPI_IN_PLACE, data + at, int(std::min(kMaxCount, n - at)), type, op,
-                        MPI_COMM_WORLD),
+    Check(MPI_Allreduce(MPI_IN_PLACE, data + at, int(std::min(kMaxCount, n - at)), type, op, comm),
           "MPI_Allreduce");
 }
 
@@ -74,8 +73,8 @@ void ProcessGroup::AllreduceMax(double* data, int64_t n) const {
 ProcessGroup::Pending ProcessGroup::StartAllreduceSum(float* data, int64_t n) const {
   Pending p;
   if (size_ == 1 || n == 0) return p;
-  if (n > kMaxCount) {  // rare: done now, in pieces
-    Allreduce(data, n, MPI_FLOAT, MPI_SUM);
+  if (n > kMaxCount) {  // rare: done now, in pieces, among the started sums
+    Allreduce(data, n, MPI_FLOAT, MPI_SUM, started_sums);
     return p;
   }
   auto* request = new MPI_Request;
