@@ -11,7 +11,9 @@
 // does, not the whole batch's (train/data_parallel.h); L_ml and L_ce (and through L_ce the
 // synchronised BatchNorm's backward) are the whole batch's.
 #include <gtest/gtest.h>
+#include <signal.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
@@ -20,9 +22,11 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <sstream>
+#include <thread>
 
 #include "data/dataset_spec.h"
 #include "data/encoder_factory.h"
@@ -36,24 +40,15 @@ namespace {
 namespace fs = std::filesystem;
 
 using Result = flowclas::testing::CommandResult;
+using flowclas::testing::Mpirun;
 using flowclas::testing::RunCommand;
 
 const std::string kTrain = std::string(FLOWCLAS_APPS_DIR) + "/flowclas_train";
 
-// mpirun and its options. In an AddressSanitizer tree the ranks run without LeakSanitizer: Open
-// MPI keeps allocations from MPI_Init to exit that it never frees, which is no finding of ours
-// (ASan's other checks stay on; the single-process runs, which never initialise MPI, keep it).
-#if defined(__SANITIZE_ADDRESS__)
-const std::string kMpirun =
-    "ASAN_OPTIONS=\"$ASAN_OPTIONS:detect_leaks=0\" mpirun --allow-run-as-root --oversubscribe";
-#else
-const std::string kMpirun = "mpirun --allow-run-as-root --oversubscribe";
-#endif
-
 // flowclas_train on `ranks` processes (a plain process for 1).
 Result Train(int ranks, const std::string& args) {
   if (ranks == 1) return RunCommand(kTrain + " " + args);
-  return RunCommand(kMpirun + " -np " + std::to_string(ranks) + " " + kTrain + " " + args);
+  return RunCommand(Mpirun(ranks) + " " + kTrain + " " + args);
 }
 
 // Small and fast; mode segmentation with its synchronised BatchNorm, NLL + CE (see the top).
@@ -140,13 +135,20 @@ TEST_F(Distributed, TwoRanksTrainAsOneProcessWithTheWholeBatch) {
 
 TEST_F(Distributed, ModeFullKeepsEveryRankBitIdenticalAfterEveryStep) {
   // --check_sync_every=1: the ranks compare their parameters' bits after every step and stop
-  // with an error when they differ.
+  // with an error when they differ. 10 KiB buckets: the model's gradients in several, which the
+  // trainer starts during the backward from the second step on (the log says how many).
   const Result r = Train(2,
                          "--steps=4 --blocks=1 --batch=4 --crop_height=64 --crop_width=128 "
                          "--loader_threads=0 --threads=1 --proj_dim=8 --check_sync_every=1 "
-                         "--run_dir=" + Path("full"));
+                         "--bucket_mib=0.01 --run_dir=" + Path("full"));
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_EQ(r.output.find("differ"), std::string::npos) << r.output;
+  const std::string log = flowclas::testing::ReadBytes(Path("full/log.jsonl"));
+  const nlohmann::json last = nlohmann::json::parse(log.substr(log.rfind('\n', log.size() - 2) + 1));
+  EXPECT_EQ(last["step"], 3);
+  EXPECT_GT(last["sync_buckets"].get<int>(), 1) << last.dump();
+  EXPECT_GT(last["sync_early"].get<int>(), 0) << last.dump();
+  EXPECT_GE(last["sync_comm_s"].get<double>(), last["sync_wait_s"].get<double>()) << last.dump();
 }
 
 TEST_F(Distributed, ResumesAcrossRankCounts) {
@@ -206,6 +208,52 @@ TEST_F(Distributed, AnErrorOnOneRankEndsEveryRank) {
   EXPECT_EQ(checkpoint.GetInts("step").at(0), 1);
 }
 
+TEST_F(Distributed, SigtermToMpirunStopsEveryRankWithOneCheckpoint) {
+  // Open MPI 4.1's mpirun, on SIGTERM, sends every rank SIGCONT at once, SIGTERM T seconds later
+  // and SIGKILL T seconds after that (T = odls_base_sigkill_timeout, 1 by default; 5 here, room
+  // for the step in progress and the checkpoint on a loaded machine). flowclas_train takes
+  // SIGTERM as SIGINT: the ranks agree to stop after the step in progress, rank 0 writes the
+  // checkpoint (--checkpoint_every is beyond the run: it is the only one) and they exit.
+  const std::string run = Path("term"), err = Path("term.err");
+  const std::string cmd = "exec " + Mpirun(2) + " --mca odls_base_sigkill_timeout 5 " + kTrain +
+                          " " + kSeg + " --steps=1000 --log_every=1 --checkpoint_every=100000 " +
+                          "--run_dir=" + run + " > " + err + " 2>&1";
+  const flowclas::testing::TrainChild mpirun{fork()};
+  if (mpirun.pid == 0) {
+    execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  auto logged = [&] {
+    std::ifstream log(run + "/log.jsonl");
+    int lines = 0;
+    for (std::string line; std::getline(log, line);) ++lines;
+    return lines;
+  };
+  for (int i = 0; i < 1200 && logged() < 3; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  ASSERT_GE(logged(), 3) << flowclas::testing::ReadBytes(err);
+  kill(mpirun.pid, SIGTERM);
+  const auto sent = std::chrono::steady_clock::now();
+  const int code = flowclas::testing::WaitTrainAtMost(mpirun, std::chrono::seconds(60));
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - sent).count();
+  const std::string said = flowclas::testing::ReadBytes(err);
+  std::printf("mpirun ended %.1f s after SIGTERM with %d\n", seconds, code);
+  ASSERT_NE(code, flowclas::testing::kHung) << said;
+  // Rank 0's last words (mpirun holds the ranks' output while it waits, and passes it on at the
+  // end): the step it stopped after, which the checkpoint and the log agree with.
+  const std::string stopped = "flowclas_train: interrupted at step ";
+  const size_t at = said.find(stopped);
+  ASSERT_NE(at, std::string::npos) << said;
+  const int64_t step = std::stoll(said.substr(at + stopped.size()));
+  EXPECT_EQ(said.find("error"), std::string::npos) << said;
+  const flowclas::Archive checkpoint = flowclas::Archive::Load(run + "/checkpoint.bin");
+  EXPECT_EQ(checkpoint.GetInts("step").at(0), step);
+  EXPECT_EQ(logged(), step);
+  // mpirun's own status after a signal (the ranks exited 0: a rank that does not is reported).
+  EXPECT_EQ(said.find("non-zero status"), std::string::npos) << said;
+  EXPECT_EQ(code, 1) << said;
+}
+
 TEST_F(Distributed, EvaluationOnTwoRanksWritesWhatOneProcessWrites) {
   ASSERT_EQ(Train(1, kSeg + " --run_dir=" + Path("run")).exit_code, 0);
   // 7 frames: the last round leaves rank 1 without one.
@@ -214,7 +262,7 @@ TEST_F(Distributed, EvaluationOnTwoRanksWritesWhatOneProcessWrites) {
                            "--threads=1 --out=";
   Result r = RunCommand(eval + Path("e1"));
   ASSERT_EQ(r.exit_code, 0) << r.output;
-  r = RunCommand(kMpirun + " -np 2 " + eval + Path("e2"));
+  r = RunCommand(Mpirun(2) + " " + eval + Path("e2"));
   ASSERT_EQ(r.exit_code, 0) << r.output;
   auto bytes = [](const std::string& path) {
     std::ifstream in(path, std::ios::binary);
