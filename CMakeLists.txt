@@ -21,6 +21,17 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 option(FLOWCLAS_NATIVE "Compile for this machine's CPU (-march=native)" ON)
 option(FLOWCLAS_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(FLOWCLAS_BUILD_BENCH "Build the Google Benchmark programs" ON)
+# Precompiled Eigen, ceres/jet.h, gtest.h and the common standard headers (cmake/project_helpers.cmake):
+# about a third less compile time. GCC only: clang refuses a header reused by targets whose
+# definitions differ.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  option(FLOWCLAS_PCH "Precompile the third-party headers every file includes" ON)
+  if(FLOWCLAS_PCH)
+    add_compile_options(-Winvalid-pch)  # a header GCC cannot use is a warning, not a silent cost
+  endif()
+else()
+  set(FLOWCLAS_PCH OFF)
+endif()
 
 # Designated initializers leave fields at their defaults on purpose: no missing-initializer noise.
 add_compile_options(-Wall -Wextra -Wno-unused-parameter -Wno-missing-field-initializers)

@@ -14,6 +14,7 @@ function(add_flowclas_app name source)
   add_executable(app_${name} ${source})
   set_target_properties(app_${name} PROPERTIES OUTPUT_NAME ${name})
   target_link_libraries(app_${name} PRIVATE flowclas_app_support gflags glog::glog)
+  use_precompiled_headers(app_${name})
 endfunction()
 
 add_flowclas_app(flowclas_train train_main.cc)

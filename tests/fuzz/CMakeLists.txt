@@ -13,6 +13,7 @@ function(add_fuzz_target name)
   cmake_parse_arguments(ARG "" "" "DEPS" ${ARGN})
   add_executable(fuzz_${name}_replay ${name}_fuzz.cc replay_main.cc)
   target_link_libraries(fuzz_${name}_replay PRIVATE ${ARG_DEPS})
+  use_precompiled_headers(fuzz_${name}_replay)
   add_test(NAME fuzz.${name}
            COMMAND fuzz_${name}_replay ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${name})
   set_tests_properties(fuzz.${name} PROPERTIES LABELS fuzz TIMEOUT 120)
