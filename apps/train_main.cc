@@ -73,12 +73,15 @@ DEFINE_double(clip_norm, 0, "global gradient-norm clip; 0 = off [official]");
 DEFINE_string(run_dir, "", "run folder; empty: a new runs/<date>-<time>-<preset>");
 DEFINE_string(runs_root, "runs", "where new run folders go");
 DEFINE_string(resume, "", "run folder (or its checkpoint.bin) to continue with its saved settings; "
-              "only --steps/--epochs, --threads, --loader_threads, --log_every, --checkpoint_every "
-              "and --stop_after may be given with it");
+              "only --steps/--epochs, --threads, --loader_threads, --log_every, --diagnose_every, "
+              "--checkpoint_every and --stop_after may be given with it");
 DEFINE_int32(checkpoint_every, 200, "steps between checkpoints (and one at the end)");
 DEFINE_int64(stop_after, 0, "stop with a checkpoint after this many steps of this invocation "
              "(as an interruption would; continue with --resume); 0 = run to the end");
 DEFINE_int32(log_every, 10, "steps between log lines when not on a terminal");
+DEFINE_int64(diagnose_every, 0, "steps between per-term gradient diagnostics in log.jsonl (each "
+             "term's gradient norm on the flow and the heads, their cosines, the contrastive set "
+             "sizes; one extra backward per term on those steps); 0 = off");
 DEFINE_int64(check_sync_every, 100, "under mpirun: steps between checks that every rank holds the "
              "same parameters (a checksum); 0 = never");
 
@@ -98,12 +101,13 @@ const AppInfo kInfo = {
                     "nll"}},
      {"optimisation", {"lr", "steps", "epochs", "warmup", "weight_decay", "clip_norm"}},
      {"run", {"run_dir", "runs_root", "resume", "checkpoint_every", "stop_after", "log_every",
-              "threads", "check_sync_every"}}}};
+              "diagnose_every", "threads", "check_sync_every"}}}};
 
 // What may be given with --resume: the step count, compute, logging and where to stop.
 const std::set<std::string> kResumeFlags = {"resume", "run_dir", "runs_root", "steps", "epochs",
                                             "threads", "loader_threads", "log_every",
-                                            "checkpoint_every", "stop_after", "check_sync_every"};
+                                            "diagnose_every", "checkpoint_every", "stop_after",
+                                            "check_sync_every"};
 // Of those, the ones that belong to one invocation and are never taken from the saved run.
 const std::set<std::string> kInvocationFlags = {"resume", "run_dir", "runs_root", "stop_after",
                                                 "check_sync_every"};
@@ -168,6 +172,9 @@ void CheckPositive() {
     if (!(v > 0))
       throw std::invalid_argument(std::string("--") + flag + " must be positive, got " +
                                   std::to_string(v));
+  if (FLAGS_diagnose_every < 0)
+    throw std::invalid_argument("--diagnose_every must be 0 (off) or positive, got " +
+                                std::to_string(FLAGS_diagnose_every));
 }
 
 // The run configuration the flags describe (C, K and the step count resolved later).
@@ -211,6 +218,7 @@ train::RunConfig ConfigFromFlags(const std::string& preset) {
   c.threads = FLAGS_threads;
   c.checkpoint_every = FLAGS_checkpoint_every;
   c.log_every = FLAGS_log_every;
+  c.diagnose_every = FLAGS_diagnose_every;
   return c;
 }
 
@@ -238,8 +246,8 @@ void AdoptSavedFlags(const std::string& run_dir) {
       throw std::invalid_argument("--" + name + "=" + now.current_value + " disagrees with the run in " +
                                   run_dir + " (--" + name + "=" + was +
                                   "); with --resume only --steps, --epochs, --threads, "
-                                  "--loader_threads, --log_every, --checkpoint_every and "
-                                  "--stop_after may change");
+                                  "--loader_threads, --log_every, --diagnose_every, "
+                                  "--checkpoint_every and --stop_after may change");
     if (now.is_default && !kInvocationFlags.count(name))
       gflags::SetCommandLineOption(name.c_str(), was.c_str());
   }

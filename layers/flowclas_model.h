@@ -79,6 +79,9 @@ class FlowClasModel : public Module<T> {
 
   std::vector<Var<T>> DecayedParameters() const;
   std::vector<Var<T>> UndecayedParameters() const;
+  // The projection and segmentation heads' parameters (empty without heads); every other
+  // parameter (LayerNorm, flow, base) is the flow's side, the one the anomaly score uses.
+  std::vector<Var<T>> HeadParameters() const;
 
   const Flow<T>& flow() const { return *flow_; }
   const GaussianBase<T>& base() const { return *base_; }

@@ -75,13 +75,8 @@ HybridResult<T> HybridObjective(const HybridInputs<T>& in, const HybridTerms& te
   CheckLabels(in.mix_labels, batch, "mix labels");
 
   HybridResult<T> r;
-  // (name, value, weight) of every term that is on, checked before the total is formed.
-  struct Term {
-    const char* name;
-    Var<T> value;
-    double weight;
-  };
-  std::vector<Term> on;
+  // Every term that is on, checked before the total is formed.
+  std::vector<WeightedTerm<T>>& on = r.weighted;
 
   const NllResult<Var<T>> ml = MaskedNll(in.log_pz, in.logdet, in.mix_labels, in.channels, options.nll);
   r.ml = ScalarValue(ml.loss);
@@ -143,7 +138,7 @@ HybridResult<T> HybridObjective(const HybridInputs<T>& in, const HybridTerms& te
     on.push_back({"L_Lovasz", lovasz, options.lovasz_weight});
   }
 
-  for (const Term& t : on) {
+  for (const WeightedTerm<T>& t : on) {
     const double v = ScalarValue(t.value);
     if (!std::isfinite(v))
       throw NonFiniteError(std::string(t.name) + " is " + (std::isnan(v) ? "NaN" : "Inf"));

@@ -31,6 +31,7 @@
 
 #include <cstdint>
 #include <random>
+#include <vector>
 
 #include "graph/non_finite_error.h"
 #include "graph/ops/norm_layers.h"
@@ -89,9 +90,20 @@ struct HybridInputs {
   const CrossProcessSum* ranks = nullptr;
 };
 
+// One term that is on, as the total adds it: weight x value.
+template <typename T>
+struct WeightedTerm {
+  const char* name;  // "L_ml", "L_outlier_nll", "L_con", "L_ce", "L_Lovasz"
+  Var<T> value;      // the term before its weight, a scalar
+  double weight;     // alpha, -alpha w_om, 1, w_ce, w_lov
+};
+
 template <typename T>
 struct HybridResult {
   Var<T> loss;                   // the total, a scalar: Backward(result.loss)
+  // The terms that are on, in the order above; loss = sum of weight x value over them. A term's
+  // own gradient (train/diagnostics.h) is a Backward from its value on a retained tape.
+  std::vector<WeightedTerm<T>> weighted;
   double total = 0;              // its value
   double ml = 0;                 // L_ml (before alpha)
   double nats_per_dim = 0;       // L_ml per inlier pixel and channel (NaN with no inlier pixel)

@@ -202,6 +202,7 @@ void RunConfigFields(V& v, RunConfig& c) {
     r("threads", c.threads);
     r("checkpoint_every", c.checkpoint_every);
     r("log_every", c.log_every);
+    r("diagnose_every", c.diagnose_every);
   });
 }
 
@@ -253,7 +254,7 @@ RunConfig RunConfigFromJson(const nlohmann::json& json, const std::string& sourc
 
 const std::vector<std::string>& MutableOnResume() {
   static const std::vector<std::string> paths = {"optimisation.total_steps", "run.threads",
-                                                 "run.checkpoint_every", "run.log_every",
+                                                 "run.checkpoint_every", "run.log_every", "run.diagnose_every",
                                                  "data.loader.threads"};
   return paths;
 }

@@ -14,7 +14,7 @@
 //
 // On resume only the settings that cannot change a finished step may differ from the saved run
 // (MutableOnResume): the step count (to extend a run), compute and loader threads, the log and
-// checkpoint intervals. ChangedOnResume lists every other setting that differs.
+// checkpoint and diagnostics intervals. ChangedOnResume lists every other setting that differs.
 //
 //   RunConfig c = RunConfigFromJson(ReadJsonFile(dir + "/config.json"), dir + "/config.json");
 //   WriteJsonFile(dir + "/config.json", ToJson(c));
@@ -53,6 +53,7 @@ struct RunConfig {
   int threads = 0;                // compute threads; 0 = all cores
   int64_t checkpoint_every = 200;
   int log_every = 10;             // steps between log lines when not on a terminal
+  int64_t diagnose_every = 0;     // steps between per-term gradient diagnostics; 0 = off
 };
 
 nlohmann::json ToJson(const RunConfig& config);

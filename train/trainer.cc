@@ -81,7 +81,7 @@ void Trainer::AverageReportedTerms(HybridResult<float>* t) const {
   t->ce = v[5], t->lovasz = v[6];
 }
 
-StepReport Trainer::Step(const data::TrainBatch& batch) {
+StepReport Trainer::Step(const data::TrainBatch& batch, bool diagnose) {
   if (step_ >= options_.schedule.total_steps)
     throw std::out_of_range("Trainer: all " + std::to_string(options_.schedule.total_steps) +
                             " steps are done");
@@ -109,6 +109,7 @@ StepReport Trainer::Step(const data::TrainBatch& batch) {
                                   Var<float>(batch.features_out), batch.labels_out,
                                   group_ && group_->rank() > 0 ? &rank_rng : &rng_,
                                   group_ ? &ranks_sum_ : nullptr);
+  if (diagnose) report.diagnostics = DiagnoseTerms(report.terms, model_, group_);
   Backward(report.terms.loss);
   const std::vector<Var<float>> params = model_.Parameters();
   if (group_) {

@@ -7,7 +7,8 @@
 //   0. (first step only) Actnorm's data-dependent init on the features the mode trains on (mix
 //      and outlier features together when the mode uses x_out, train/mode_spec.h);
 //   1. lr and beta1 from the schedule for this step;
-//   2. the objective on the batch (train/training_step.h) -> the loss and its terms;
+//   2. the objective on the batch (train/training_step.h) -> the loss and its terms (on a
+//      diagnosed step, also each term's own gradient: train/diagnostics.h);
 //   3. Backward; optional global gradient-norm clipping; AdamW step (groups: weight decay on the
 //      heads' weights and mu, log sigma only); gradients cleared.
 // A non-finite loss term or gradient throws NonFiniteError (naming it) before any parameter moves.
@@ -35,6 +36,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <random>
 
 #include "data/train_loader.h"
@@ -44,6 +46,7 @@
 #include "losses/hybrid_objective.h"
 #include "optim/adamw.h"
 #include "optim/schedule.h"
+#include "train/diagnostics.h"
 #include "train/mode_spec.h"
 
 namespace flowclas::train {
@@ -70,6 +73,7 @@ struct StepReport {
   HybridResult<float> terms;
   double sync_seconds = 0;       // averaging the gradients over the ranks (0 in one process)
   double sync_wait_seconds = 0;  // of which waiting for the sums
+  std::optional<StepDiagnostics> diagnostics;  // on a diagnosed step (train/diagnostics.h)
 };
 
 class Trainer {
@@ -78,7 +82,9 @@ class Trainer {
   // of a data-parallel run (must outlive the Trainer); null: this process alone.
   explicit Trainer(const TrainerOptions& options, const dist::ProcessGroup* group = nullptr);
 
-  StepReport Step(const data::TrainBatch& batch);
+  // `diagnose`: also measure each loss term's own gradient (train/diagnostics.h; the step taken
+  // is the same bit for bit); every rank must pass the same value.
+  StepReport Step(const data::TrainBatch& batch, bool diagnose = false);
   int64_t step() const { return step_; }
   const FlowClasModel<float>& model() const { return model_; }
   const TrainerOptions& options() const { return options_; }

@@ -109,7 +109,9 @@ bool TrainingRun::Train(const RunHooks& hooks) {
   if (writer()) log.emplace(run_dir_ + "/log.jsonl");
   const auto start = std::chrono::steady_clock::now();
   while (trainer_.step() < total) {
-    const StepReport r = trainer_.Step(loader.Next());
+    const bool diagnose =
+        config_.diagnose_every > 0 && trainer_.step() % config_.diagnose_every == 0;
+    const StepReport r = trainer_.Step(loader.Next(), diagnose);
     if (trainer_.ranks() > 1 && parallel_.check_sync_every > 0 &&
         trainer_.step() % parallel_.check_sync_every == 0)
       RequireInSync(*parallel_.group, trainer_.model().Parameters(), r.step);
@@ -124,6 +126,7 @@ bool TrainingRun::Train(const RunHooks& hooks) {
       line["sync_s"] = r.sync_seconds;
       line["sync_wait_s"] = r.sync_wait_seconds;
     }
+    if (r.diagnostics) line["diagnostics"] = ToJson(*r.diagnostics);
     if (log) log->Write(line);
     if (hooks.on_step) hooks.on_step(r);
     const bool done = trainer_.step() == total;

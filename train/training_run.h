@@ -12,7 +12,8 @@
 //   TrainingRun resumed(config, inputs, run_dir, run_dir + "/checkpoint.bin");   // continues
 //
 // Train() logs every step to log.jsonl (loss terms, lr, gradient norm, it/s, the process's peak
-// RSS so far; a resumed run first
+// RSS so far; on the steps s with s % diagnose_every == 0 a "diagnostics" object too,
+// train/diagnostics.h; a resumed run first
 // drops the lines of the steps after its checkpoint, so each step is logged once), writes a
 // checkpoint every `checkpoint_every` steps, at the last step and when should_stop() says so,
 // and returns whether the run is complete. Checkpoints are the Trainer's state plus the encoder

@@ -34,6 +34,16 @@ TEST(FlowClasModel, WeightDecayOnlyOnHeadWeightsAndTheBase) {
   EXPECT_EQ(decayed.size() + model.UndecayedParameters().size(), model.Parameters().size());
 }
 
+TEST(FlowClasModel, HeadParametersAreTheProjectionAndSegmentationHeads) {
+  const FlowClasModel<float> bare({.flow = {.channels = 8, .blocks = 2}, .projection_channels = 0, .num_classes = 0});
+  EXPECT_TRUE(bare.HeadParameters().empty());
+  const FlowClasModel<float> model({.flow = {.channels = 8, .blocks = 2}, .projection_channels = 4, .num_classes = 3});
+  int64_t head_scalars = 0;
+  for (const Var<float>& p : model.HeadParameters()) head_scalars += p.numel();
+  EXPECT_EQ(head_scalars, model.NumParameters() - bare.NumParameters());
+  EXPECT_EQ(model.HeadParameters().size(), 2u + 6u);  // conv w, b; conv w, b, BN gamma, beta, conv w, b
+}
+
 TEST(FlowClasModel, FlowStartsAsTheIdentityAfterLayerNormAndActnorm) {
   FlowClasModel<double> model({.flow = {.channels = 6, .blocks = 3}, .projection_channels = 0, .num_classes = 0});
   const Tensor<double> f = RandomNormal(Shape{2, 6, 4, 5}, 5, 0.5, 3.0);

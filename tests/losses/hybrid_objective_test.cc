@@ -90,6 +90,12 @@ TEST(HybridObjective, EachSwitchTurnsOnExactlyItsTerm) {
     EXPECT_EQ(r.lovasz != 0, c.seg);
     EXPECT_EQ(r.outlier_nll != 0, c.outlier);
     EXPECT_NEAR(r.total, 1e-6 * (r.ml - r.outlier_nll) + r.con + r.ce + r.lovasz, 1e-12);
+    // The weighted terms are the ones on, and the total is their weighted sum.
+    ASSERT_EQ(r.weighted.size(), 1u + c.con + 2 * c.seg + c.outlier);
+    EXPECT_STREQ(r.weighted[0].name, "L_ml");
+    double sum = 0;
+    for (const WeightedTerm<double>& t : r.weighted) sum += t.weight * ScalarValue(t.value);
+    EXPECT_NEAR(sum, r.total, 1e-12);
   }
 }
 

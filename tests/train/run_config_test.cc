@@ -32,6 +32,7 @@ RunConfig NonDefaultConfig() {
   c.trainer.schedule.total_steps = 321;
   c.trainer.seed = 9;
   c.checkpoint_every = 17;
+  c.diagnose_every = 25;
   return c;
 }
 
@@ -98,6 +99,7 @@ TEST(RunConfig, ResumeMayChangeOnlyTheMutableSettings) {
   resumed.data.loader.num_threads = 0;
   resumed.log_every = 1;
   resumed.checkpoint_every = 5;
+  resumed.diagnose_every = 0;
   EXPECT_TRUE(ChangedOnResume(saved, resumed).empty());
   resumed.trainer.model.flow.blocks = 6;
   resumed.data.loader.mix.height = 64;
