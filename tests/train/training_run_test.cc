@@ -1,11 +1,13 @@
 // The training loop in a run folder, on the built-in synthetic scenes and encoder: it writes the
 // configuration (which reads back), one log line per step and checkpoints, and a run stopped
-// half-way and resumed from its checkpoint ends with the same checkpoint bytes as a straight run.
+// half-way and resumed from its checkpoint ends with the same checkpoint bytes as a straight run;
+// --diagnose_every logs the diagnostics on its steps and changes no byte of the checkpoint.
 #include "train/training_run.h"
 
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <cmath>
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -94,6 +96,51 @@ TEST(TrainingRun, StoppedAndResumedEndsWithTheStraightRunsCheckpoint) {
   for (std::string line; std::getline(log, line); ++expected)
     EXPECT_EQ(nlohmann::json::parse(line)["step"], expected) << "each step once, in order";
   EXPECT_EQ(expected, 4);
+}
+
+// The run's checkpoint bytes and its log's records.
+std::pair<std::string, std::vector<nlohmann::json>> RunTiny(RunConfig config, const std::string& name) {
+  const RunInputs inputs = OpenRunInputs(config.data);
+  ResolveRunConfig(&config, inputs, {});
+  const std::string dir = FreshDir(name);
+  TrainingRun(config, inputs, dir).Train();
+  std::vector<nlohmann::json> records;
+  std::ifstream log(dir + "/log.jsonl");
+  for (std::string line; std::getline(log, line);) records.push_back(nlohmann::json::parse(line));
+  return {ReadBytes(dir + "/checkpoint.bin"), records};
+}
+
+TEST(TrainingRun, DiagnosticsAreLoggedOnTheirStepsAndChangeNoByte) {
+  for (const bool invertible : {false, true}) {
+    SCOPED_TRACE(invertible ? "invertible backward" : "stored activations");
+    RunConfig config = TinyRun();
+    config.trainer.model.flow.invertible_backward = invertible;
+    const auto [plain, plain_log] = RunTiny(config, "undiagnosed");
+    config.diagnose_every = 2;
+    const auto [diagnosed, log] = RunTiny(config, "diagnosed");
+    EXPECT_TRUE(plain == diagnosed) << "the diagnostics changed the training";
+    ASSERT_EQ(log.size(), 4u);
+    for (const nlohmann::json& line : log) {
+      const int64_t step = line["step"];
+      ASSERT_EQ(line.contains("diagnostics"), step % 2 == 0) << line.dump();
+      if (step % 2) continue;
+      const nlohmann::json& d = line["diagnostics"];
+      for (const char* group : {"flow", "heads", "all"})
+        for (const auto& [term, norm] : d["grad_norm"][group].items())
+          EXPECT_TRUE(norm.is_number() && std::isfinite(norm.get<double>()) && norm > 0)
+              << group << " " << term << ": " << norm;
+      // The full mode's four terms; L_con has no gradient on a step without pairs (N = 0), and
+      // L_ml none on the heads.
+      const size_t terms = line["n"] > 0 ? 4 : 3;
+      EXPECT_EQ(d["grad_norm"]["all"].size(), terms) << d.dump();
+      EXPECT_EQ(d["grad_norm"]["heads"].size(), terms - 1) << d.dump();
+      for (const auto& [group, pairs] : d["cosine"].items())
+        for (const auto& [pair, c] : pairs.items())
+          EXPECT_TRUE(c.is_number() && c >= -1.0 && c <= 1.0) << group << " " << pair << ": " << c;
+      EXPECT_EQ(d["cosine"]["all"].size(), terms * (terms - 1) / 2);
+      EXPECT_EQ(d["contrastive"]["n"], line["n"]);
+    }
+  }
 }
 
 }  // namespace
