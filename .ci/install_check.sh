@@ -10,7 +10,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 cmake --build build -j2 --target app_flowclas_train app_flowclas_infer app_flowclas_eval \
-  app_flowclas_export onnx_vs_native
+  app_flowclas_export app_flowclas_curves onnx_vs_native
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 

@@ -41,7 +41,7 @@ install(FILES ${PROJECT_BINARY_DIR}/FlowClasConfig.cmake
               ${PROJECT_BINARY_DIR}/FlowClasConfigVersion.cmake
         DESTINATION ${FLOWCLAS_CMAKE_DIR})
 
-foreach(app flowclas_train flowclas_infer flowclas_eval flowclas_export)
+foreach(app flowclas_train flowclas_infer flowclas_eval flowclas_export flowclas_curves)
   if(TARGET app_${app})
     install(TARGETS app_${app} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
   endif()

@@ -29,6 +29,12 @@ void CenteredText(cv::Mat* img, const std::string& text, cv::Point center, doubl
 
 }  // namespace
 
+const cv::Scalar& PlotColor(size_t i) {
+  static const cv::Scalar palette[] = {kPlotBlue, kPlotOrange, kPlotGreen, kPlotRed,
+                                       kPlotGray, kPlotPurple, kPlotBrown};
+  return palette[i % (sizeof(palette) / sizeof(palette[0]))];
+}
+
 std::string TickLabel(double value, double spacing) {
   int decimals = 0;
   while (decimals < 6 && std::fabs(spacing * std::pow(10.0, decimals) -

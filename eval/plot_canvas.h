@@ -27,6 +27,11 @@ const cv::Scalar kPlotOrange(255, 127, 14);
 const cv::Scalar kPlotRed(214, 39, 40);
 const cv::Scalar kPlotGreen(44, 160, 44);
 const cv::Scalar kPlotGray(110, 110, 110);
+const cv::Scalar kPlotPurple(148, 103, 189);
+const cv::Scalar kPlotBrown(140, 86, 75);
+
+// The i-th colour of a figure's series: blue, orange, green, red, gray, purple, brown, then again.
+const cv::Scalar& PlotColor(size_t i);
 
 struct PlotFrame {
   int width = 800;

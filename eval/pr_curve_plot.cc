@@ -17,11 +17,10 @@ cv::Mat RenderPrCurves(const std::vector<PrSeries>& series, const PrPlotOptions&
   frame.x_ticks = 5;
   frame.y_ticks = 5;
   PlotCanvas canvas(frame);
-  const cv::Scalar palette[] = {kPlotBlue, kPlotOrange, kPlotGreen, kPlotRed, kPlotGray};
   std::vector<std::pair<std::string, cv::Scalar>> legend;
   for (size_t i = 0; i < series.size(); ++i) {
     const PixelMetrics& m = series[i].metrics;
-    const cv::Scalar color = palette[i % 5];
+    const cv::Scalar color = PlotColor(i);
     if (!m.defined()) {
       legend.emplace_back(series[i].label + ": " + m.problem.substr(0, 60), color);
       continue;

@@ -15,6 +15,15 @@ TEST(PlotCanvas, TickLabelsUseTheDecimalsTheSpacingNeeds) {
   EXPECT_EQ(TickLabel(-1e-17, 0.2), "0.0");
 }
 
+TEST(PlotCanvas, PaletteHasSevenDistinctColoursThenRepeats) {
+  EXPECT_EQ(PlotColor(0), kPlotBlue);
+  EXPECT_EQ(PlotColor(4), kPlotGray);
+  EXPECT_EQ(PlotColor(6), kPlotBrown);
+  EXPECT_EQ(PlotColor(7), kPlotBlue);
+  for (size_t i = 0; i < 7; ++i)
+    for (size_t j = i + 1; j < 7; ++j) EXPECT_NE(PlotColor(i), PlotColor(j)) << i << " " << j;
+}
+
 TEST(PlotCanvas, DataCoordinatesMapIntoThePlotArea) {
   PlotFrame frame;
   frame.title = "t";
