@@ -172,8 +172,9 @@ void PlotCanvas::Bar(double x0, double x1, double y, const cv::Scalar& color, do
 void PlotCanvas::Legend(const std::vector<std::pair<std::string, cv::Scalar>>& entries,
                         LegendCorner corner, bool filled_swatches) {
   if (entries.empty()) return;
-  constexpr double kScale = 0.5;
-  constexpr int kLine = 24, kSwatch = 28, kPad = 10;
+  const double s = frame_.legend_scale, kScale = 0.5 * s;
+  const int kLine = static_cast<int>(std::lround(24 * s)), kSwatch = static_cast<int>(std::lround(28 * s)),
+            kPad = static_cast<int>(std::lround(10 * s));
   int text_width = 0;
   for (const auto& [label, color] : entries) {
     int baseline = 0;
@@ -205,7 +206,7 @@ void PlotCanvas::Legend(const std::vector<std::pair<std::string, cv::Scalar>>& e
   cv::rectangle(image_, box, cv::Scalar(255, 255, 255), cv::FILLED);
   cv::rectangle(image_, box, kPlotGray, 1);
   for (size_t i = 0; i < entries.size(); ++i) {
-    const int y = at.y + kPad + 7 + kLine * static_cast<int>(i);
+    const int y = at.y + kPad + static_cast<int>(std::lround(7 * s)) + kLine * static_cast<int>(i);
     if (filled_swatches) {
       cv::rectangle(image_, cv::Rect(at.x + kPad + 6, y - 8, kSwatch - 12, 16), entries[i].second,
                     cv::FILLED);
@@ -213,7 +214,8 @@ void PlotCanvas::Legend(const std::vector<std::pair<std::string, cv::Scalar>>& e
       cv::line(image_, cv::Point(at.x + kPad, y), cv::Point(at.x + kPad + kSwatch, y),
                entries[i].second, 3, cv::LINE_AA);
     }
-    cv::putText(image_, entries[i].first, cv::Point(at.x + 2 * kPad + kSwatch, y + 5), kFont,
+    cv::putText(image_, entries[i].first,
+                cv::Point(at.x + 2 * kPad + kSwatch, y + static_cast<int>(std::lround(5 * s))), kFont,
                 kScale, kBlack, 1, cv::LINE_AA);
   }
 }

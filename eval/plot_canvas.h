@@ -44,6 +44,7 @@ struct PlotFrame {
   std::string x_label;
   std::string y_label;
   bool grid = true;
+  double legend_scale = 1.0;  // the legend's text and spacing (small panels: 0.7)
 };
 
 // kLeastInk picks the corner whose legend box would cover the fewest drawn (non-white) pixels.

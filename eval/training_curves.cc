@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 
@@ -18,8 +19,8 @@ class Panels {
   Panels() {
     for (const char* title :
          {"loss", "L_ml", "L_con, L_ce, L_Lovasz", "learning rate", "contrastive N",
-          "log10 grad norm, all params", "log10 grad norm, flow", "log10 grad norm, heads",
-          "cosine, all params", "cosine, flow", "cosine, heads"})
+          "log10 |g|, all", "log10 |g|, flow", "log10 |g|, heads",
+          "cosine, all", "cosine, flow", "cosine, heads"})
       panels_.push_back({title, {}});
   }
 
@@ -75,7 +76,9 @@ Axis NiceAxis(double lo, double hi, int ticks) {
   return {min, max, std::max(1, static_cast<int>(std::lround((max - min) / step)))};
 }
 
-cv::Mat RenderPanel(const CurvePanel& panel, int width, int height) {
+// `colours`: each series label's colour, the same in every panel.
+cv::Mat RenderPanel(const CurvePanel& panel, int width, int height,
+                    const std::map<std::string, size_t>& colours) {
   double x_lo = INFINITY, x_hi = -INFINITY, y_lo = INFINITY, y_hi = -INFINITY;
   for (const CurveSeries& s : panel.series)
     for (const cv::Point2d& p : s.points)
@@ -91,15 +94,16 @@ cv::Mat RenderPanel(const CurvePanel& panel, int width, int height) {
   frame.y_min = y.min, frame.y_max = y.max, frame.y_ticks = y.ticks;
   frame.title = panel.title;
   frame.x_label = "step";
+  frame.legend_scale = 0.7;
   PlotCanvas canvas(frame);
   std::vector<std::pair<std::string, cv::Scalar>> legend;
-  for (size_t i = 0; i < panel.series.size(); ++i) {
-    const CurveSeries& s = panel.series[i];
+  for (const CurveSeries& s : panel.series) {
     // A single point (one diagnosed step) is drawn as a dot.
     std::vector<cv::Point2d> points = s.points;
     if (points.size() == 1) points.push_back(points.front());
-    canvas.Polyline(points, PlotColor(i), 2);
-    legend.emplace_back(s.label, PlotColor(i));
+    const cv::Scalar& colour = PlotColor(panel.series.size() > 1 ? colours.at(s.label) : 0);
+    canvas.Polyline(points, colour, 2);
+    legend.emplace_back(s.label, colour);
   }
   if (panel.series.size() > 1) canvas.Legend(legend, LegendCorner::kLeastInk);
   return canvas.image();
@@ -123,18 +127,18 @@ std::vector<CurvePanel> ReadTrainingCurves(const std::string& path) {
     ++steps;
     panels.Add("loss", "total", step, r.value("loss", nlohmann::json()));
     panels.Add("L_ml", "L_ml", step, r.value("ml", nlohmann::json()));
-    for (const auto& [key, label] : {std::pair{"con", "L_con"}, {"ce", "L_ce"}, {"lovasz", "L_Lovasz"}})
-      panels.Add("L_con, L_ce, L_Lovasz", label, step, r.value(key, nlohmann::json()));
+    for (const char* key : {"con", "ce", "lovasz"})  // named as in the diagnostics' panels
+      panels.Add("L_con, L_ce, L_Lovasz", key, step, r.value(key, nlohmann::json()));
     panels.Add("learning rate", "lr", step, r.value("lr", nlohmann::json()));
     panels.Add("contrastive N", "N", step, r.value("n", nlohmann::json()));
-    panels.Add("log10 grad norm, all params", "total", step, r.value("grad_norm", nlohmann::json()),
+    panels.Add("log10 |g|, all", "total", step, r.value("grad_norm", nlohmann::json()),
                true);
     if (!r.contains("diagnostics") || !r["diagnostics"].is_object()) continue;
     const nlohmann::json& d = r["diagnostics"];
-    for (const auto& [group, name] : {std::pair{"all", "all params"}, {"flow", "flow"}, {"heads", "heads"}}) {
+    for (const auto& [group, name] : {std::pair{"all", "all"}, {"flow", "flow"}, {"heads", "heads"}}) {
       if (d.contains("grad_norm") && d["grad_norm"].contains(group))
         for (const auto& [term, v] : d["grad_norm"][group].items())
-          panels.Add(std::string("log10 grad norm, ") + name, term, step, v, true);
+          panels.Add(std::string("log10 |g|, ") + name, term, step, v, true);
       if (d.contains("cosine") && d["cosine"].contains(group))
         for (const auto& [pair, v] : d["cosine"][group].items())
           panels.Add(std::string("cosine, ") + name, pair, step, v);
@@ -150,9 +154,14 @@ cv::Mat RenderTrainingCurves(const std::vector<CurvePanel>& panels, const Curves
   const int cols = static_cast<int>(std::ceil(std::sqrt(static_cast<double>(panels.size()))));
   const int rows = static_cast<int>((panels.size() + cols - 1) / cols);
   const int cell_w = options.width / cols, cell_h = options.height / rows;
+  // A panel of one series draws it in the first colour; the others' series take the palette in
+  // order of first appearance, so that a term has one colour in every panel with a legend.
+  std::map<std::string, size_t> colours;
+  for (const CurvePanel& p : panels)
+    for (const CurveSeries& s : p.series) colours.emplace(s.label, p.series.size() > 1 ? colours.size() : 0);
   for (size_t i = 0; i < panels.size(); ++i) {
     const int col = static_cast<int>(i) % cols, row = static_cast<int>(i) / cols;
-    RenderPanel(panels[i], cell_w, cell_h).copyTo(figure(cv::Rect(col * cell_w, row * cell_h, cell_w, cell_h)));
+    RenderPanel(panels[i], cell_w, cell_h, colours).copyTo(figure(cv::Rect(col * cell_w, row * cell_h, cell_w, cell_h)));
   }
   return figure;
 }

@@ -9,10 +9,11 @@
 //   L_con, L_ce, L_Lovasz         before their weights (those the mode has)
 //   learning rate                 the schedule's (every AdamW group shares it)
 //   contrastive N                 each sampled set's size
-//   log10 grad norm, all params   the step's total (before clipping) and, on diagnosed steps
-//                                 (train/diagnostics.h), each term's weighted gradient
-//   log10 grad norm, flow / heads each term's, on the flow's and on the heads' parameters
+//   log10 |g|, all                the step's gradient norm (before clipping) and, on diagnosed
+//                                 steps (train/diagnostics.h), each term's weighted gradient's
+//   log10 |g|, flow / heads       each term's, on the flow's and on the heads' parameters
 //   cosine, all / flow / heads    between the terms' gradients, per pair, in [-1, 1]
+// A series (a term, a pair) has one colour in every panel.
 // A series that is 0 at every step is left out (the log's terms a mode does not have, the cosine
 // of the two heads, which share no parameter), and so is a panel left with none (no diagnostics,
 // a mode without L_con); norms are drawn as log10 (they span decades). The panels fill a grid of

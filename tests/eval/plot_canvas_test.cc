@@ -24,6 +24,22 @@ TEST(PlotCanvas, PaletteHasSevenDistinctColoursThenRepeats) {
     for (size_t j = i + 1; j < 7; ++j) EXPECT_NE(PlotColor(i), PlotColor(j)) << i << " " << j;
 }
 
+TEST(PlotCanvas, LegendScaleShrinksTheLegendBox) {
+  // The pixels the legend changes, at a frame's legend scale.
+  auto legend_pixels = [](double scale) {
+    PlotFrame frame;
+    frame.legend_scale = scale;
+    PlotCanvas without(frame), with(frame);
+    with.Legend({{"first series", kPlotBlue}, {"second", kPlotRed}}, LegendCorner::kTopLeft);
+    cv::Mat diff;
+    cv::absdiff(with.image(), without.image(), diff);
+    return cv::countNonZero(diff.reshape(1) > 0);
+  };
+  const int full = legend_pixels(1.0), small = legend_pixels(0.5);
+  EXPECT_GT(small, 0);
+  EXPECT_LT(small, full / 2);
+}
+
 TEST(PlotCanvas, DataCoordinatesMapIntoThePlotArea) {
   PlotFrame frame;
   frame.title = "t";

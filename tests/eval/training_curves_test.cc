@@ -38,9 +38,9 @@ TEST(TrainingCurves, RecordsBecomeThePanelsSeries) {
   EXPECT_EQ(by_title.count("cosine, heads"), 0u);
   const CurvePanel& terms = *by_title.at("L_con, L_ce, L_Lovasz");
   ASSERT_EQ(terms.series.size(), 1u);
-  EXPECT_EQ(terms.series[0].label, "L_con");
+  EXPECT_EQ(terms.series[0].label, "con");
   EXPECT_EQ(terms.series[0].points, (std::vector<cv::Point2d>{{0, 2.5}, {1, 1.5}, {2, 0.5}}));
-  const CurvePanel& total = *by_title.at("log10 grad norm, all params");
+  const CurvePanel& total = *by_title.at("log10 |g|, all");
   ASSERT_EQ(total.series.size(), 3u);  // the step's total, then the terms of step 2
   EXPECT_EQ(total.series[0].label, "total");
   EXPECT_EQ(total.series[0].points, (std::vector<cv::Point2d>{{0, 1}, {1, 0}, {2, 2}}));
@@ -74,13 +74,19 @@ TEST(TrainingCurves, FigureHasTheAskedSizeAndEveryPanelDrawn) {
   EXPECT_EQ(figure.cols, 1200);
   EXPECT_EQ(figure.rows, 900);
   EXPECT_EQ(figure.type(), CV_8UC3);
-  // 10 panels: a 4 x 3 grid of 300 x 300 cells, each with its first series' colour (blue) in it.
+  // 10 panels: a 4 x 3 grid of 300 x 300 cells, each with series drawn in the palette's colours.
   for (size_t i = 0; i < panels.size(); ++i) {
     const cv::Mat cell = figure(cv::Rect(static_cast<int>(i % 4) * 300, static_cast<int>(i / 4) * 300, 300, 300));
-    cv::Mat blue;
-    cv::inRange(cell, kPlotBlue, kPlotBlue, blue);
-    EXPECT_GT(cv::countNonZero(blue), 0) << panels[i].title;
+    int coloured = 0;
+    for (size_t c = 0; c < 7; ++c) {
+      cv::Mat ink;
+      cv::inRange(cell, PlotColor(c), PlotColor(c), ink);
+      coloured += c == 4 ? 0 : cv::countNonZero(ink);  // gray: also the legend's frame
+    }
+    EXPECT_GT(coloured, 0) << panels[i].title;  // a single diagnosed step: a dot
   }
+  // The last cell of the grid stays empty (white).
+  EXPECT_EQ(cv::countNonZero(figure(cv::Rect(900, 600, 300, 300)).reshape(1) != 255), 0);
   const cv::Mat small = RenderTrainingCurves(panels, {.width = 800, .height = 600});
   EXPECT_EQ(small.size(), cv::Size(800, 600));
 }
