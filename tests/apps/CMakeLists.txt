@@ -25,3 +25,9 @@ target_compile_definitions(distributed_test PRIVATE FLOWCLAS_APPS_DIR="${PROJECT
 add_project_test(interrupt_soak_test DEPS nlohmann_json::nlohmann_json)
 add_dependencies(interrupt_soak_test app_flowclas_train)
 target_compile_definitions(interrupt_soak_test PRIVATE FLOWCLAS_APPS_DIR="${PROJECT_BINARY_DIR}/apps")
+
+# flowclas_train --diagnose_every (logged on its steps, kept on resume, the same checkpoint) and
+# flowclas_curves on the run's log: the PNG's size, a torn line named by file and line.
+add_project_test(curves_test DEPS flowclas_eval)
+add_dependencies(curves_test app_flowclas_train app_flowclas_curves)
+target_compile_definitions(curves_test PRIVATE FLOWCLAS_APPS_DIR="${PROJECT_BINARY_DIR}/apps")
