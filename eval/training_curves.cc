@@ -158,7 +158,8 @@ cv::Mat RenderTrainingCurves(const std::vector<CurvePanel>& panels, const Curves
   // order of first appearance, so that a term has one colour in every panel with a legend.
   std::map<std::string, size_t> colours;
   for (const CurvePanel& p : panels)
-    for (const CurveSeries& s : p.series) colours.emplace(s.label, p.series.size() > 1 ? colours.size() : 0);
+    for (const CurveSeries& s : p.series)
+      if (p.series.size() > 1) colours.emplace(s.label, colours.size());
   for (size_t i = 0; i < panels.size(); ++i) {
     const int col = static_cast<int>(i) % cols, row = static_cast<int>(i) / cols;
     RenderPanel(panels[i], cell_w, cell_h, colours).copyTo(figure(cv::Rect(col * cell_w, row * cell_h, cell_w, cell_h)));

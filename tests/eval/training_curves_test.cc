@@ -85,6 +85,14 @@ TEST(TrainingCurves, FigureHasTheAskedSizeAndEveryPanelDrawn) {
     }
     EXPECT_GT(coloured, 0) << panels[i].title;  // a single diagnosed step: a dot
   }
+  // "log10 |g|, all" (the 6th cell) shows its three series (total, ml, con) in three colours.
+  ASSERT_EQ(panels[5].title, "log10 |g|, all");
+  const cv::Mat all = figure(cv::Rect(300, 300, 300, 300));
+  for (size_t c = 0; c < 3; ++c) {
+    cv::Mat ink;
+    cv::inRange(all, PlotColor(c), PlotColor(c), ink);
+    EXPECT_GT(cv::countNonZero(ink), 0) << "colour " << c;
+  }
   // The last cell of the grid stays empty (white).
   EXPECT_EQ(cv::countNonZero(figure(cv::Rect(900, 600, 300, 300)).reshape(1) != 255), 0);
   const cv::Mat small = RenderTrainingCurves(panels, {.width = 800, .height = 600});
