@@ -1,7 +1,8 @@
 // flowclas_train and flowclas_eval under mpirun on localhost (docs/distributed.md): N = 2 ranks
 // against one process on the same global batch, resuming across N, all ranks identical after
 // every step, one rank's error ending both, a batch the ranks cannot share, and evaluation on
-// N = 2 writing the same files as on N = 1. Skipped, with the reason, when
+// N = 2 writing the same files as on N = 1, the per-term gradient diagnostics of N = 2 those of
+// N = 1. Skipped, with the reason, when
 // the build has no MPI or mpirun is not on the PATH.
 //
 // Tolerance: the N = 2 and N = 1 parameters agree to |a - b| <= 1e-6 + 1e-5 |b| after 5 steps
@@ -20,6 +21,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <sstream>
@@ -239,3 +241,33 @@ TEST_F(Distributed, TheGlobalBatchMustSplitEvenly) {
 }
 
 }  // namespace
+
+TEST_F(Distributed, DiagnosticsOnTwoRanksAreTheWholeBatchsGradients) {
+  // Each term's gradient is averaged over the ranks as the step's is, so N = 2 reports what one
+  // process with the whole batch does (mode segmentation: L_ml and L_ce; L_Lovasz at weight 0 is
+  // left out).
+  std::vector<nlohmann::json> logs[2];
+  for (int ranks : {1, 2}) {
+    const std::string dir = Path("n" + std::to_string(ranks));
+    const Result r = Train(ranks, kSeg + " --diagnose_every=2 --run_dir=" + dir);
+    ASSERT_EQ(r.exit_code, 0) << r.output;
+    std::ifstream log(dir + "/log.jsonl");
+    for (std::string line; std::getline(log, line);) {
+      const nlohmann::json record = nlohmann::json::parse(line);
+      if (record.contains("diagnostics")) logs[ranks - 1].push_back(record["diagnostics"]);
+    }
+  }
+  ASSERT_EQ(logs[0].size(), 3u);  // steps 0, 2, 4
+  ASSERT_EQ(logs[1].size(), 3u);
+  for (size_t i = 0; i < 3; ++i) {
+    const nlohmann::json &one = logs[0][i], &two = logs[1][i];
+    EXPECT_EQ(two["grad_norm"]["all"].size(), 2u) << two.dump();
+    for (const char* group : {"flow", "heads", "all"})
+      for (const auto& [term, norm] : one["grad_norm"][group].items())
+        EXPECT_NEAR(two["grad_norm"][group][term].get<double>(), norm.get<double>(),
+                    1e-3 * norm.get<double>())
+            << "step " << 2 * i << " " << group << " " << term;
+    EXPECT_NEAR(two["cosine"]["flow"]["ml/ce"].get<double>(),
+                one["cosine"]["flow"]["ml/ce"].get<double>(), 1e-3);
+  }
+}
