@@ -38,11 +38,13 @@ int Run() {
   const bool is_dir = fs::is_directory(FLAGS_run);
   const std::string log = is_dir ? (fs::path(FLAGS_run) / "log.jsonl").string() : FLAGS_run;
   const std::string out =
-      !FLAGS_out.empty() ? FLAGS_out
-                         : ((is_dir ? fs::path(FLAGS_run) : fs::path(FLAGS_run).parent_path()) /
-                            "curves.png").string();
+      !FLAGS_out.empty()
+          ? FLAGS_out
+          : ((is_dir ? fs::path(FLAGS_run) : fs::path(FLAGS_run).parent_path()) / "curves.png")
+                .string();
   const std::vector<eval::CurvePanel> panels = eval::ReadTrainingCurves(log);
-  eval::WriteRgbPng(out, eval::RenderTrainingCurves(panels, {.width = FLAGS_width, .height = FLAGS_height}));
+  eval::WriteRgbPng(
+      out, eval::RenderTrainingCurves(panels, {.width = FLAGS_width, .height = FLAGS_height}));
   std::cerr << "flowclas_curves: " << panels.size() << " panels from " << log << "\n";
   std::cout << out << "\n";
   return 0;

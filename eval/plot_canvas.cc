@@ -173,7 +173,8 @@ void PlotCanvas::Legend(const std::vector<std::pair<std::string, cv::Scalar>>& e
                         LegendCorner corner, bool filled_swatches) {
   if (entries.empty()) return;
   const double s = frame_.legend_scale, kScale = 0.5 * s;
-  const int kLine = static_cast<int>(std::lround(24 * s)), kSwatch = static_cast<int>(std::lround(28 * s)),
+  const int kLine = static_cast<int>(std::lround(24 * s)),
+            kSwatch = static_cast<int>(std::lround(28 * s)),
             kPad = static_cast<int>(std::lround(10 * s));
   int text_width = 0;
   for (const auto& [label, color] : entries) {
@@ -215,8 +216,8 @@ void PlotCanvas::Legend(const std::vector<std::pair<std::string, cv::Scalar>>& e
                entries[i].second, 3, cv::LINE_AA);
     }
     cv::putText(image_, entries[i].first,
-                cv::Point(at.x + 2 * kPad + kSwatch, y + static_cast<int>(std::lround(5 * s))), kFont,
-                kScale, kBlack, 1, cv::LINE_AA);
+                cv::Point(at.x + 2 * kPad + kSwatch, y + static_cast<int>(std::lround(5 * s))),
+                kFont, kScale, kBlack, 1, cv::LINE_AA);
   }
 }
 

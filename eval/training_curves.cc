@@ -17,10 +17,9 @@ namespace {
 class Panels {
  public:
   Panels() {
-    for (const char* title :
-         {"loss", "L_ml", "L_con, L_ce, L_Lovasz", "learning rate", "contrastive N",
-          "log10 |g|, all", "log10 |g|, flow", "log10 |g|, heads",
-          "cosine, all", "cosine, flow", "cosine, heads"})
+    for (const char* title : {"loss", "L_ml", "L_con, L_ce, L_Lovasz", "learning rate",
+                              "contrastive N", "log10 |g|, all", "log10 |g|, flow",
+                              "log10 |g|, heads", "cosine, all", "cosine, flow", "cosine, heads"})
       panels_.push_back({title, {}});
   }
 
@@ -45,8 +44,9 @@ class Panels {
     for (CurvePanel& p : panels_)
       p.series.erase(std::remove_if(p.series.begin(), p.series.end(),
                                     [](const CurveSeries& s) {
-                                      return std::all_of(s.points.begin(), s.points.end(),
-                                                         [](const cv::Point2d& q) { return q.y == 0; });
+                                      return std::all_of(
+                                          s.points.begin(), s.points.end(),
+                                          [](const cv::Point2d& q) { return q.y == 0; });
                                     }),
                      p.series.end());
     panels_.erase(std::remove_if(panels_.begin(), panels_.end(),
@@ -71,7 +71,10 @@ Axis NiceAxis(double lo, double hi, int ticks) {
     lo -= pad, hi += pad;
   }
   const double raw = (hi - lo) / ticks, unit = std::pow(10.0, std::floor(std::log10(raw)));
-  const double step = raw <= unit ? unit : raw <= 2 * unit ? 2 * unit : raw <= 5 * unit ? 5 * unit : 10 * unit;
+  const double step = raw <= unit       ? unit
+                      : raw <= 2 * unit ? 2 * unit
+                      : raw <= 5 * unit ? 5 * unit
+                                        : 10 * unit;
   const double min = std::floor(lo / step) * step, max = std::ceil(hi / step) * step;
   return {min, max, std::max(1, static_cast<int>(std::lround((max - min) / step)))};
 }
@@ -131,11 +134,11 @@ std::vector<CurvePanel> ReadTrainingCurves(const std::string& path) {
       panels.Add("L_con, L_ce, L_Lovasz", key, step, r.value(key, nlohmann::json()));
     panels.Add("learning rate", "lr", step, r.value("lr", nlohmann::json()));
     panels.Add("contrastive N", "N", step, r.value("n", nlohmann::json()));
-    panels.Add("log10 |g|, all", "total", step, r.value("grad_norm", nlohmann::json()),
-               true);
+    panels.Add("log10 |g|, all", "total", step, r.value("grad_norm", nlohmann::json()), true);
     if (!r.contains("diagnostics") || !r["diagnostics"].is_object()) continue;
     const nlohmann::json& d = r["diagnostics"];
-    for (const auto& [group, name] : {std::pair{"all", "all"}, {"flow", "flow"}, {"heads", "heads"}}) {
+    for (const auto& [group, name] :
+         {std::pair{"all", "all"}, {"flow", "flow"}, {"heads", "heads"}}) {
       if (d.contains("grad_norm") && d["grad_norm"].contains(group))
         for (const auto& [term, v] : d["grad_norm"][group].items())
           panels.Add(std::string("log10 |g|, ") + name, term, step, v, true);
@@ -162,7 +165,8 @@ cv::Mat RenderTrainingCurves(const std::vector<CurvePanel>& panels, const Curves
       if (p.series.size() > 1) colours.emplace(s.label, colours.size());
   for (size_t i = 0; i < panels.size(); ++i) {
     const int col = static_cast<int>(i) % cols, row = static_cast<int>(i) / cols;
-    RenderPanel(panels[i], cell_w, cell_h, colours).copyTo(figure(cv::Rect(col * cell_w, row * cell_h, cell_w, cell_h)));
+    RenderPanel(panels[i], cell_w, cell_h, colours)
+        .copyTo(figure(cv::Rect(col * cell_w, row * cell_h, cell_w, cell_h)));
   }
   return figure;
 }

@@ -50,7 +50,8 @@ struct CurvesOptions {
 };
 
 // The panels in a grid on one RGB image of exactly options.width x options.height.
-cv::Mat RenderTrainingCurves(const std::vector<CurvePanel>& panels, const CurvesOptions& options = {});
+cv::Mat RenderTrainingCurves(const std::vector<CurvePanel>& panels,
+                             const CurvesOptions& options = {});
 
 }  // namespace flowclas::eval
 

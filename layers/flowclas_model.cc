@@ -121,8 +121,8 @@ std::vector<Var<T>> FlowClasModel<T>::UndecayedParameters() const {
 template <typename T>
 std::vector<Var<T>> FlowClasModel<T>::HeadParameters() const {
   std::vector<Var<T>> out;
-  for (const Module<T>* head : {static_cast<const Module<T>*>(projection_),
-                                static_cast<const Module<T>*>(segmentation_)})
+  for (const Module<T>* head :
+       {static_cast<const Module<T>*>(projection_), static_cast<const Module<T>*>(segmentation_)})
     if (head)
       for (const Var<T>& p : head->Parameters()) out.push_back(p);
   return out;

@@ -16,7 +16,8 @@ namespace {
 std::string TermKey(const char* name) {
   std::string key(name);
   if (key.rfind("L_", 0) == 0) key.erase(0, 2);
-  std::transform(key.begin(), key.end(), key.begin(), [](unsigned char c) { return std::tolower(c); });
+  std::transform(key.begin(), key.end(), key.begin(),
+                 [](unsigned char c) { return std::tolower(c); });
   return key;
 }
 
@@ -97,9 +98,9 @@ StepDiagnostics DiagnoseTerms(const HybridResult<float>& result, const FlowClasM
   for (size_t t = 0; t < terms; ++t)
     for (size_t u = 0; u < terms; ++u) all[t][u] += head[t][u];
   using Gram = const std::vector<std::vector<double>>*;
-  for (const auto& [name, m] : {std::pair<const char*, Gram>{"flow", &flow},
-                                std::pair<const char*, Gram>{"heads", &head},
-                                std::pair<const char*, Gram>{"all", &all}}) {
+  for (const auto& [name, m] :
+       {std::pair<const char*, Gram>{"flow", &flow}, std::pair<const char*, Gram>{"heads", &head},
+        std::pair<const char*, Gram>{"all", &all}}) {
     for (size_t t = 0; t < terms; ++t) {
       const double norm_t = std::sqrt((*m)[t][t]);
       if (norm_t == 0) continue;
@@ -110,7 +111,8 @@ StepDiagnostics DiagnoseTerms(const HybridResult<float>& result, const FlowClasM
               std::clamp((*m)[t][u] / (norm_t * std::sqrt((*m)[u][u])), -1.0, 1.0);
     }
   }
-  if (d.contrastive) d.sets = ContrastiveSizesOf(result.contrastive_n, result.contrastive_background);
+  if (d.contrastive)
+    d.sets = ContrastiveSizesOf(result.contrastive_n, result.contrastive_background);
   d.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return d;
 }

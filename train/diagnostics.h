@@ -21,8 +21,9 @@
 // A term whose gradient is exactly zero on a group (L_ml on the heads; L_con on a step without
 // contrastive pairs) is left out of that group, and so are its cosines; a group no term reaches
 // (the heads of the baseline) is left out. On the heads, L_con (projection head) and the
-// segmentation terms share no parameter, so their cosine there is exactly 0. In a data-parallel run the gradients are averaged over
-// the ranks first (as the step's are); the contrastive sizes are this rank's own sets.
+// segmentation terms share no parameter, so their cosine there is exactly 0. In a data-parallel run
+// the gradients are averaged over the ranks first (as the step's are); the contrastive sizes are
+// this rank's own sets.
 //
 //   StepDiagnostics d = DiagnoseTerms(result, model, group);   // before Backward(result.loss)
 //   log_line["diagnostics"] = ToJson(d);

@@ -254,8 +254,8 @@ RunConfig RunConfigFromJson(const nlohmann::json& json, const std::string& sourc
 
 const std::vector<std::string>& MutableOnResume() {
   static const std::vector<std::string> paths = {"optimisation.total_steps", "run.threads",
-                                                 "run.checkpoint_every", "run.log_every", "run.diagnose_every",
-                                                 "data.loader.threads"};
+                                                 "run.checkpoint_every",     "run.log_every",
+                                                 "run.diagnose_every",       "data.loader.threads"};
   return paths;
 }
 

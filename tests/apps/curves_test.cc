@@ -30,7 +30,8 @@ TEST(Curves, DiagnosedRunIsKeptOnResumeAndDrawn) {
   CommandResult r = RunApp("flowclas_train" + kTiny + " --run_dir=" + plain.string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
   // Diagnosed every 2 steps, stopped after 2 and resumed with --resume alone.
-  r = RunApp("flowclas_train" + kTiny + " --diagnose_every=2 --stop_after=2 --run_dir=" + dir.string());
+  r = RunApp("flowclas_train" + kTiny +
+             " --diagnose_every=2 --stop_after=2 --run_dir=" + dir.string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
   r = RunApp("flowclas_train --resume=" + dir.string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
@@ -57,7 +58,9 @@ TEST(Curves, DiagnosedRunIsKeptOnResumeAndDrawn) {
 TEST(Curves, TornLogLineIsAnErrorNamingFileAndLine) {
   const fs::path dir = FreshRunDir("curves_torn");
   fs::create_directories(dir);
-  std::ofstream(dir / "log.jsonl") << R"({"step":0,"loss":1.5,"lr":1e-5})" "\n" R"({"step":1,"lo)";
+  std::ofstream(dir / "log.jsonl") << R"({"step":0,"loss":1.5,"lr":1e-5})"
+                                      "\n"
+                                      R"({"step":1,"lo)";
   const CommandResult r = RunApp("flowclas_curves --run=" + dir.string());
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.output.find("flowclas_curves: error: " + (dir / "log.jsonl").string() + ":2: "),

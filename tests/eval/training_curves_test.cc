@@ -23,11 +23,14 @@ std::string WriteLog(const std::string& name, const std::string& text) {
 
 // Three steps of the cl_only mode (L_ce and L_Lovasz logged as 0); step 2 diagnosed.
 const char kLog[] =
-    R"({"step":0,"loss":3.0,"ml":100.0,"con":2.5,"ce":0,"lovasz":0,"lr":1e-5,"n":40,"grad_norm":10.0})" "\n"
-    R"({"step":1,"loss":2.0,"ml":90.0,"con":1.5,"ce":0,"lovasz":0,"lr":2e-5,"n":50,"grad_norm":1.0})" "\n"
+    R"({"step":0,"loss":3.0,"ml":100.0,"con":2.5,"ce":0,"lovasz":0,"lr":1e-5,"n":40,"grad_norm":10.0})"
+    "\n"
+    R"({"step":1,"loss":2.0,"ml":90.0,"con":1.5,"ce":0,"lovasz":0,"lr":2e-5,"n":50,"grad_norm":1.0})"
+    "\n"
     R"({"step":2,"loss":1.0,"ml":80.0,"con":0.5,"ce":0,"lovasz":0,"lr":3e-5,"n":60,"grad_norm":100.0,)"
     R"("diagnostics":{"grad_norm":{"all":{"ml":0.01,"con":1000.0},"flow":{"ml":0.01,"con":10.0},)"
-    R"("heads":{"con":100.0}},"cosine":{"all":{"ml/con":-0.25},"flow":{"ml/con":-0.5}}}})" "\n";
+    R"("heads":{"con":100.0}},"cosine":{"all":{"ml/con":-0.25},"flow":{"ml/con":-0.5}}}})"
+    "\n";
 
 TEST(TrainingCurves, RecordsBecomeThePanelsSeries) {
   const std::vector<CurvePanel> panels = ReadTrainingCurves(WriteLog("good", kLog));
@@ -56,16 +59,22 @@ TEST(TrainingCurves, RecordsBecomeThePanelsSeries) {
 TEST(TrainingCurves, TornOrForeignLinesNameTheFileAndLine) {
   std::string path = WriteLog("torn", std::string(kLog).substr(0, std::string(kLog).size() - 40));
   EXPECT_EQ(testing::ErrorOf<std::runtime_error>([&] { ReadTrainingCurves(path); }),
-            path + ":3: not a JSON object with an integer \"step\" (a torn line, or not a "
-                   "flowclas_train log?)");
-  path = WriteLog("foreign", R"({"step":0,"loss":1})" "\n" R"({"epoch":1})" "\n");
-  EXPECT_NE(testing::ErrorOf<std::runtime_error>([&] { ReadTrainingCurves(path); }).find(path + ":2: "),
-            std::string::npos);
+            path +
+                ":3: not a JSON object with an integer \"step\" (a torn line, or not a "
+                "flowclas_train log?)");
+  path = WriteLog("foreign", R"({"step":0,"loss":1})"
+                             "\n"
+                             R"({"epoch":1})"
+                             "\n");
+  EXPECT_NE(
+      testing::ErrorOf<std::runtime_error>([&] { ReadTrainingCurves(path); }).find(path + ":2: "),
+      std::string::npos);
   path = WriteLog("empty", "");
   EXPECT_EQ(testing::ErrorOf<std::runtime_error>([&] { ReadTrainingCurves(path); }),
             path + ": no steps logged");
-  EXPECT_EQ(testing::ErrorOf<std::runtime_error>([&] { ReadTrainingCurves("/nonexistent/log.jsonl"); }),
-            "/nonexistent/log.jsonl: cannot read");
+  EXPECT_EQ(
+      testing::ErrorOf<std::runtime_error>([&] { ReadTrainingCurves("/nonexistent/log.jsonl"); }),
+      "/nonexistent/log.jsonl: cannot read");
 }
 
 TEST(TrainingCurves, FigureHasTheAskedSizeAndEveryPanelDrawn) {
@@ -76,7 +85,8 @@ TEST(TrainingCurves, FigureHasTheAskedSizeAndEveryPanelDrawn) {
   EXPECT_EQ(figure.type(), CV_8UC3);
   // 10 panels: a 4 x 3 grid of 300 x 300 cells, each with series drawn in the palette's colours.
   for (size_t i = 0; i < panels.size(); ++i) {
-    const cv::Mat cell = figure(cv::Rect(static_cast<int>(i % 4) * 300, static_cast<int>(i / 4) * 300, 300, 300));
+    const cv::Mat cell =
+        figure(cv::Rect(static_cast<int>(i % 4) * 300, static_cast<int>(i / 4) * 300, 300, 300));
     int coloured = 0;
     for (size_t c = 0; c < 7; ++c) {
       cv::Mat ink;

@@ -35,13 +35,16 @@ TEST(FlowClasModel, WeightDecayOnlyOnHeadWeightsAndTheBase) {
 }
 
 TEST(FlowClasModel, HeadParametersAreTheProjectionAndSegmentationHeads) {
-  const FlowClasModel<float> bare({.flow = {.channels = 8, .blocks = 2}, .projection_channels = 0, .num_classes = 0});
+  const FlowClasModel<float> bare(
+      {.flow = {.channels = 8, .blocks = 2}, .projection_channels = 0, .num_classes = 0});
   EXPECT_TRUE(bare.HeadParameters().empty());
-  const FlowClasModel<float> model({.flow = {.channels = 8, .blocks = 2}, .projection_channels = 4, .num_classes = 3});
+  const FlowClasModel<float> model(
+      {.flow = {.channels = 8, .blocks = 2}, .projection_channels = 4, .num_classes = 3});
   int64_t head_scalars = 0;
   for (const Var<float>& p : model.HeadParameters()) head_scalars += p.numel();
   EXPECT_EQ(head_scalars, model.NumParameters() - bare.NumParameters());
-  EXPECT_EQ(model.HeadParameters().size(), 2u + 6u);  // conv w, b; conv w, b, BN gamma, beta, conv w, b
+  EXPECT_EQ(model.HeadParameters().size(),
+            2u + 6u);  // conv w, b; conv w, b, BN gamma, beta, conv w, b
 }
 
 TEST(FlowClasModel, FlowStartsAsTheIdentityAfterLayerNormAndActnorm) {

@@ -6,8 +6,8 @@
 
 #include <gtest/gtest.h>
 
-#include <filesystem>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -99,7 +99,8 @@ TEST(TrainingRun, StoppedAndResumedEndsWithTheStraightRunsCheckpoint) {
 }
 
 // The run's checkpoint bytes and its log's records.
-std::pair<std::string, std::vector<nlohmann::json>> RunTiny(RunConfig config, const std::string& name) {
+std::pair<std::string, std::vector<nlohmann::json>> RunTiny(RunConfig config,
+                                                            const std::string& name) {
   const RunInputs inputs = OpenRunInputs(config.data);
   ResolveRunConfig(&config, inputs, {});
   const std::string dir = FreshDir(name);
