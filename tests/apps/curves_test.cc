@@ -42,8 +42,9 @@ TEST(Curves, DiagnosedRunIsKeptOnResumeAndDrawn) {
     const nlohmann::json record = nlohmann::json::parse(line);
     const int64_t step = record["step"];
     EXPECT_EQ(record.contains("diagnostics"), step % 2 == 0) << line;
-    if (step % 2 == 0)
+    if (step % 2 == 0) {
       EXPECT_GT(record["diagnostics"]["grad_norm"]["flow"]["ml"].get<double>(), 0) << line;
+    }
   }
   EXPECT_EQ(steps, 4);
 

@@ -211,12 +211,12 @@ TEST_F(Distributed, AnErrorOnOneRankEndsEveryRank) {
 
 TEST_F(Distributed, SigtermToMpirunStopsEveryRankWithOneCheckpoint) {
   // Open MPI 4.1's mpirun, on SIGTERM, sends every rank SIGCONT at once, SIGTERM T seconds later
-  // and SIGKILL T seconds after that (T = odls_base_sigkill_timeout, 1 by default; 5 here, room
-  // for the step in progress and the checkpoint on a loaded machine). flowclas_train takes
+  // and SIGKILL T seconds after that (T = odls_base_sigkill_timeout, 1 by default; 10 here, room
+  // for the step in progress and the checkpoint on a loaded machine or in the ASan tree). flowclas_train takes
   // SIGTERM as SIGINT: the ranks agree to stop after the step in progress, rank 0 writes the
   // checkpoint (--checkpoint_every is beyond the run: it is the only one) and they exit.
   const std::string run = Path("term"), err = Path("term.err");
-  const std::string cmd = "exec " + Mpirun(2) + " --mca odls_base_sigkill_timeout 5 " + kTrain +
+  const std::string cmd = "exec " + Mpirun(2) + " --mca odls_base_sigkill_timeout 10 " + kTrain +
                           " " + kSeg + " --steps=1000 --log_every=1 --checkpoint_every=100000 " +
                           "--run_dir=" + run + " > " + err + " 2>&1";
   const flowclas::testing::TrainChild mpirun{fork()};

@@ -123,7 +123,8 @@ inline std::vector<std::string> With(std::vector<std::string> a, const std::vect
 // the single-process runs, which never initialise MPI, keep it).
 inline std::string Mpirun(int ranks) {
 #if defined(__SANITIZE_ADDRESS__)
-  const std::string asan = "ASAN_OPTIONS=\"$ASAN_OPTIONS:detect_leaks=0\" ";
+  // Through env(1), so that the command also works after `exec` or `timeout`.
+  const std::string asan = "env ASAN_OPTIONS=\"$ASAN_OPTIONS:detect_leaks=0\" ";
 #else
   const std::string asan;
 #endif
