@@ -48,7 +48,9 @@ TEST(TrainingCurves, RecordsBecomeThePanelsSeries) {
   EXPECT_EQ(total.series[0].label, "total");
   EXPECT_EQ(total.series[0].points, (std::vector<cv::Point2d>{{0, 1}, {1, 0}, {2, 2}}));
   for (const CurveSeries& s : total.series) {
-    if (s.label == "con") EXPECT_EQ(s.points, (std::vector<cv::Point2d>{{2, 3}}));
+    if (s.label == "con") {
+      EXPECT_EQ(s.points, (std::vector<cv::Point2d>{{2, 3}}));
+    }
   }
   const CurvePanel& cosine = *by_title.at("cosine, flow");
   ASSERT_EQ(cosine.series.size(), 1u);
