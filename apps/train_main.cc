@@ -45,6 +45,9 @@ DEFINE_int32(blocks, 16, "flow blocks L [official 16]");
 DEFINE_string(subnet, "residual", "coupling subnet: residual [official] | simple");
 DEFINE_double(clamp, 2.0, "soft clamp c of the coupling's log-scale [official 2]");
 DEFINE_string(clamp_kind, "tanh", "tanh: c tanh(s) [official] | tanh_scaled: c tanh(s/c)");
+DEFINE_string(input_norm, "layernorm", "before the flow: layernorm, per token across channels "
+              "[official] | none (keeps each token's mean and spread over channels; for features "
+              "whose channels are different statistics, like the built-in encoder's)");
 DEFINE_int32(proj_dim, 128, "projection head channels C' [official 128]; 0 = none");
 DEFINE_int32(num_classes, 0, "segmentation classes K; 0 = the training set's");
 DEFINE_bool(invertible_backward, false, "memory mode: the flow's backward rebuilds activations by "
@@ -97,8 +100,8 @@ const AppInfo kInfo = {
     {{"presets", {"preset"}},
      {"data", {"data", "outliers", "encoder", "crop_height", "crop_width", "batch", "loader_threads",
                "seed"}},
-     {"model", {"blocks", "subnet", "clamp", "clamp_kind", "proj_dim", "num_classes",
-                "invertible_backward"}},
+     {"model", {"blocks", "subnet", "clamp", "clamp_kind", "input_norm", "proj_dim",
+                "num_classes", "invertible_backward"}},
      {"objective", {"mode", "alpha", "tau", "max_views", "ce_weight", "lovasz_weight", "lovasz_norm",
                     "nll"}},
      {"optimisation", {"lr", "steps", "epochs", "warmup", "weight_decay", "clip_norm"}},
@@ -130,6 +133,11 @@ std::string ApplyPreset() {
     // weighs a sum over C x h x w dimensions; the official 1e-6 is for 768 x 37 x 74, about 30x
     // more than 34 x 32 x 64. Measured on synthetic:test (300 steps, seed 0): alpha 1e-6 gives
     // AUPRC 33.0 / FPR95 78.5, 2e-5 gives 34.6 / 57.5, 1e-4 gives 25.4 / 70.8.
+    // The built-in encoder's channels are different statistics (colour, edges, context), so no
+    // per-token LayerNorm across them (measured, docs/results.md: a Gaussian mixture on the
+    // features goes from AUPRC 51.9 / FPR95 17.0 to 41.6 / 37.6 behind one; the flow gains
+    // about 7 AUPRC at seeds 0-1).
+    PresetFlag("input_norm", "none");
     PresetFlag("alpha", "2e-5");
     PresetFlag("blocks", "8");
     PresetFlag("crop_height", "256");
@@ -203,6 +211,7 @@ train::RunConfig ConfigFromFlags(const std::string& preset) {
   t.model.flow.seed = FLAGS_seed;
   t.model.flow.invertible_backward = FLAGS_invertible_backward;
   t.model.projection_channels = FLAGS_proj_dim;
+  t.model.input_norm = EnumFlag<InputNorm>("input_norm", FLAGS_input_norm);
   t.mode = EnumFlag<train::ObjectiveMode>("mode", FLAGS_mode);
   t.objective.alpha = FLAGS_alpha;
   t.objective.ce_weight = FLAGS_ce_weight;

@@ -159,9 +159,10 @@ std::string EmitPermutation(OnnxGraph& g, const std::string& x, const Permutatio
 
 // AffineCoupling (layers/affine_coupling.h): y = [x1, x2 exp(s) + t], s = clamp tanh(s_raw)
 // (or clamp tanh(s_raw / clamp)), (s_raw, t) = subnet(x1).
+// `s_sum` receives sum_c s, the layer's log-det per pixel (1 x 1 x h x w).
 std::string EmitAffineCoupling(OnnxGraph& g, const std::string& x,
                                const AffineCoupling<float>& layer, int64_t c,
-                               const FlowOptions& flow) {
+                               const FlowOptions& flow, std::string* s_sum) {
   const Params p = ParamsOf(layer);
   const int64_t c1 = c - c / 2, c2 = c / 2;
   const std::string x1 = SliceChannels(g, x, 0, c1), x2 = SliceChannels(g, x, c1, c);
@@ -174,6 +175,7 @@ std::string EmitAffineCoupling(OnnxGraph& g, const std::string& x,
     r = g.Node("Mul", {r, g.Scalar(1.0f / clamp)});
   const std::string s = g.Node("Mul", {g.Node("Tanh", {r}), g.Scalar(clamp)});
   const std::string y2 = g.Node("Add", {g.Node("Mul", {x2, g.Node("Exp", {s})}), t});
+  *s_sum = EmitConv(g, s, Tensor<float>(Shape{1, c2, 1, 1}, 1.0f), nullptr);
   onnx::NodeProto* n;
   const std::string y = g.Node("Concat", {x1, y2}, &n);
   OnnxGraph::SetInt(n, "axis", 1);
@@ -271,27 +273,41 @@ onnx::ModelProto ScoringModel(const FlowClasModel<float>& model, const ScoringMo
   graph_proto->set_name("flowclas_scoring");
   OnnxGraph g(graph_proto);
 
-  std::string h = EmitChannelLayerNorm(
-      g, g.Input("features", {1, c, o.feature_height, o.feature_width}), ParamsOf(model));
+  std::string h = g.Input("features", {1, c, o.feature_height, o.feature_width});
+  if (model.options().input_norm == InputNorm::kLayerNorm)
+    h = EmitChannelLayerNorm(g, h, ParamsOf(model));
+  // The flow's log-det per pixel (for the density formula): Actnorm's is a constant, the
+  // couplings' a map each; permutations have none.
+  double constant_logdet = 0;
+  std::vector<std::string> coupling_logdets;
   for (size_t i = 0; i < model.flow().num_layers(); ++i) {
     const FlowLayer<float>& layer = model.flow().layer(i);
-    if (const auto* a = dynamic_cast<const Actnorm<float>*>(&layer))
+    if (const auto* a = dynamic_cast<const Actnorm<float>*>(&layer)) {
       h = EmitActnorm(g, h, *a);
-    else if (const auto* pm = dynamic_cast<const Permutation<float>*>(&layer))
+      for (float log_s : Values(Get(ParamsOf(*a), "log_s", "Actnorm"))) constant_logdet -= log_s;
+    } else if (const auto* pm = dynamic_cast<const Permutation<float>*>(&layer)) {
       h = EmitPermutation(g, h, *pm);
-    else if (const auto* ac = dynamic_cast<const AffineCoupling<float>*>(&layer))
-      h = EmitAffineCoupling(g, h, *ac, c, flow);
-    else
+    } else if (const auto* ac = dynamic_cast<const AffineCoupling<float>*>(&layer)) {
+      coupling_logdets.emplace_back();
+      h = EmitAffineCoupling(g, h, *ac, c, flow, &coupling_logdets.back());
+    } else {
       throw std::invalid_argument("ONNX export: no mapping for flow layer " + layer.Name());
+    }
   }
   const std::string mean = EmitMeanLogDensity(g, h, ParamsOf(model.base()));
   const float half_log_2pi = static_cast<float>(0.5 * std::log(2.0 * M_PI));
+  std::string log_mean = g.Node("Add", {mean, g.Scalar(-half_log_2pi)});  // the paper's
+  if (o.formula == ScoreFormula::kDensity) {
+    log_mean = g.Node(
+        "Add", {log_mean, g.Scalar(static_cast<float>(constant_logdet / static_cast<double>(c)))});
+    for (const std::string& ld : coupling_logdets)
+      log_mean =
+          g.Node("Add", {log_mean, g.Node("Mul", {ld, g.Scalar(1.0f / static_cast<float>(c))})});
+  }
   const std::string score =
       o.formula == ScoreFormula::kOfficial
           ? OneMinus(g, EmitUpsample(g, g.Node("Exp", {mean}), o.image_height, o.image_width))
-          : OneMinus(g,
-                     g.Node("Exp", {EmitUpsample(g, g.Node("Add", {mean, g.Scalar(-half_log_2pi)}),
-                                                 o.image_height, o.image_width)}));
+          : OneMinus(g, g.Node("Exp", {EmitUpsample(g, log_mean, o.image_height, o.image_width)}));
   g.Output(score, "score", {1, 1, o.image_height, o.image_width});
   // log p_Z = C * mean - C/2 log(2 pi).
   const std::string ll = g.Node("Add", {g.Node("Mul", {mean, g.Scalar(static_cast<float>(c))}),

@@ -13,8 +13,9 @@
 //   WriteOnnx(m, "model.onnx");
 //
 // The graph is the model's own AnomalyScore / LogLikelihood (layers/flowclas_model.h): the input
-// LayerNorm, the flow's L blocks (Actnorm, Permutation, AffineCoupling with its subnet), the
-// Gaussian base's per-dimension log-density, the score formula and the bilinear upsampling
+// LayerNorm (if the model has one), the flow's L blocks (Actnorm, Permutation, AffineCoupling
+// with its subnet; their log-det for the density formula), the Gaussian base's per-dimension
+// log-density, the score formula and the bilinear upsampling
 // (half-pixel, as align_corners = false). Shapes are fixed at export: one image size per file.
 //
 // Only ops that OpenCV 4.6's ONNX importer runs are used (opset 11): the normalisations are

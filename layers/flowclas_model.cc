@@ -10,7 +10,8 @@ namespace flowclas {
 template <typename T>
 FlowClasModel<T>::FlowClasModel(const FlowClasModelOptions& options) : options_(options) {
   const int64_t c = options.flow.channels;
-  norm_ = this->AddChild("norm", std::make_unique<ChannelLayerNormLayer<T>>(c));
+  if (options.input_norm == InputNorm::kLayerNorm)
+    norm_ = this->AddChild("norm", std::make_unique<ChannelLayerNormLayer<T>>(c));
   flow_ = this->AddChild("flow", std::make_unique<Flow<T>>(options.flow));
   base_ = this->AddChild("base", std::make_unique<GaussianBase<T>>(c));
   // The heads: a stream apart from the flow's.
@@ -26,7 +27,7 @@ FlowClasModel<T>::FlowClasModel(const FlowClasModelOptions& options) : options_(
 template <typename T>
 void FlowClasModel<T>::InitializeFromData(const Tensor<T>& features) {
   NoGradScope no_grad;
-  flow_->InitializeFromData((*norm_)(features));
+  flow_->InitializeFromData(Normalise(features));
 }
 
 template <typename T>
@@ -43,7 +44,7 @@ ModelOutput<Var<T>> FlowClasModel<T>::Forward(const Var<T>& features) const {
     ThrowShapeError("FlowClasModel", "expects encoder features B x " +
                                          std::to_string(options_.flow.channels) + " x H x W",
                     features.shape());
-  const FlowResult<Var<T>> r = flow_->Forward((*norm_)(features));
+  const FlowResult<Var<T>> r = flow_->Forward(Normalise(features));
   return {r.y, r.logdet, (*base_)(r.y)};
 }
 
@@ -73,19 +74,21 @@ template <typename T>
 Tensor<T> FlowClasModel<T>::AnomalyScore(const Tensor<T>& features, int64_t height, int64_t width,
                                          ScoreFormula formula) const {
   NoGradScope no_grad;
-  const Tensor<T> z = flow_->Forward((*norm_)(features)).y;
+  const FlowResult<Tensor<T>> r = flow_->Forward(Normalise(features));
   if (formula == ScoreFormula::kOfficial) {
-    const Tensor<T> p = Exp(base_->MeanLogDensity(z, /*with_constant=*/false));
+    const Tensor<T> p = Exp(base_->MeanLogDensity(r.y, /*with_constant=*/false));
     return AddScalar(MulScalar(ResizeBilinear(p, height, width), -1.0), 1.0);
   }
-  const Tensor<T> m = ResizeBilinear(base_->MeanLogDensity(z, /*with_constant=*/true), height, width);
-  return AddScalar(MulScalar(Exp(m), -1.0), 1.0);
+  Tensor<T> m = base_->MeanLogDensity(r.y, /*with_constant=*/true);
+  if (formula == ScoreFormula::kDensity)
+    m = Add(m, MulScalar(r.logdet, 1.0 / static_cast<double>(r.y.dim(1))));
+  return AddScalar(MulScalar(Exp(ResizeBilinear(m, height, width)), -1.0), 1.0);
 }
 
 template <typename T>
 Tensor<T> FlowClasModel<T>::LogLikelihood(const Tensor<T>& features) const {
   NoGradScope no_grad;
-  return (*base_)(flow_->Forward((*norm_)(features)).y);
+  return (*base_)(flow_->Forward(Normalise(features)).y);
 }
 
 template <typename T>

@@ -4,6 +4,7 @@
 // FlowClasModel: the trainable part of FlowCLAS, on frozen encoder features f (B x C x H x W).
 //
 //   h      = LayerNorm_c(f)                 learnable, per token [official]; not in the NLL
+//            (or h = f with input_norm kNone: see InputNorm)
 //   z, ld  = Flow(h)                        L blocks Actnorm -> Permutation -> AffineCoupling
 //   log pz = GaussianBase(z)                per pixel (B x 1 x H x W)
 //   e      = ProjectionHead(z)              C' = 128, L2-normalised (contrastive term)
@@ -13,6 +14,11 @@
 //   kOfficial: p = exp(mean_c(-u^2/2 - log sigma)), bilinearly upsampled, score = 1 - p
 //   kPaper:    m = mean_c log N(z; mu, sigma) (with the 2 pi constant), upsampled in log space,
 //              score = 1 - exp(m)
+//   kDensity:  m = (log p_Z(z) + log|det dz/dh|) / C = log p(h) / C, the flow's exact
+//              log-likelihood of the normalised feature per dimension (the two above leave the
+//              log-det out, so they score z's distance from the base, not h's density);
+//              upsampled in log space, score = 1 - exp(m). Not the official score: measured on
+//              the synthetic demo it cuts FPR95 (docs/results.md).
 //
 // Weight decay applies only to the heads' weights and the base's mu and log sigma
 // (DecayedParameters); every flow parameter, norm and bias is in UndecayedParameters.
@@ -28,12 +34,26 @@
 
 namespace flowclas {
 
-enum class ScoreFormula { kOfficial, kPaper };
+enum class ScoreFormula { kOfficial, kPaper, kDensity };
 
 template <>
 struct EnumNames<ScoreFormula> {
   static constexpr NamedValue<ScoreFormula> kTable[] = {{ScoreFormula::kOfficial, "official"},
-                                                        {ScoreFormula::kPaper, "paper"}};
+                                                        {ScoreFormula::kPaper, "paper"},
+                                                        {ScoreFormula::kDensity, "density"}};
+};
+
+// What h is before the flow. The official per-token LayerNorm across channels takes away each
+// token's mean and spread over its C channels: nothing for a ViT's features (LayerNorm'd
+// already), but for features whose channels are different statistics (the built-in encoder's
+// colours, edges and context) those two numbers carry information. kNone leaves f as it is;
+// the flow's first Actnorm then standardises each channel.
+enum class InputNorm { kLayerNorm, kNone };
+
+template <>
+struct EnumNames<InputNorm> {
+  static constexpr NamedValue<InputNorm> kTable[] = {{InputNorm::kLayerNorm, "layernorm"},
+                                                     {InputNorm::kNone, "none"}};
 };
 
 struct FlowClasModelOptions {
@@ -43,6 +63,7 @@ struct FlowClasModelOptions {
   FlowOptions flow;
   int64_t projection_channels = 128;  // C'; 0 = no projection head
   int64_t num_classes = 19;           // K; 0 = no segmentation head
+  InputNorm input_norm = InputNorm::kLayerNorm;  // [official]
 };
 
 template <typename X>
@@ -80,7 +101,7 @@ class FlowClasModel : public Module<T> {
   std::vector<Var<T>> DecayedParameters() const;
   std::vector<Var<T>> UndecayedParameters() const;
   // The projection and segmentation heads' parameters (empty without heads); every other
-  // parameter (LayerNorm, flow, base) is the flow's side, the one the anomaly score uses.
+  // parameter (LayerNorm if any, flow, base) is the flow's side, the one the anomaly score uses.
   std::vector<Var<T>> HeadParameters() const;
 
   const Flow<T>& flow() const { return *flow_; }
@@ -89,8 +110,14 @@ class FlowClasModel : public Module<T> {
   bool has_segmentation_head() const { return segmentation_ != nullptr; }
 
  private:
+  // h from f: the input normalisation, or f itself.
+  template <typename X>
+  X Normalise(const X& features) const {
+    return norm_ ? (*norm_)(features) : features;
+  }
+
   FlowClasModelOptions options_;
-  ChannelLayerNormLayer<T>* norm_;
+  ChannelLayerNormLayer<T>* norm_ = nullptr;
   Flow<T>* flow_;
   GaussianBase<T>* base_;
   ProjectionHead<T>* projection_ = nullptr;

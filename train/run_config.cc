@@ -23,6 +23,12 @@ class Writer {
       json_[key] = value;
     }
   }
+  // A field added after configurations were first written: left out while it holds the value
+  // every older run had, so those records (and the checkpoints holding them) keep their bytes.
+  template <typename V>
+  void Added(const char* key, V& value, const V& before) {
+    if (value != before) (*this)(key, value);
+  }
   template <typename Fields>
   void Object(const char* key, Fields&& fields) {
     Writer sub;
@@ -81,6 +87,18 @@ class Reader {
     }
   }
 
+  // A field added after configurations were first written: absent, it is the value every
+  // older run had, so old runs and checkpoints still load.
+  template <typename V>
+  void Added(const char* key, V& value, const V& before) {
+    if (json_.contains(key)) {
+      (*this)(key, value);
+    } else {
+      seen_.push_back(key);
+      value = before;
+    }
+  }
+
   template <typename Fields>
   void Object(const char* key, Fields&& fields) {
     Reader sub(Get(key), source_, Path(key));
@@ -126,6 +144,7 @@ void ArchitectureFields(V& v, FlowClasModelOptions& m) {
   v("projection_channels", m.projection_channels);
   v("num_classes", m.num_classes);
   v("seed", m.flow.seed);
+  v.Added("input_norm", m.input_norm, InputNorm::kLayerNorm);
 }
 
 template <typename V>
@@ -202,7 +221,7 @@ void RunConfigFields(V& v, RunConfig& c) {
     r("threads", c.threads);
     r("checkpoint_every", c.checkpoint_every);
     r("log_every", c.log_every);
-    r("diagnose_every", c.diagnose_every);
+    r.Added("diagnose_every", c.diagnose_every, int64_t{0});
   });
 }
 

@@ -51,7 +51,7 @@ enum class ColorOrder { kBgr, kRgb };  // channel order of a CV_8UC3 image (cv::
 
 struct DetectorOptions {
   std::string encoder;               // encoder spec; empty: the one the run was trained with
-  std::string formula = "official";  // "official" | "paper" (section 6 of the method)
+  std::string formula = "official";  // "official" | "paper" (section 6 of the method) | "density"
   float threshold = 0.5f;            // mask = anomaly >= threshold
   int threads = 0;  // > 0: resizes the process-wide compute pool (before any scoring starts)
 };

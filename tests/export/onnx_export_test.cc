@@ -17,8 +17,10 @@
 
 #include "data/encoder_factory.h"
 #include "data/onnx_encoder.h"
+#include "data/builtin_encoder.h"
 #include "data/synthetic_scene.h"
 #include "deploy/scoring.h"
+#include "tests/gradcheck.h"
 #include "tests/test_data.h"
 #include "tests/tiny_run.h"
 
@@ -84,13 +86,41 @@ std::vector<cv::Mat> SyntheticImages() {
 
 TEST(OnnxExport, OpenCvDnnMatchesTheModelOnSyntheticScenes) {
   const deploy::TrainedScorer trained(testing::TinyTrainedRun(), "", "official");
-  for (ScoreFormula formula : {ScoreFormula::kOfficial, ScoreFormula::kPaper}) {
+  for (ScoreFormula formula :
+       {ScoreFormula::kOfficial, ScoreFormula::kPaper, ScoreFormula::kDensity}) {
     const auto [score, ll] =
         MatchThroughOpenCvDnn(trained.model(), trained.encoder(), SyntheticImages(), formula,
                               std::string("tiny_") + NameOf(formula));
     EXPECT_LT(score, 1e-4);
     // log p_Z sums C per-dimension log-densities: each to 1e-4.
     EXPECT_LT(ll, 1e-4 * static_cast<double>(trained.model().options().flow.channels));
+  }
+}
+
+TEST(OnnxExport, OpenCvDnnMatchesAModelWithoutInputNorm) {
+  // A built-in-encoder model with no LayerNorm, its parameters moved off their initial values
+  // so that every coupling's log-det varies (the density formula sums them).
+  const data::BuiltinEncoder encoder;
+  FlowClasModel<float> model({.flow = {.channels = data::BuiltinEncoder::kChannels, .blocks = 2},
+                              .projection_channels = 0,
+                              .num_classes = 0,
+                              .input_norm = InputNorm::kNone});
+  const std::vector<cv::Mat> images = SyntheticImages();
+  model.InitializeFromData(encoder.Encode({images[0]}));
+  uint64_t seed = 40;
+  for (Var<float> p : model.Parameters()) {
+    const Tensor<double> noise = testing::RandomNormal(p.value().shape(), seed++);
+    for (int64_t i = 0; i < p.numel(); ++i) p.mutable_value()[i] += static_cast<float>(0.05 * noise[i]);
+  }
+  // Far from trained, log p_Z reaches hundreds of nats: its float error is relative.
+  double ll_scale = 0;
+  const Tensor<float> ll0 = model.LogLikelihood(encoder.Encode({images[0]}));
+  for (int64_t i = 0; i < ll0.numel(); ++i) ll_scale = std::max(ll_scale, std::abs(1.0 * ll0[i]));
+  for (ScoreFormula formula : {ScoreFormula::kOfficial, ScoreFormula::kDensity}) {
+    const auto [score, ll] = MatchThroughOpenCvDnn(model, encoder, images, formula,
+                                                   std::string("no_norm_") + NameOf(formula));
+    EXPECT_LT(score, 1e-4);
+    EXPECT_LT(ll, 1e-5 * std::max(ll_scale, 1.0)) << "largest |log p_Z| " << ll_scale;
   }
 }
 

@@ -64,6 +64,39 @@ TEST(FlowClasModel, FlowStartsAsTheIdentityAfterLayerNormAndActnorm) {
     EXPECT_NEAR(out.logdet.value()[i], expected, 1e-10);
 }
 
+TEST(FlowClasModel, WithoutInputNormTheFlowStandardisesTheFeaturesThemselves) {
+  const FlowClasModelOptions ln = {.flow = {.channels = 6, .blocks = 2}, .projection_channels = 0, .num_classes = 0};
+  FlowClasModelOptions none = ln;
+  none.input_norm = InputNorm::kNone;
+  FlowClasModel<double> model(none);
+  EXPECT_EQ(FlowClasModel<double>(ln).NumParameters() - model.NumParameters(), 2 * 6);  // gamma, beta
+  for (const std::string& name : model.ParameterNames()) EXPECT_NE(name.rfind("norm.", 0), 0u) << name;
+  // Per-pixel offsets across channels, which a LayerNorm would take away.
+  Tensor<double> f = RandomNormal(Shape{2, 6, 4, 5}, 11, 0.5, 3.0);
+  for (int64_t n = 0; n < 2; ++n)
+    for (int64_t y = 0; y < 4; ++y)
+      for (int64_t x = 0; x < 5; ++x)
+        for (int64_t c = 0; c < 6; ++c) f.at(n, c, y, x) += 2.0 * (y - x);
+  model.InitializeFromData(f);
+  // Zero-initialised couplings: z is f standardised per channel (Actnorm), permuted.
+  const Tensor<double> z = model.Forward(Var<double>(f)).z.value();
+  for (int64_t c = 0; c < 6; ++c) {
+    double sum = 0, sq = 0;
+    for (int64_t n = 0; n < 2; ++n)
+      for (int64_t i = 0; i < 20; ++i) {
+        const double v = z.data()[(n * 6 + c) * 20 + i];
+        sum += v;
+        sq += v * v;
+      }
+    EXPECT_NEAR(sum / 40, 0, 1e-9);
+    EXPECT_NEAR(sq / 39, 1, 1e-9);  // Actnorm's init divides by the unbiased std
+  }
+  // ... and the offsets are still there: the pixel mean over channels follows y - x.
+  double mean_00 = 0, mean_03 = 0;
+  for (int64_t c = 0; c < 6; ++c) mean_00 += z.at(0, c, 0, 0) / 6, mean_03 += z.at(0, c, 0, 3) / 6;
+  EXPECT_GT(mean_00 - mean_03, 1.0);
+}
+
 TEST(FlowClasModel, AnomalyScoreFormulas) {
   FlowClasModel<double> model({.flow = {.channels = 4, .blocks = 1}, .projection_channels = 0, .num_classes = 0});
   const Tensor<double> f = RandomNormal(Shape{1, 4, 3, 3}, 6);
@@ -80,6 +113,30 @@ TEST(FlowClasModel, AnomalyScoreFormulas) {
   }
   const Tensor<double> up = model.AnomalyScore(f, 24, 24);
   EXPECT_EQ(up.shape(), (Shape{1, 1, 24, 24}));
+}
+
+TEST(FlowClasModel, DensityScoreIsTheExactLogLikelihoodPerDimension) {
+  FlowClasModel<double> model({.flow = {.channels = 4, .blocks = 2}, .projection_channels = 0, .num_classes = 0});
+  const Tensor<double> f = RandomNormal(Shape{1, 4, 3, 3}, 9);
+  model.InitializeFromData(f);
+  // Move every parameter off its initial value, so that the couplings' log-det varies per pixel.
+  int64_t seed = 20;
+  for (Var<double> p : model.Parameters()) {
+    const Tensor<double> noise = RandomNormal(p.value().shape(), seed++);
+    for (int64_t i = 0; i < p.value().numel(); ++i) p.mutable_value()[i] += 0.2 * noise[i];
+  }
+  const Tensor<double> density = model.AnomalyScore(f, 3, 3, ScoreFormula::kDensity);
+  const Tensor<double> paper = model.AnomalyScore(f, 3, 3, ScoreFormula::kPaper);
+  const Tensor<double> ll = model.LogLikelihood(f);
+  const Tensor<double> logdet = model.Forward(Var<double>(f)).logdet.value();
+  double spread = 0;
+  for (int64_t i = 0; i < 9; ++i) {
+    EXPECT_NEAR(density[i], 1 - std::exp((ll[i] + logdet[i]) / 4), 1e-12);
+    spread = std::max(spread, std::abs(logdet[i] - logdet[0]));
+    // The paper's score is the same without the log-det.
+    EXPECT_NEAR(std::log(1 - density[i]) - std::log(1 - paper[i]), logdet[i] / 4, 1e-10);
+  }
+  EXPECT_GT(spread, 1e-3);  // the test would not see a constant log-det being dropped
 }
 
 TEST(FlowClasModel, SaveLoadRoundTripAndWrongConfigurationRefused) {

@@ -91,6 +91,27 @@ TEST(RunConfig, ReadingIsStrict) {
             "c: run: expected a JSON object, got number");
 }
 
+TEST(RunConfig, SettingsAddedLaterAreLeftOutAtTheirOldValueAndReadBackWhenAbsent) {
+  RunConfig c = NonDefaultConfig();
+  c.diagnose_every = 0;  // before diagnostics existed, every run had none
+  nlohmann::json j = ToJson(c);
+  EXPECT_FALSE(j["run"].contains("diagnose_every"));
+  EXPECT_FALSE(j["model"].contains("input_norm"));  // kLayerNorm, the only one before
+  RunConfig back = RunConfigFromJson(j, "c");
+  EXPECT_EQ(back.diagnose_every, 0);
+  EXPECT_EQ(back.trainer.model.input_norm, InputNorm::kLayerNorm);
+  c.trainer.model.input_norm = InputNorm::kNone;
+  c.diagnose_every = 7;
+  j = ToJson(c);
+  EXPECT_EQ(j["model"]["input_norm"], "none");
+  back = RunConfigFromJson(j, "c");
+  EXPECT_EQ(back.trainer.model.input_norm, InputNorm::kNone);
+  EXPECT_EQ(back.diagnose_every, 7);
+  j["model"]["input_norm"] = "batchnorm";
+  EXPECT_EQ(testing::ErrorOf<ConfigError>([&] { RunConfigFromJson(j, "c"); }),
+            "c: model.input_norm: unknown value 'batchnorm' (valid: layernorm, none)");
+}
+
 TEST(RunConfig, ResumeMayChangeOnlyTheMutableSettings) {
   const RunConfig saved = NonDefaultConfig();
   RunConfig resumed = saved;
