@@ -134,9 +134,8 @@ std::string ApplyPreset() {
     // more than 34 x 32 x 64. Measured on synthetic:test (300 steps, seed 0): alpha 1e-6 gives
     // AUPRC 33.0 / FPR95 78.5, 2e-5 gives 34.6 / 57.5, 1e-4 gives 25.4 / 70.8.
     // The built-in encoder's channels are different statistics (colour, edges, context), so no
-    // per-token LayerNorm across them (measured, docs/results.md: a Gaussian mixture on the
-    // features goes from AUPRC 51.9 / FPR95 17.0 to 41.6 / 37.6 behind one; the flow gains
-    // about 7 AUPRC at seeds 0-1).
+    // per-token LayerNorm across them. Measured (docs/results.md): a Gaussian mixture on the
+    // features loses 5-10 AUPRC behind one; the flow without it gains 7-9 AUPRC over seeds 0-2.
     PresetFlag("input_norm", "none");
     PresetFlag("alpha", "2e-5");
     PresetFlag("blocks", "8");

@@ -39,3 +39,10 @@ if(TARGET flowclas_deploy)
   add_executable(onnx_vs_native onnx_vs_native.cc)
   target_link_libraries(onnx_vs_native PRIVATE flowclas_deploy gflags)
 endif()
+
+# An encoder's features per cell with majority labels, for bench/feature_ceiling.py (plain gflags
+# main; docs/results.md, the ceiling of the built-in encoder's features).
+if(TARGET flowclas_data)
+  add_executable(cell_features cell_features.cc)
+  target_link_libraries(cell_features PRIVATE flowclas_data gflags)
+endif()

@@ -1,0 +1,71 @@
+// Dumps an encoder's features per cell with the cell's majority label, for analyses outside the
+// flow: docs/results.md's ceiling of the built-in encoder's features (bench/feature_ceiling.py
+// fits Gaussian mixtures on inlier cells and a classifier on the test anomalies).
+//
+//   cell_features --data=synthetic:train --out=train.f32
+//   cell_features --data=synthetic:test --out=test.f32 [--encoder=builtin]
+//
+// Output: float32 rows of [majority label, anomaly fraction (label 1 of an anomaly set; 0 for a
+// semantic one), C features], one row per feature cell, frames in dataset order, cells row-major.
+// The first line on stdout gives C, the grid and the number of frames. Frames must share one
+// size (bench/feature_ceiling.py reads the grid from it).
+#include <gflags/gflags.h>
+
+#include <array>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <stdexcept>
+
+#include "data/dataset_spec.h"
+#include "data/encoder_factory.h"
+
+DEFINE_string(data, "synthetic:test", "dataset spec (data/dataset_spec.h)");
+DEFINE_string(encoder, "builtin", "encoder spec (data/encoder_factory.h)");
+DEFINE_string(out, "", "output file (float32 rows)");
+
+int main(int argc, char** argv) {
+  gflags::ParseCommandLineFlags(&argc, &argv, true);
+  using namespace flowclas::data;
+  try {
+    if (FLAGS_out.empty()) throw std::invalid_argument("--out is required");
+    const std::unique_ptr<Dataset> data = OpenDataset(FLAGS_data);
+    const std::unique_ptr<Encoder> encoder = OpenEncoder(FLAGS_encoder);
+    std::ofstream out(FLAGS_out, std::ios::binary);
+    if (!out) throw std::runtime_error(FLAGS_out + ": cannot write");
+    const int s = encoder->stride();
+    const bool anomaly = data->kind() == LabelKind::kAnomaly;  // else the fraction column is 0
+    for (int64_t i = 0; i < data->size(); ++i) {
+      const Sample sample = data->Get(i);
+      const cv::Mat image = PadImage(sample.image, PaddingToMultiple(sample.image.size(), encoder->input_multiple()));
+      const flowclas::Tensor<float> f = encoder->Encode({image});
+      const int64_t c = f.dim(1), h = f.dim(2), w = f.dim(3);
+      if (i == 0) std::cout << "C " << c << " grid " << h << " x " << w << " frames " << data->size() << "\n";
+      for (int64_t y = 0; y < h; ++y)
+        for (int64_t x = 0; x < w; ++x) {
+          std::array<int, 256> count{};
+          int pixels = 0;
+          for (int yy = y * s; yy < std::min<int>((y + 1) * s, sample.labels.rows); ++yy)
+            for (int xx = x * s; xx < std::min<int>((x + 1) * s, sample.labels.cols); ++xx, ++pixels)
+              ++count[sample.labels.at<uint8_t>(yy, xx)];
+          int majority = 0;
+          for (int l = 1; l < 256; ++l)
+            if (count[l] > count[majority]) majority = l;
+          if (pixels == 0) majority = 255;  // a cell of padding only is void
+          const float anomaly_fraction =
+              anomaly && pixels ? static_cast<float>(count[1]) / static_cast<float>(pixels) : 0.0f;
+          const float head[2] = {static_cast<float>(majority), anomaly_fraction};
+          out.write(reinterpret_cast<const char*>(head), sizeof(head));
+          for (int64_t k = 0; k < c; ++k) {
+            const float v = f.at(0, k, y, x);
+            out.write(reinterpret_cast<const char*>(&v), sizeof(v));
+          }
+        }
+    }
+    if (!out.flush()) throw std::runtime_error(FLAGS_out + ": write failed");
+  } catch (const std::exception& e) {
+    std::cerr << "cell_features: " << e.what() << "\n";
+    return 1;
+  }
+  return 0;
+}
