@@ -215,6 +215,26 @@ TEST_F(Cli, EvalWritesTheReport) {
   EXPECT_NE(r.output.find("--mode"), std::string::npos);
 }
 
+TEST_F(Cli, SyntheticPresetDropsTheInputNormAndTheDensityScoreEvaluates) {
+  // The preset's --input_norm=none is recorded (model and command); a flag given wins over it,
+  // and the official LayerNorm is then left out of the record, as in every run before the field.
+  Result r = RunApp("flowclas_train" + kTiny + " --run_dir=" + Path("run"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(ReadBytes(Path("run/config.json")).find("\"input_norm\": \"none\""), std::string::npos);
+  r = RunApp("flowclas_train" + kTiny + " --input_norm=layernorm --run_dir=" + Path("ln"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string ln = ReadBytes(Path("ln/config.json"));
+  EXPECT_NE(ln.find("\"input_norm\": \"layernorm\""), std::string::npos);  // the command's flags
+  EXPECT_EQ(ln.find("\"input_norm\": \"none\""), std::string::npos);
+  r = RunApp("flowclas_eval --checkpoint=" + Path("run") + " --formula=density --out=" + Path("ev") +
+             " --benchmarks=synthetic,size=2,height=64,width=128:test --examples=0");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("| synthetic"), std::string::npos) << r.output;
+  r = RunApp("flowclas_train" + kTiny + " --input_norm=batchnorm --run_dir=" + Path("bad"));
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.output.find("--input_norm"), std::string::npos) << r.output;
+}
+
 TEST_F(Cli, EvalScoresAReleasedCheckpointWithTheGivenEncoder) {
   // C = 34, the builtin encoder's channels.
   const std::string ckpt = std::string(FLOWCLAS_FIXTURE_DIR) + "/official/flowclas_tiny.ckpt";
