@@ -59,7 +59,8 @@ DEFINE_string(out, "", "output folder; empty: <run folder>/eval");
 DEFINE_string(encoder, "",
               "encoder spec; empty: the one the checkpoint was trained with (required with a "
               "released .ckpt)");
-DEFINE_string(formula, "official", "score formula: official | paper | density (adds the flow's "
+DEFINE_string(formula, "official",
+              "score formula: official | paper | density (adds the flow's "
               "log-det: the exact log-likelihood; layers/flowclas_model.h)");
 DEFINE_bool(smooth, false, "mask-based score smoothing (section 7) before the metrics");
 DEFINE_string(masks, "", "with --smooth: <masks>/<benchmark>/<name>[.png]; empty: built-in segmenter");

@@ -24,7 +24,8 @@
 DEFINE_string(checkpoint, "", "run folder or checkpoint.bin from flowclas_train (required)");
 DEFINE_string(out, "", "the ONNX file to write (required)");
 DEFINE_string(encoder, "", "encoder spec; empty: the one the checkpoint was trained with");
-DEFINE_string(formula, "official", "score: official 1 - exp(mean(-u^2/2 - log sigma)) | paper | "
+DEFINE_string(formula, "official",
+              "score: official 1 - exp(mean(-u^2/2 - log sigma)) | paper | "
               "density (with the flow's log-det)");
 DEFINE_bool(chain_encoder, true,
             "put the encoder's ONNX graph in front when it has one; "

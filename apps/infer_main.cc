@@ -31,7 +31,8 @@ DEFINE_string(out, "", "output folder; empty: <run folder>/infer");
 DEFINE_string(encoder, "",
               "encoder spec; empty: the one the checkpoint was trained with (required with a "
               "released .ckpt)");
-DEFINE_string(formula, "official", "score: official 1 - exp(mean(-u^2/2 - log sigma)) | paper | "
+DEFINE_string(formula, "official",
+              "score: official 1 - exp(mean(-u^2/2 - log sigma)) | paper | "
               "density (with the flow's log-det)");
 DEFINE_bool(smooth, false, "mask-based score smoothing (section 7)");
 DEFINE_string(masks, "", "with --smooth: folder of per-image mask folders / instance PNGs "

@@ -45,7 +45,8 @@ DEFINE_int32(blocks, 16, "flow blocks L [official 16]");
 DEFINE_string(subnet, "residual", "coupling subnet: residual [official] | simple");
 DEFINE_double(clamp, 2.0, "soft clamp c of the coupling's log-scale [official 2]");
 DEFINE_string(clamp_kind, "tanh", "tanh: c tanh(s) [official] | tanh_scaled: c tanh(s/c)");
-DEFINE_string(input_norm, "layernorm", "before the flow: layernorm, per token across channels "
+DEFINE_string(input_norm, "layernorm",
+              "before the flow: layernorm, per token across channels "
               "[official] | none (keeps each token's mean and spread over channels; for features "
               "whose channels are different statistics, like the built-in encoder's)");
 DEFINE_int32(proj_dim, 128, "projection head channels C' [official 128]; 0 = none");
@@ -98,15 +99,18 @@ const AppInfo kInfo = {
     "trains FlowCLAS on frozen encoder features with Outlier Exposure; every flag's default is "
     "the official value",
     {{"presets", {"preset"}},
-     {"data", {"data", "outliers", "encoder", "crop_height", "crop_width", "batch", "loader_threads",
-               "seed"}},
-     {"model", {"blocks", "subnet", "clamp", "clamp_kind", "input_norm", "proj_dim",
-                "num_classes", "invertible_backward"}},
-     {"objective", {"mode", "alpha", "tau", "max_views", "ce_weight", "lovasz_weight", "lovasz_norm",
-                    "nll"}},
+     {"data",
+      {"data", "outliers", "encoder", "crop_height", "crop_width", "batch", "loader_threads",
+       "seed"}},
+     {"model",
+      {"blocks", "subnet", "clamp", "clamp_kind", "input_norm", "proj_dim", "num_classes",
+       "invertible_backward"}},
+     {"objective",
+      {"mode", "alpha", "tau", "max_views", "ce_weight", "lovasz_weight", "lovasz_norm", "nll"}},
      {"optimisation", {"lr", "steps", "epochs", "warmup", "weight_decay", "clip_norm"}},
-     {"run", {"run_dir", "runs_root", "resume", "checkpoint_every", "stop_after", "log_every",
-              "diagnose_every", "threads", "check_sync_every", "bucket_mib"}}}};
+     {"run",
+      {"run_dir", "runs_root", "resume", "checkpoint_every", "stop_after", "log_every",
+       "diagnose_every", "threads", "check_sync_every", "bucket_mib"}}}};
 
 // What may be given with --resume: the step count, compute, logging and where to stop.
 const std::set<std::string> kResumeFlags = {"resume", "run_dir", "runs_root", "steps", "epochs",

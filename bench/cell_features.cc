@@ -37,16 +37,19 @@ int main(int argc, char** argv) {
     const bool anomaly = data->kind() == LabelKind::kAnomaly;  // else the fraction column is 0
     for (int64_t i = 0; i < data->size(); ++i) {
       const Sample sample = data->Get(i);
-      const cv::Mat image = PadImage(sample.image, PaddingToMultiple(sample.image.size(), encoder->input_multiple()));
+      const cv::Mat image =
+          PadImage(sample.image, PaddingToMultiple(sample.image.size(), encoder->input_multiple()));
       const flowclas::Tensor<float> f = encoder->Encode({image});
       const int64_t c = f.dim(1), h = f.dim(2), w = f.dim(3);
-      if (i == 0) std::cout << "C " << c << " grid " << h << " x " << w << " frames " << data->size() << "\n";
+      if (i == 0)
+        std::cout << "C " << c << " grid " << h << " x " << w << " frames " << data->size() << "\n";
       for (int64_t y = 0; y < h; ++y)
         for (int64_t x = 0; x < w; ++x) {
           std::array<int, 256> count{};
           int pixels = 0;
           for (int yy = y * s; yy < std::min<int>((y + 1) * s, sample.labels.rows); ++yy)
-            for (int xx = x * s; xx < std::min<int>((x + 1) * s, sample.labels.cols); ++xx, ++pixels)
+            for (int xx = x * s; xx < std::min<int>((x + 1) * s, sample.labels.cols);
+                 ++xx, ++pixels)
               ++count[sample.labels.at<uint8_t>(yy, xx)];
           int majority = 0;
           for (int l = 1; l < 256; ++l)

@@ -226,8 +226,8 @@ TEST_F(Cli, SyntheticPresetDropsTheInputNormAndTheDensityScoreEvaluates) {
   const std::string ln = ReadBytes(Path("ln/config.json"));
   EXPECT_NE(ln.find("\"input_norm\": \"layernorm\""), std::string::npos);  // the command's flags
   EXPECT_EQ(ln.find("\"input_norm\": \"none\""), std::string::npos);
-  r = RunApp("flowclas_eval --checkpoint=" + Path("run") + " --formula=density --out=" + Path("ev") +
-             " --benchmarks=synthetic,size=2,height=64,width=128:test --examples=0");
+  r = RunApp("flowclas_eval --checkpoint=" + Path("run") + " --formula=density --out=" +
+             Path("ev") + " --benchmarks=synthetic,size=2,height=64,width=128:test --examples=0");
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_NE(r.output.find("| synthetic"), std::string::npos) << r.output;
   r = RunApp("flowclas_train" + kTiny + " --input_norm=batchnorm --run_dir=" + Path("bad"));

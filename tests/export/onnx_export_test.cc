@@ -15,9 +15,9 @@
 #include <opencv2/imgproc.hpp>
 #include <random>
 
+#include "data/builtin_encoder.h"
 #include "data/encoder_factory.h"
 #include "data/onnx_encoder.h"
-#include "data/builtin_encoder.h"
 #include "data/synthetic_scene.h"
 #include "deploy/scoring.h"
 #include "tests/gradcheck.h"
@@ -110,7 +110,8 @@ TEST(OnnxExport, OpenCvDnnMatchesAModelWithoutInputNorm) {
   uint64_t seed = 40;
   for (Var<float> p : model.Parameters()) {
     const Tensor<double> noise = testing::RandomNormal(p.value().shape(), seed++);
-    for (int64_t i = 0; i < p.numel(); ++i) p.mutable_value()[i] += static_cast<float>(0.05 * noise[i]);
+    for (int64_t i = 0; i < p.numel(); ++i)
+      p.mutable_value()[i] += static_cast<float>(0.05 * noise[i]);
   }
   // Far from trained, log p_Z reaches hundreds of nats: its float error is relative.
   double ll_scale = 0;

@@ -65,12 +65,15 @@ TEST(FlowClasModel, FlowStartsAsTheIdentityAfterLayerNormAndActnorm) {
 }
 
 TEST(FlowClasModel, WithoutInputNormTheFlowStandardisesTheFeaturesThemselves) {
-  const FlowClasModelOptions ln = {.flow = {.channels = 6, .blocks = 2}, .projection_channels = 0, .num_classes = 0};
+  const FlowClasModelOptions ln = {
+      .flow = {.channels = 6, .blocks = 2}, .projection_channels = 0, .num_classes = 0};
   FlowClasModelOptions none = ln;
   none.input_norm = InputNorm::kNone;
   FlowClasModel<double> model(none);
-  EXPECT_EQ(FlowClasModel<double>(ln).NumParameters() - model.NumParameters(), 2 * 6);  // gamma, beta
-  for (const std::string& name : model.ParameterNames()) EXPECT_NE(name.rfind("norm.", 0), 0u) << name;
+  EXPECT_EQ(FlowClasModel<double>(ln).NumParameters() - model.NumParameters(),
+            2 * 6);  // gamma, beta
+  for (const std::string& name : model.ParameterNames())
+    EXPECT_NE(name.rfind("norm.", 0), 0u) << name;
   // Per-pixel offsets across channels, which a LayerNorm would take away.
   Tensor<double> f = RandomNormal(Shape{2, 6, 4, 5}, 11, 0.5, 3.0);
   for (int64_t n = 0; n < 2; ++n)
@@ -116,7 +119,8 @@ TEST(FlowClasModel, AnomalyScoreFormulas) {
 }
 
 TEST(FlowClasModel, DensityScoreIsTheExactLogLikelihoodPerDimension) {
-  FlowClasModel<double> model({.flow = {.channels = 4, .blocks = 2}, .projection_channels = 0, .num_classes = 0});
+  FlowClasModel<double> model(
+      {.flow = {.channels = 4, .blocks = 2}, .projection_channels = 0, .num_classes = 0});
   const Tensor<double> f = RandomNormal(Shape{1, 4, 3, 3}, 9);
   model.InitializeFromData(f);
   // Move every parameter off its initial value, so that the couplings' log-det varies per pixel.
