@@ -108,7 +108,9 @@ cv::Mat RenderPanel(const CurvePanel& panel, int width, int height,
     canvas.Polyline(points, colour, 2);
     legend.emplace_back(s.label, colour);
   }
-  if (panel.series.size() > 1) canvas.Legend(legend, LegendCorner::kLeastInk);
+  // One series is named by its panel's title, except a cosine: the title does not say between
+  // which two terms (on the heads, often only one pair has gradients on both).
+  if (panel.series.size() > 1 || cosine) canvas.Legend(legend, LegendCorner::kLeastInk);
   return canvas.image();
 }
 
