@@ -29,8 +29,11 @@ def main():
     for name, entries in rows.items():
         for mode, d, config, train_s, eval_s in entries:
             pct = lambda k: f"{100 * d[k]:.2f}" if d.get("defined", True) else "n/a"
+            run = config["config"]  # config.json: the command's flags and the run's settings
+            steps = run["optimisation"]["total_steps"]
+            batch = run["data"]["loader"]["batch_size"]
             print(f"| {name} | {mode} | {pct('auprc')} | {pct('ap')} | {pct('fpr95')} | "
-                  f"{pct('auroc')} | {config['steps']} | {config['batch']} | "
+                  f"{pct('auroc')} | {steps} | {batch} | "
                   f"{train_s / 60:.0f} min | {eval_s / 60:.1f} min |")
 
 
