@@ -28,7 +28,12 @@
 #include "graph/parallel.h"
 #include "train/training_run.h"
 
-DEFINE_string(preset, "", "synthetic | cityscapes | allo; empty: synthetic when --data is synthetic");
+DEFINE_string(preset, "",
+              "synthetic (built-in scenes in minutes on 2 cores: L 8, 256x512 crops, batch 4, "
+              "300 steps, lr 1e-3, alpha 2e-5 for its 34 channels, tau 0.1, no input LayerNorm "
+              "for its mixed channels) | cityscapes (the official run: the defaults) | allo "
+              "(lr 1e-5, tau 0.10, batch 64, 50 epochs, 540x960, cl_only); empty: synthetic when "
+              "--data is synthetic");
 // Data
 DEFINE_string(data, "synthetic:train", "anomaly-free training set spec (e.g. cityscapes:DIR, camvid:DIR)");
 DEFINE_string(outliers, "synthetic", "outlier bank spec for Outlier Exposure (e.g. coco:DIR)");
