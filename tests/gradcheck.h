@@ -57,6 +57,16 @@ struct GradCheckOptions {
 Tensor<double> RandomNormal(const Shape& shape, uint64_t seed, double mean = 0, double stddev = 1);
 Tensor<double> RandomUniform(const Shape& shape, uint64_t seed, double lo, double hi);
 
+// Adds N(0, stddev^2) noise to each of `params` (seeds seed, seed + 1, ...): a model moved off its
+// initial values, so that zero-initialised parts (the couplings' last convs) do something.
+template <typename T>
+void PerturbParameters(const std::vector<Var<T>>& params, uint64_t seed, double stddev) {
+  for (Var<T> p : params) {
+    const Tensor<double> noise = RandomNormal(p.value().shape(), seed++, 0, stddev);
+    for (int64_t i = 0; i < p.numel(); ++i) p.mutable_value()[i] += static_cast<T>(noise[i]);
+  }
+}
+
 namespace internal {
 
 struct Mismatch {

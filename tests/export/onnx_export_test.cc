@@ -106,16 +106,12 @@ TEST(OnnxExport, OpenCvDnnMatchesAModelWithoutInputNorm) {
                               .num_classes = 0,
                               .input_norm = InputNorm::kNone});
   const std::vector<cv::Mat> images = SyntheticImages();
-  model.InitializeFromData(encoder.Encode({images[0]}));
-  uint64_t seed = 40;
-  for (Var<float> p : model.Parameters()) {
-    const Tensor<double> noise = testing::RandomNormal(p.value().shape(), seed++);
-    for (int64_t i = 0; i < p.numel(); ++i)
-      p.mutable_value()[i] += static_cast<float>(0.05 * noise[i]);
-  }
+  const Tensor<float> first = encoder.Encode({images[0]});
+  model.InitializeFromData(first);
+  testing::PerturbParameters(model.Parameters(), 40, 0.05);
   // Far from trained, log p_Z reaches hundreds of nats: its float error is relative.
   double ll_scale = 0;
-  const Tensor<float> ll0 = model.LogLikelihood(encoder.Encode({images[0]}));
+  const Tensor<float> ll0 = model.LogLikelihood(first);
   for (int64_t i = 0; i < ll0.numel(); ++i) ll_scale = std::max(ll_scale, std::abs(1.0 * ll0[i]));
   for (ScoreFormula formula : {ScoreFormula::kOfficial, ScoreFormula::kDensity}) {
     const auto [score, ll] = MatchThroughOpenCvDnn(model, encoder, images, formula,

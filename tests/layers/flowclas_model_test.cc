@@ -124,11 +124,7 @@ TEST(FlowClasModel, DensityScoreIsTheExactLogLikelihoodPerDimension) {
   const Tensor<double> f = RandomNormal(Shape{1, 4, 3, 3}, 9);
   model.InitializeFromData(f);
   // Move every parameter off its initial value, so that the couplings' log-det varies per pixel.
-  int64_t seed = 20;
-  for (Var<double> p : model.Parameters()) {
-    const Tensor<double> noise = RandomNormal(p.value().shape(), seed++);
-    for (int64_t i = 0; i < p.value().numel(); ++i) p.mutable_value()[i] += 0.2 * noise[i];
-  }
+  testing::PerturbParameters(model.Parameters(), 20, 0.2);
   const Tensor<double> density = model.AnomalyScore(f, 3, 3, ScoreFormula::kDensity);
   const Tensor<double> paper = model.AnomalyScore(f, 3, 3, ScoreFormula::kPaper);
   const Tensor<double> ll = model.LogLikelihood(f);
