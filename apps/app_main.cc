@@ -1,7 +1,6 @@
 #include "apps/app_main.h"
 
 #include <gflags/gflags.h>
-#include <malloc.h>
 
 #include <algorithm>
 #include <cstdio>
@@ -11,6 +10,7 @@
 #include <stdexcept>
 
 #include "data/image_io.h"
+#include "graph/process_setup.h"
 
 // Shared by every flowclas_* binary: decoders refuse images whose header declares more pixels.
 DEFINE_int64(max_image_megapixels, flowclas::data::kDefaultMaxImagePixels / 1'000'000,
@@ -79,8 +79,7 @@ std::string HelpText(const AppInfo& info, bool with_library_flags) {
 }
 
 int AppMain(int argc, char** argv, const AppInfo& info, const std::function<int()>& run) {
-  mallopt(M_MMAP_THRESHOLD, 1 << 30);
-  mallopt(M_TRIM_THRESHOLD, 1 << 30);
+  KeepFreedMemory();
   gflags::SetUsageMessage(info.usage);
   try {
     gflags::ParseCommandLineNonHelpFlags(&argc, &argv, true);

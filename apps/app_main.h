@@ -2,8 +2,8 @@
 #define FLOWCLAS_APPS_APP_MAIN_H_
 
 // The start-up every flowclas_* binary shares:
-//   - large tensors are freed and reallocated every step, so glibc is told to keep them out of
-//     mmap (otherwise each step faults their pages in afresh);
+//   - KeepFreedMemory (graph/process_setup.h): glibc keeps freed memory, so that a step does not
+//     fault the pages of the last step's tensors in afresh;
 //   - gflags parses the command line;
 //   - --help opens with the binary's own flags, grouped by topic (data, model, objective, ...),
 //     then lists the libraries' flags (glog's logging flags); --helpshort shows exactly the

@@ -12,7 +12,6 @@
 //             the first dropped, median; peak RSS = ru_maxrss / 1024.
 
 #include <gflags/gflags.h>
-#include <malloc.h>
 #include <sys/resource.h>
 
 #include <algorithm>
@@ -24,6 +23,7 @@
 #include <vector>
 
 #include "graph/parallel.h"
+#include "graph/process_setup.h"
 #include "layers/flowclas_model.h"
 #include "train/trainer.h"
 
@@ -142,10 +142,9 @@ int Run() {
 }  // namespace
 
 int main(int argc, char** argv) {
-  // As the binaries start (apps/app_main.h): large tensors stay out of mmap, so the timed steps do
-  // not fault their pages in afresh.
-  mallopt(M_MMAP_THRESHOLD, 1 << 30);
-  mallopt(M_TRIM_THRESHOLD, 1 << 30);
+  // As the binaries start (graph/process_setup.h): the timed steps do not fault their pages in
+  // afresh.
+  flowclas::KeepFreedMemory();
   gflags::SetUsageMessage("times the PyTorch peer's FlowCLAS training step and inference");
   gflags::ParseCommandLineFlags(&argc, &argv, true);
   try {

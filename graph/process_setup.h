@@ -1,0 +1,26 @@
+#ifndef FLOWCLAS_GRAPH_PROCESS_SETUP_H_
+#define FLOWCLAS_GRAPH_PROCESS_SETUP_H_
+
+// KeepFreedMemory: the malloc settings for a program that trains or runs models. Call it first
+// thing in main(), before any thread starts: every flowclas_* binary does (apps/app_main.cc), and
+// a program of your own that links the library should too.
+//
+// A training step frees and reallocates the same large tensors every step. By default glibc gives
+// them back to the kernel: blocks above its mmap threshold are unmapped on free, and a worker
+// thread's own arena (heaps of 64 MiB) unmaps a heap when it empties. The next step then faults
+// every page in afresh, and the kernel zeroes each one. On a virtual machine that is slow: a
+// fresh page costs about 11 us here (0.34 GB/s, against 18 GB/s for memory already mapped), and
+// in a real-data training step (ESPNetv2 features, batch 4, 2 threads) it was a quarter of the
+// time: 5.3-10 s a step before, 5.0 s after (docs/performance.md).
+//
+// So: no mmap below 1 GiB, no trimming below 1 GiB free, and one arena for every thread (the
+// setting holds only if no second arena exists yet, hence "before any thread starts"). The cost
+// is memory: the process keeps its peak footprint until it exits.
+
+namespace flowclas {
+
+void KeepFreedMemory();
+
+}  // namespace flowclas
+
+#endif  // FLOWCLAS_GRAPH_PROCESS_SETUP_H_
