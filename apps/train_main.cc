@@ -78,6 +78,9 @@ DEFINE_int32(epochs, 600, "epochs when --steps is 0 [official 600]");
 DEFINE_double(warmup, 0.3, "warm-up fraction of the steps [official 0.3]");
 DEFINE_double(weight_decay, 1e-5, "AdamW decay on the heads' weights and mu, log sigma [official]");
 DEFINE_double(clip_norm, 0, "global gradient-norm clip; 0 = off [official]");
+DEFINE_double(head_lr_scale, 1,
+              "the heads' learning rate as a multiple of --lr (the flow's) "
+              "[official 1]");
 // Run
 DEFINE_string(run_dir, "", "run folder; empty: a new runs/<date>-<time>-<preset>");
 DEFINE_string(runs_root, "runs", "where new run folders go");
@@ -112,7 +115,8 @@ const AppInfo kInfo = {
        "invertible_backward"}},
      {"objective",
       {"mode", "alpha", "tau", "max_views", "ce_weight", "lovasz_weight", "lovasz_norm", "nll"}},
-     {"optimisation", {"lr", "steps", "epochs", "warmup", "weight_decay", "clip_norm"}},
+     {"optimisation",
+      {"lr", "head_lr_scale", "steps", "epochs", "warmup", "weight_decay", "clip_norm"}},
      {"run",
       {"run_dir", "runs_root", "resume", "checkpoint_every", "stop_after", "log_every",
        "diagnose_every", "threads", "check_sync_every", "bucket_mib"}}}};
@@ -184,10 +188,15 @@ E EnumFlag(const char* flag, const std::string& value) {
 
 void CheckPositive() {
   for (auto [flag, v] : {std::pair{"crop_height", double(FLAGS_crop_height)},
-                         {"crop_width", double(FLAGS_crop_width)}, {"batch", double(FLAGS_batch)},
-                         {"blocks", double(FLAGS_blocks)}, {"lr", FLAGS_lr}, {"tau", FLAGS_tau},
-                         {"clamp", FLAGS_clamp}, {"checkpoint_every", double(FLAGS_checkpoint_every)},
-                         {"bucket_mib", FLAGS_bucket_mib}})
+                         {"crop_width", double(FLAGS_crop_width)},
+                         {"batch", double(FLAGS_batch)},
+                         {"blocks", double(FLAGS_blocks)},
+                         {"lr", FLAGS_lr},
+                         {"tau", FLAGS_tau},
+                         {"clamp", FLAGS_clamp},
+                         {"checkpoint_every", double(FLAGS_checkpoint_every)},
+                         {"bucket_mib", FLAGS_bucket_mib},
+                         {"head_lr_scale", FLAGS_head_lr_scale}})
     if (!(v > 0))
       throw std::invalid_argument(std::string("--") + flag + " must be positive, got " +
                                   std::to_string(v));
@@ -233,6 +242,7 @@ train::RunConfig ConfigFromFlags(const std::string& preset) {
   t.schedule.warmup_fraction = FLAGS_warmup;
   t.weight_decay = FLAGS_weight_decay;
   t.clip_norm = FLAGS_clip_norm;
+  t.head_lr_scale = FLAGS_head_lr_scale;
   t.seed = FLAGS_seed;
 
   c.threads = FLAGS_threads;

@@ -8,6 +8,12 @@ template <typename T>
 AdamW<T>::AdamW(std::vector<ParamGroup<T>> groups, AdamWOptions options)
     : groups_(std::move(groups)), options_(options) {
   for (const auto& g : groups_) {
+    if (!g.lr_scales.empty() && g.lr_scales.size() != g.params.size())
+      throw std::invalid_argument("AdamW: " + std::to_string(g.lr_scales.size()) +
+                                  " lr scales for a group of " + std::to_string(g.params.size()) +
+                                  " parameters");
+    for (double scale : g.lr_scales)
+      if (!(scale > 0)) throw std::invalid_argument("AdamW: lr scales must be positive");
     m_.emplace_back();
     v_.emplace_back();
     for (const auto& p : g.params) {
@@ -36,12 +42,14 @@ void AdamW<T>::Step() {
   const double b1 = options_.beta1, b2 = options_.beta2, lr = options_.lr;
   const double bias1 = 1 - std::pow(b1, static_cast<double>(step_));
   const double bias2_sqrt = std::sqrt(1 - std::pow(b2, static_cast<double>(step_)));
-  const T step_size = static_cast<T>(lr / bias1);
   for (size_t gi = 0; gi < groups_.size(); ++gi) {
-    const T decay = static_cast<T>(1 - lr * groups_[gi].weight_decay);
-    for (size_t pi = 0; pi < groups_[gi].params.size(); ++pi) {
-      Var<T> p = groups_[gi].params[pi];
+    const ParamGroup<T>& group = groups_[gi];
+    for (size_t pi = 0; pi < group.params.size(); ++pi) {
+      Var<T> p = group.params[pi];
       if (!p.has_grad()) continue;
+      const double lr_p = group.lr_scales.empty() ? lr : lr * group.lr_scales[pi];
+      const T decay = static_cast<T>(1 - lr_p * group.weight_decay);
+      const T step_size = static_cast<T>(lr_p / bias1);
       const T* g = p.grad().data();
       T* x = p.mutable_value().data();
       T* m = m_[gi][pi].data();

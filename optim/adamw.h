@@ -9,7 +9,8 @@
 //   p <- p - lr / (1 - b1^t) * m / (sqrt(v) / sqrt(1 - b2^t) + eps)
 //
 // Parameters come in groups, each with its own weight decay (FlowCLAS decays only the heads and
-// the base's mu, log sigma). The schedule (optim/schedule.h) sets lr and b1 before each Step().
+// the base's mu, log sigma) and, optionally, a factor on the learning rate per parameter. The
+// schedule (optim/schedule.h) sets lr and b1 before each Step().
 //
 //   AdamW<float> opt({{decay_params, 1e-5}, {other_params, 0.0}}, {.lr = 1e-6});
 //   ... Backward(loss); opt.Step(); opt.ZeroGrad();
@@ -38,6 +39,9 @@ template <typename T>
 struct ParamGroup {
   std::vector<Var<T>> params;
   double weight_decay = 0;
+  // Per parameter, a factor on the schedule's lr (for the step and the decay); empty: all 1.
+  // FlowCLAS uses it to let the heads learn faster than the flow (TrainerOptions::head_lr_scale).
+  std::vector<double> lr_scales;
 };
 
 template <typename T>

@@ -200,6 +200,7 @@ void OptimisationFields(V& v, TrainerOptions& t) {
   v("weight_decay", t.weight_decay);
   v("clip_norm", t.clip_norm);
   v("sampler_seed", t.seed);
+  v.Added("head_lr_scale", t.head_lr_scale, 1.0);
 }
 
 template <typename V>

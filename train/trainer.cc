@@ -2,6 +2,7 @@
 
 #include <glog/logging.h>
 
+#include <algorithm>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -17,8 +18,20 @@ namespace flowclas::train {
 
 namespace {
 
-std::vector<ParamGroup<float>> Groups(const FlowClasModel<float>& model, double weight_decay) {
-  return {{model.DecayedParameters(), weight_decay}, {model.UndecayedParameters(), 0.0}};
+// Decayed and undecayed parameters; with head_lr_scale != 1, each parameter of a head gets it.
+std::vector<ParamGroup<float>> Groups(const FlowClasModel<float>& model, double weight_decay,
+                                      double head_lr_scale) {
+  std::vector<ParamGroup<float>> groups = {{model.DecayedParameters(), weight_decay},
+                                           {model.UndecayedParameters(), 0.0}};
+  if (head_lr_scale == 1) return groups;
+  const std::vector<Var<float>> heads = model.HeadParameters();
+  for (ParamGroup<float>& group : groups)
+    for (const Var<float>& p : group.params) {
+      const bool head = std::any_of(heads.begin(), heads.end(),
+                                    [&p](const Var<float>& h) { return h.node() == p.node(); });
+      group.lr_scales.push_back(head ? head_lr_scale : 1.0);
+    }
+  return groups;
 }
 
 // The heads of options.model must be those the mode trains.
@@ -64,7 +77,7 @@ Trainer::Trainer(const TrainerOptions& options, const dist::ProcessGroup* group,
     : options_(CheckHeads(options)),
       group_(group && group->size() > 1 ? group : nullptr),
       model_(options.model),
-      optimizer_(Groups(model_, options.weight_decay)),
+      optimizer_(Groups(model_, options.weight_decay, options.head_lr_scale)),
       schedule_(options.schedule),
       rng_(options.seed) {
   if (group_) {

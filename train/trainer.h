@@ -10,7 +10,7 @@
 //   2. the objective on the batch (train/training_step.h) -> the loss and its terms (on a
 //      diagnosed step, also each term's own gradient: train/diagnostics.h);
 //   3. Backward; optional global gradient-norm clipping; AdamW step (groups: weight decay on the
-//      heads' weights and mu, log sigma only); gradients cleared.
+//      heads' weights and mu, log sigma only; the heads' lr optionally scaled); gradients cleared.
 // A non-finite loss term or gradient throws NonFiniteError (naming it) before any parameter moves.
 //
 // The training state, all of it in Checkpoint(): the model (parameters, Actnorm flags,
@@ -59,6 +59,9 @@ struct TrainerOptions {
   ScheduleOptions schedule;          // max_lr and total_steps; official one-cycle shape
   double weight_decay = 1e-5;        // on the decayed group only [official]
   double clip_norm = 0;              // global gradient-norm clip; 0 = off [official: off]
+  // The heads' (projection, segmentation) learning rate as a multiple of the flow's [official 1].
+  // On a short budget the heads otherwise move too little to give the flow a useful gradient.
+  double head_lr_scale = 1;
   uint64_t seed = 0;                 // the contrastive sampler
 };
 

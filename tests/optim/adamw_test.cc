@@ -69,6 +69,37 @@ TEST(AdamW, WeightDecayOnlyInItsGroup) {
   EXPECT_DOUBLE_EQ(b.value()[0], 1.0);
 }
 
+TEST(AdamW, AnLrScaleIsThatParametersOwnLearningRate) {
+  // a at scale 3 in a shared group follows exactly the trajectory of a alone at 3x the lr, decay
+  // included; b at scale 1 that of b alone at the lr.
+  auto make = [](const char* name) {
+    return Var<double>::Parameter(Tensor<double>(Shape{2}, std::vector<double>{0.5, -1.0}), name);
+  };
+  Var<double> a = make("a"), b = make("b"), a_alone = make("a"), b_alone = make("b");
+  AdamW<double> shared({{{a, b}, 0.1, {3.0, 1.0}}}, {.lr = 0.01});
+  AdamW<double> fast({{{a_alone}, 0.1}}, {.lr = 0.03});
+  AdamW<double> slow({{{b_alone}, 0.1}}, {.lr = 0.01});
+  const Tensor<double> target(Shape{2}, 2.0);
+  for (int step = 0; step < 5; ++step) {
+    for (const Var<double>& p : {a, b, a_alone, b_alone}) SetGrad(p, target);
+    shared.Step();
+    fast.Step();
+    slow.Step();
+    for (int i = 0; i < 2; ++i) {
+      EXPECT_DOUBLE_EQ(a.value()[i], a_alone.value()[i]) << step;
+      EXPECT_DOUBLE_EQ(b.value()[i], b_alone.value()[i]) << step;
+    }
+  }
+  EXPECT_NE(a.value()[0], b.value()[0]);
+}
+
+TEST(AdamW, LrScalesMustMatchTheGroupAndBePositive) {
+  Var<double> a = Var<double>::Parameter(Tensor<double>(Shape{1}, 1.0), "a");
+  EXPECT_THROW(AdamW<double>({{{a}, 0.0, {1.0, 2.0}}}), std::invalid_argument);
+  EXPECT_THROW(AdamW<double>({{{a}, 0.0, {0.0}}}), std::invalid_argument);
+  EXPECT_NO_THROW(AdamW<double>({{{a}, 0.0, {2.0}}}));
+}
+
 TEST(AdamW, NonFiniteGradientLeavesParametersUntouched) {
   Var<double> a = Var<double>::Parameter(Tensor<double>(Shape{2}, 1.0), "flow.0.actnorm.log_s");
   Var<double> b = Var<double>::Parameter(Tensor<double>(Shape{2}, 2.0), "mu");

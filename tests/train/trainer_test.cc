@@ -8,6 +8,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include <random>
 
 #include "eval/exact_metrics.h"
@@ -153,6 +155,41 @@ TEST(Trainer, ResumeFromCheckpointIsBitForBit) {
   for (size_t i = 0; i < a.size(); ++i)
     for (int64_t j = 0; j < a[i].numel(); ++j)
       ASSERT_EQ(a[i].value()[j], b[i].value()[j]) << straight.model().ParameterNames()[i];
+}
+
+TEST(Trainer, HeadLrScaleMovesOnlyTheHeadsFaster) {
+  // One step from the same start, heads at 1x and 10x the flow's lr. The first step's gradient
+  // does not depend on the lr, so the flow's parameters must come out bit for bit the same, and
+  // every head parameter that moved must have moved 10x as far (Adam's first step is lr g/|g|).
+  const Mixtures m;
+  TrainerOptions options = SmallRun(ObjectiveMode::kFull, 8);
+  options.weight_decay = 0;  // decay would add its own (also scaled) term
+  Trainer plain(options);
+  options.head_lr_scale = 10;
+  Trainer fast(options);
+  const std::vector<Var<float>> start = Trainer(options).model().Parameters();
+  plain.Step(MakeBatch(m, 0));
+  fast.Step(MakeBatch(m, 0));
+  const std::vector<Var<float>> heads = plain.model().HeadParameters();
+  const std::vector<Var<float>> a = plain.model().Parameters(), b = fast.model().Parameters();
+  const std::vector<std::string> names = plain.model().ParameterNames();
+  int moved_heads = 0;
+  for (size_t i = 0; i < a.size(); ++i) {
+    const bool head = std::any_of(heads.begin(), heads.end(),
+                                  [&](const Var<float>& h) { return h.node() == a[i].node(); });
+    for (int64_t j = 0; j < a[i].numel(); ++j) {
+      const double x0 = start[i].value()[j];
+      if (!head) {
+        ASSERT_EQ(a[i].value()[j], b[i].value()[j]) << names[i];
+        continue;
+      }
+      const double step_plain = a[i].value()[j] - x0, step_fast = b[i].value()[j] - x0;
+      if (step_plain == 0) continue;  // no gradient there (e.g. an unused class's bias)
+      ++moved_heads;
+      ASSERT_NEAR(step_fast / step_plain, 10.0, 1e-2) << names[i] << "[" << j << "]";
+    }
+  }
+  EXPECT_GT(moved_heads, 100);
 }
 
 TEST(Trainer, InvertibleBackwardTrainsLikeTheStoredMode) {
