@@ -2,8 +2,10 @@
 #define FLOWCLAS_GRAPH_PROCESS_SETUP_H_
 
 // KeepFreedMemory: the malloc settings for a program that trains or runs models. Call it first
-// thing in main(), before any thread starts: every flowclas_* binary does (apps/app_main.cc), and
-// a program of your own that links the library should too.
+// thing in main(), before any thread starts: every flowclas_* binary does (apps/app_main.cc).
+// The installed package (include/flowclas) does not export it; a program of your own gets the
+// same with the three mallopt() calls of process_setup.cc, or with
+// GLIBC_TUNABLES=glibc.malloc.arena_max=1 in its environment for the part that matters most.
 //
 // A training step frees and reallocates the same large tensors every step. By default glibc gives
 // them back to the kernel: blocks above its mmap threshold are unmapped on free, and a worker
