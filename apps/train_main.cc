@@ -7,7 +7,7 @@
 //   mpirun -np 2 flowclas_train ...                 # data parallel: --batch is the global batch
 //
 // Every hyperparameter of the method is a flag whose default is the official value; a preset
-// (synthetic, cityscapes, allo) changes the flags not given on the command line. With no flags
+// (synthetic, cityscapes, cpu, allo) changes the flags not given on the command line. With no flags
 // the "synthetic" preset applies: a short, small run that finishes in minutes on 2 cores.
 // This file turns flags into a train::RunConfig and hands it to train::TrainingRun.
 
@@ -31,7 +31,10 @@
 DEFINE_string(preset, "",
               "synthetic (built-in scenes in minutes on 2 cores: L 8, 256x512 crops, batch 4, "
               "300 steps, lr 1e-3, alpha 2e-5 for its 34 channels, tau 0.1, no input LayerNorm "
-              "for its mixed channels) | cityscapes (the official run: the defaults) | allo "
+              "for its mixed channels) | cityscapes (the official run: the defaults) | cpu (the "
+              "official run on 2 CPU cores with the ESPNetv2-Cityscapes encoder: L 8, 256x512 "
+              "crops, batch 4, 200 steps, lr 1e-4 and alpha 2e-5 for the step budget; "
+              "docs/results.md) | allo "
               "(lr 1e-5, tau 0.10, batch 64, 50 epochs, 540x960, cl_only); empty: synthetic when "
               "--data is synthetic");
 // Data
@@ -161,6 +164,24 @@ std::string ApplyPreset() {
     PresetFlag("checkpoint_every", "100");
   } else if (preset == "cityscapes") {
     // The official Cityscapes + COCO run: the flag defaults are already its values.
+  } else if (preset == "cpu") {
+    // The official run scaled to 2 CPU cores and the ESPNetv2-Cityscapes encoder (C = 256,
+    // stride 8); docs/results.md section 2 measures each choice. AdamW's step is about the
+    // learning rate, so the official 1e-6 (for ~111k steps) would not move the weights in 200:
+    // 1e-4. alpha weighs a sum over C x h x w dimensions: 2e-5 (5x the official weight per
+    // dimension at 256 x 32 x 64, which fits the density; 4e-6 left it 0.35 nats per dimension
+    // behind the likelihood-only flow). L = 8 and 256 x 512 crops halve the official depth and
+    // side; a crop is a whole CamVid frame. 200 steps of batch 4 take about 18 minutes on one
+    // core beside another run.
+    PresetFlag("encoder", "espnetv2_s2.0_cityscapes");
+    PresetFlag("alpha", "2e-5");
+    PresetFlag("blocks", "8");
+    PresetFlag("crop_height", "256");
+    PresetFlag("crop_width", "512");
+    PresetFlag("batch", "4");
+    PresetFlag("steps", "200");
+    PresetFlag("lr", "1e-4");
+    PresetFlag("checkpoint_every", "50");
   } else if (preset == "allo") {
     PresetFlag("lr", "1e-5");
     PresetFlag("tau", "0.10");
@@ -171,7 +192,7 @@ std::string ApplyPreset() {
     PresetFlag("mode", "cl_only");  // no segmentation head
   } else if (preset != "custom") {
     throw std::invalid_argument("--preset: unknown value '" + preset +
-                                "' (expected synthetic, cityscapes or allo)");
+                                "' (expected synthetic, cityscapes, cpu or allo)");
   }
   return preset;
 }

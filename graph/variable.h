@@ -10,9 +10,11 @@
 // Gradients are accumulated (+=) by Backward() (graph/tape.h), never overwritten: a value used twice
 // gets both contributions. Call ZeroGrad() on parameters between steps.
 
+#include <algorithm>
 #include <memory>
 #include <string>
 #include <utility>
+#include <vector>
 
 #include "graph/tensor.h"
 
@@ -79,6 +81,14 @@ class Var {
  private:
   std::shared_ptr<VarNode<T>> node_;
 };
+
+// Whether `v` is one of `vars` (the same node, not an equal value): e.g. "is this parameter one of
+// the model's heads?".
+template <typename T>
+bool Contains(const std::vector<Var<T>>& vars, const Var<T>& v) {
+  return std::any_of(vars.begin(), vars.end(),
+                     [&v](const Var<T>& x) { return x.node() == v.node(); });
+}
 
 }  // namespace flowclas
 

@@ -113,11 +113,8 @@ template <typename T>
 std::vector<Var<T>> FlowClasModel<T>::UndecayedParameters() const {
   const std::vector<Var<T>> decayed = DecayedParameters();
   std::vector<Var<T>> out;
-  for (const Var<T>& p : this->Parameters()) {
-    bool is_decayed = false;
-    for (const Var<T>& d : decayed) is_decayed = is_decayed || d.node() == p.node();
-    if (!is_decayed) out.push_back(p);
-  }
+  for (const Var<T>& p : this->Parameters())
+    if (!Contains(decayed, p)) out.push_back(p);
   return out;
 }
 

@@ -2,7 +2,6 @@
 
 #include <glog/logging.h>
 
-#include <algorithm>
 #include <sstream>
 #include <stdexcept>
 #include <string>
@@ -27,9 +26,7 @@ std::vector<ParamGroup<float>> Groups(const FlowClasModel<float>& model, double 
   const std::vector<Var<float>> heads = model.HeadParameters();
   for (ParamGroup<float>& group : groups)
     for (const Var<float>& p : group.params) {
-      const bool head = std::any_of(heads.begin(), heads.end(),
-                                    [&p](const Var<float>& h) { return h.node() == p.node(); });
-      group.lr_scales.push_back(head ? head_lr_scale : 1.0);
+      group.lr_scales.push_back(Contains(heads, p) ? head_lr_scale : 1.0);
     }
   return groups;
 }

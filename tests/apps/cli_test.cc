@@ -235,6 +235,19 @@ TEST_F(Cli, SyntheticPresetDropsTheInputNormAndTheDensityScoreEvaluates) {
   EXPECT_NE(r.output.find("--input_norm"), std::string::npos) << r.output;
 }
 
+TEST_F(Cli, CpuPresetSetsTheCpuBudgetAndGivenFlagsWin) {
+  // The preset's step budget is recorded; the command's own flags (the tiny run's, the encoder)
+  // win over it.
+  const Result r = RunApp("flowclas_train --preset=cpu --encoder=builtin --data=synthetic:train" +
+                          kTiny + " --run_dir=" + Path("run"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string config = ReadBytes(Path("run/config.json"));
+  for (const char* expected : {"\"preset\": \"cpu\"", "\"lr\": \"0.0001\"",
+                               "\"alpha\": \"2.0000000000000002e-05\"", "\"encoder\": \"builtin\"",
+                               "\"blocks\": \"1\"", "\"steps\": \"4\"", "\"nll\": \"official\""})
+    EXPECT_NE(config.find(expected), std::string::npos) << expected << "\n" << config;
+}
+
 TEST_F(Cli, EvalScoresAReleasedCheckpointWithTheGivenEncoder) {
   // C = 34, the builtin encoder's channels.
   const std::string ckpt = std::string(FLOWCLAS_FIXTURE_DIR) + "/official/flowclas_tiny.ckpt";

@@ -174,8 +174,7 @@ TEST(Trainer, HeadLrScaleMovesOnlyTheHeadsFaster) {
   const std::vector<std::string> names = plain.model().ParameterNames();
   int moved_heads = 0;
   for (size_t i = 0; i < a.size(); ++i) {
-    const bool head = std::any_of(heads.begin(), heads.end(),
-                                  [&](const Var<float>& h) { return h.node() == a[i].node(); });
+    const bool head = Contains(heads, a[i]);
     for (int64_t j = 0; j < a[i].numel(); ++j) {
       const double x0 = start[i].value()[j];
       if (!head) {
