@@ -111,7 +111,8 @@ bool TrainingRun::Train(const RunHooks& hooks) {
   while (trainer_.step() < total) {
     const bool diagnose =
         config_.diagnose_every > 0 && trainer_.step() % config_.diagnose_every == 0;
-    const StepReport r = trainer_.Step(loader.Next(), diagnose);
+    const data::TrainBatch batch = loader.Next();
+    const StepReport r = trainer_.Step(batch, diagnose);
     if (trainer_.ranks() > 1 && parallel_.check_sync_every > 0 &&
         trainer_.step() % parallel_.check_sync_every == 0)
       RequireInSync(*parallel_.group, trainer_.model().Parameters(), r.step);
@@ -130,6 +131,9 @@ bool TrainingRun::Train(const RunHooks& hooks) {
       line["sync_early"] = r.sync.started_in_backward;
       line["sync_redone"] = r.sync.redone;
     }
+    // Which frames and pasted objects the step saw ("inlier+outlier", this rank's share), so a
+    // loss spike can be traced to its batch.
+    line["batch"] = batch.names;
     if (r.diagnostics) line["diagnostics"] = ToJson(*r.diagnostics);
     if (log) log->Write(line);
     if (hooks.on_step) hooks.on_step(r);

@@ -64,6 +64,10 @@ TEST(TrainingRun, WritesConfigLogAndCheckpoints) {
   for (const char* key : {"step", "loss", "ml", "con", "ce", "lovasz", "lr", "grad_norm", "peak_rss_mib"})
     EXPECT_TRUE(record.contains(key)) << key;
   EXPECT_GT(record["peak_rss_mib"].get<double>(), 1.0);
+  // The batch's samples by name, one per image of the batch.
+  ASSERT_TRUE(record["batch"].is_array());
+  EXPECT_EQ(record["batch"].size(), static_cast<size_t>(config.data.loader.batch_size));
+  EXPECT_NE(record["batch"][0].get<std::string>().find('+'), std::string::npos) << record["batch"];
   EXPECT_EQ(ToJson(LoadRunConfig(dir)), ToJson(config));
   EXPECT_EQ(ReadJsonFile(dir + "/config.json")["command"]["flags"]["steps"], "4");
   const Archive checkpoint = Archive::Load(run.checkpoint_path());
