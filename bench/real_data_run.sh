@@ -1,27 +1,27 @@
 #!/usr/bin/env bash
-# The first real-data run (docs/results.md): FlowCLAS (full objective) and the ML-only baseline
-# trained with the same CPU budget on CamVid + the Cityscapes frames with COCO outliers and the
+# FlowCLAS (full objective) and the ML-only baseline trained with the same CPU budget
+# (`flowclas_train --preset=cpu`) on CamVid + the Cityscapes frames with COCO outliers and the
 # frozen ESPNetv2-Cityscapes encoder, then both evaluated on Fishyscapes Static, SMIYC
 # AnomalyTrack val and SMIYC ObstacleTrack val. Prints the Markdown table docs/results.md holds.
 #
 #   bash bench/real_data_run.sh [OUT_DIR]          # default OUT_DIR: runs/real_data
 #
-# Knobs (environment): STEPS=600 BATCH=4 LR=1e-4 ALPHA=4e-6 BLOCKS=8 CROP=256x512 SEED=0,
-# SHARED=../shared, BUILD=build, PARALLEL=1 (train both modes at once, one compute thread each —
-# on 2 cores that finishes sooner than one after the other with 2 threads; 0: one after the other),
+# Knobs (environment): SEED=0, STEPS (default: the preset's 200), FLAGS (more flowclas_train
+# flags, e.g. FLAGS="--clip_norm=30"; the flags docs/results.md's runs changed), SHARED=../shared,
+# BUILD=build, PARALLEL=1 (train both modes at once, one compute thread each — on 2 cores that
+# finishes sooner than one after the other with 2 threads; 0: one after the other),
 # MODES="full baseline" (which to train and evaluate), EVAL=1 (0: train only), EVAL_THREADS=0.
 # Rerunning continues: a mode whose run folder holds a checkpoint resumes from it (an interrupted
 # run, Ctrl-C, continues; a finished one is skipped, and so is an evaluation newer than its
 # checkpoint); OUT_DIR/<mode>.train_seconds gets one line per training segment, and the table sums
 # them.
 # Needs the binaries (cmake --build build --target app_flowclas_train app_flowclas_eval) and
-# python3 for the table. About 75 min of training and 15 min of evaluation on 2 cores.
+# python3 for the table. About 30 min of training and 15 min of evaluation on 2 cores.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 OUT=${1:-runs/real_data}
-STEPS=${STEPS:-600} BATCH=${BATCH:-4} LR=${LR:-1e-4} ALPHA=${ALPHA:-4e-6} BLOCKS=${BLOCKS:-8}
-CROP=${CROP:-256x512} SEED=${SEED:-0} SHARED=${SHARED:-../shared} BUILD=${BUILD:-build}
+STEPS=${STEPS:-200} SEED=${SEED:-0} FLAGS=${FLAGS:-} SHARED=${SHARED:-../shared} BUILD=${BUILD:-build}
 PARALLEL=${PARALLEL:-1} MODES=${MODES:-full baseline} EVAL=${EVAL:-1}
 EVAL_THREADS=${EVAL_THREADS:-0}
 D=$SHARED/data
@@ -38,12 +38,12 @@ train() {  # train MODE THREADS
   finished "$1" && return 0
   local start=$SECONDS resume=()
   [[ -f $OUT/$1/checkpoint.bin ]] && resume=(--resume="$OUT/$1")
-  "$BUILD/apps/flowclas_train" "${resume[@]}" --preset=cityscapes --mode="$1" --threads="$2" \
+  local given=()
+  [[ ${#resume[@]} == 0 ]] && given=(--preset=cpu --mode="$1" \
     --data="camvid,map=cityscapes:$D/camvid+cityscapes:$D/cityscapes" \
-    --outliers="coco:$D/coco_tiny" --encoder=espnetv2_s2.0_cityscapes \
-    --steps="$STEPS" --batch="$BATCH" --lr="$LR" --alpha="$ALPHA" --blocks="$BLOCKS" \
-    --crop_height="${CROP%x*}" --crop_width="${CROP#*x}" --seed="$SEED" \
-    --checkpoint_every=100 --log_every=25 --run_dir="$OUT/$1" >> "$OUT/$1.train.log" 2>&1
+    --outliers="coco:$D/coco_tiny" --seed="$SEED" $FLAGS)
+  "$BUILD/apps/flowclas_train" "${resume[@]}" "${given[@]}" --steps="$STEPS" --threads="$2" \
+    --log_every=25 --run_dir="$OUT/$1" >> "$OUT/$1.train.log" 2>&1
   echo $((SECONDS - start)) >> "$OUT/$1.train_seconds"
 }
 
