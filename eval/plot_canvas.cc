@@ -36,6 +36,12 @@ const cv::Scalar& PlotColor(size_t i) {
 }
 
 std::string TickLabel(double value, double spacing) {
+  if (std::fabs(spacing) >= 1e5) {
+    const int exponent = static_cast<int>(std::floor(std::log10(std::fabs(spacing))));
+    const double unit = std::pow(10.0, exponent);
+    if (std::fabs(value) < 1e-12 * unit) return "0";
+    return TickLabel(value / unit, spacing / unit) + "e" + std::to_string(exponent);
+  }
   int decimals = 0;
   while (decimals < 6 && std::fabs(spacing * std::pow(10.0, decimals) -
                                    std::round(spacing * std::pow(10.0, decimals))) > 1e-6) {

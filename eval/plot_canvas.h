@@ -77,7 +77,9 @@ class PlotCanvas {
   cv::Mat image_;
 };
 
-// Tick label text: as few decimals as the tick spacing needs ("0.2", "5", "0.05").
+// Tick label text: as few decimals as the tick spacing needs ("0.2", "5", "0.05"). From a spacing
+// of 1e5 on, every label of the axis has the spacing's power of ten ("25e7", "3e5"), so a large
+// value (a loss spike) still fits beside the axis.
 std::string TickLabel(double value, double spacing);
 
 }  // namespace flowclas::eval

@@ -15,6 +15,16 @@ TEST(PlotCanvas, TickLabelsUseTheDecimalsTheSpacingNeeds) {
   EXPECT_EQ(TickLabel(-1e-17, 0.2), "0.0");
 }
 
+TEST(PlotCanvas, LargeTickLabelsShareTheSpacingsPowerOfTen) {
+  // An L_ml axis with a spike: 0 .. 2.5e8 in steps of 5e7.
+  EXPECT_EQ(TickLabel(0, 5e7), "0");
+  EXPECT_EQ(TickLabel(5e7, 5e7), "5e7");
+  EXPECT_EQ(TickLabel(2.5e8, 5e7), "25e7");
+  EXPECT_EQ(TickLabel(-5e7, 5e7), "-5e7");
+  EXPECT_EQ(TickLabel(5e5, 2.5e5), "5.0e5");
+  EXPECT_EQ(TickLabel(90000, 10000), "90000");  // below 1e5: plain digits
+}
+
 TEST(PlotCanvas, PaletteHasSevenDistinctColoursThenRepeats) {
   EXPECT_EQ(PlotColor(0), kPlotBlue);
   EXPECT_EQ(PlotColor(4), kPlotGray);
