@@ -172,7 +172,9 @@ std::string ApplyPreset() {
     // dimension at 256 x 32 x 64, which fits the density; 4e-6 left it 0.35 nats per dimension
     // behind the likelihood-only flow). L = 8 and 256 x 512 crops halve the official depth and
     // side; a crop is a whole CamVid frame. 200 steps of batch 4 take about 18 minutes on one
-    // core beside another run.
+    // core beside another run. Left official on purpose: the NLL (`--nll=exact` ranked the
+    // anomalies below the inliers, run 13) and no clipping (`--clip_norm=30` doubled Fishyscapes
+    // Static's AUPRC and cut ObstacleTrack's to a quarter over 3 seeds, runs 12, 17, 20).
     PresetFlag("encoder", "espnetv2_s2.0_cityscapes");
     PresetFlag("alpha", "2e-5");
     PresetFlag("blocks", "8");
