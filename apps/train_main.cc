@@ -84,6 +84,9 @@ DEFINE_double(clip_norm, 0, "global gradient-norm clip; 0 = off [official]");
 DEFINE_double(head_lr_scale, 1,
               "the heads' learning rate as a multiple of --lr (the flow's) "
               "[official 1]");
+DEFINE_int64(head_warmup, 0,
+             "steps at the start in which only the projection and segmentation heads learn, on "
+             "the frozen flow (the identity at step 0); part of --steps [official 0]");
 // Run
 DEFINE_string(run_dir, "", "run folder; empty: a new runs/<date>-<time>-<preset>");
 DEFINE_string(runs_root, "runs", "where new run folders go");
@@ -119,7 +122,8 @@ const AppInfo kInfo = {
      {"objective",
       {"mode", "alpha", "tau", "max_views", "ce_weight", "lovasz_weight", "lovasz_norm", "nll"}},
      {"optimisation",
-      {"lr", "head_lr_scale", "steps", "epochs", "warmup", "weight_decay", "clip_norm"}},
+      {"lr", "head_lr_scale", "head_warmup", "steps", "epochs", "warmup", "weight_decay",
+       "clip_norm"}},
      {"run",
       {"run_dir", "runs_root", "resume", "checkpoint_every", "stop_after", "log_every",
        "diagnose_every", "threads", "check_sync_every", "bucket_mib"}}}};
@@ -223,6 +227,9 @@ void CheckPositive() {
     if (!(v > 0))
       throw std::invalid_argument(std::string("--") + flag + " must be positive, got " +
                                   std::to_string(v));
+  if (FLAGS_head_warmup < 0)
+    throw std::invalid_argument("--head_warmup must be 0 (none) or positive, got " +
+                                std::to_string(FLAGS_head_warmup));
   if (FLAGS_diagnose_every < 0)
     throw std::invalid_argument("--diagnose_every must be 0 (off) or positive, got " +
                                 std::to_string(FLAGS_diagnose_every));
@@ -266,6 +273,7 @@ train::RunConfig ConfigFromFlags(const std::string& preset) {
   t.weight_decay = FLAGS_weight_decay;
   t.clip_norm = FLAGS_clip_norm;
   t.head_lr_scale = FLAGS_head_lr_scale;
+  t.head_warmup_steps = FLAGS_head_warmup;
   t.seed = FLAGS_seed;
 
   c.threads = FLAGS_threads;

@@ -12,6 +12,7 @@
 
 #include <algorithm>
 #include <memory>
+#include <stdexcept>
 #include <string>
 #include <utility>
 #include <vector>
@@ -52,6 +53,13 @@ class Var {
   const Shape& shape() const { return node_->value.shape(); }
   int64_t numel() const { return node_->value.numel(); }
   bool requires_grad() const { return node_ && node_->requires_grad; }
+  // Freezes (false) or unfreezes a leaf: the ops recorded while it is frozen treat it as a
+  // constant, so no gradient reaches it and no backward runs for it alone. Leaves only (an op's
+  // result requires a gradient exactly when one of its inputs does).
+  void set_requires_grad(bool requires_grad) const {
+    if (!node_->is_leaf) throw std::logic_error("Var::set_requires_grad: not a leaf");
+    node_->requires_grad = requires_grad;
+  }
   bool is_leaf() const { return node_->is_leaf; }
   const std::string& name() const { return node_->name; }
 

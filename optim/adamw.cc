@@ -16,6 +16,7 @@ AdamW<T>::AdamW(std::vector<ParamGroup<T>> groups, AdamWOptions options)
       if (!(scale > 0)) throw std::invalid_argument("AdamW: lr scales must be positive");
     m_.emplace_back();
     v_.emplace_back();
+    t_.emplace_back(g.params.size(), 0);
     for (const auto& p : g.params) {
       if (!p.requires_grad())
         throw std::invalid_argument("AdamW: parameter '" + p.name() + "' does not require a gradient");
@@ -40,13 +41,14 @@ void AdamW<T>::Step() {
     }
   ++step_;
   const double b1 = options_.beta1, b2 = options_.beta2, lr = options_.lr;
-  const double bias1 = 1 - std::pow(b1, static_cast<double>(step_));
-  const double bias2_sqrt = std::sqrt(1 - std::pow(b2, static_cast<double>(step_)));
   for (size_t gi = 0; gi < groups_.size(); ++gi) {
     const ParamGroup<T>& group = groups_[gi];
     for (size_t pi = 0; pi < group.params.size(); ++pi) {
       Var<T> p = group.params[pi];
       if (!p.has_grad()) continue;
+      const double t = static_cast<double>(++t_[gi][pi]);
+      const double bias1 = 1 - std::pow(b1, t);
+      const double bias2_sqrt = std::sqrt(1 - std::pow(b2, t));
       const double lr_p = group.lr_scales.empty() ? lr : lr * group.lr_scales[pi];
       const T decay = static_cast<T>(1 - lr_p * group.weight_decay);
       const T step_size = static_cast<T>(lr_p / bias1);
@@ -75,6 +77,9 @@ template <typename T>
 Archive AdamW<T>::State() const {
   Archive a;
   a.PutInts("step", {step_});
+  std::vector<int64_t> t;
+  for (const auto& group : t_) t.insert(t.end(), group.begin(), group.end());
+  a.PutInts("parameter_steps", std::move(t));
   a.PutTensor("hyper", Tensor<double>(Shape{4}, std::vector<double>{options_.lr, options_.beta1,
                                                                     options_.beta2, options_.eps}));
   for (size_t gi = 0; gi < groups_.size(); ++gi)
@@ -91,16 +96,30 @@ void AdamW<T>::LoadState(const Archive& state) {
   const int64_t step = state.GetInts("step").at(0);
   const Tensor<double> hyper = state.GetTensor<double>("hyper", Shape{4});
   std::vector<std::vector<Tensor<T>>> m = m_, v = v_;
+  std::vector<std::vector<int64_t>> t = t_;
+  const std::vector<int64_t>* saved_t =
+      state.Has("parameter_steps") ? &state.GetInts("parameter_steps") : nullptr;
+  size_t flat = 0;
   for (size_t gi = 0; gi < groups_.size(); ++gi)
     for (size_t pi = 0; pi < groups_[gi].params.size(); ++pi) {
       const std::string key = std::to_string(gi) + "." + std::to_string(pi);
       const Shape& s = groups_[gi].params[pi].shape();
       m[gi][pi] = state.GetTensor<T>("m." + key, s);
       v[gi][pi] = state.GetTensor<T>("v." + key, s);
+      if (saved_t && flat >= saved_t->size())
+        throw ArchiveError(state.source() + ": optimizer state has " +
+                           std::to_string(saved_t->size()) +
+                           " parameter step counts, fewer than the parameters");
+      t[gi][pi] = saved_t ? (*saved_t)[flat] : step;
+      ++flat;
     }
+  if (saved_t && flat != saved_t->size())
+    throw ArchiveError(state.source() + ": optimizer state has " + std::to_string(saved_t->size()) +
+                       " parameter step counts for " + std::to_string(flat) + " parameters");
   // Everything read and checked: commit.
   m_ = std::move(m);
   v_ = std::move(v);
+  t_ = std::move(t);
   step_ = step;
   options_.lr = hyper[0];
   options_.beta1 = hyper[1];

@@ -201,6 +201,7 @@ void OptimisationFields(V& v, TrainerOptions& t) {
   v("clip_norm", t.clip_norm);
   v("sampler_seed", t.seed);
   v.Added("head_lr_scale", t.head_lr_scale, 1.0);
+  v.Added("head_warmup_steps", t.head_warmup_steps, int64_t{0});
 }
 
 template <typename V>

@@ -31,10 +31,37 @@ std::vector<ParamGroup<float>> Groups(const FlowClasModel<float>& model, double 
   return groups;
 }
 
-// The heads of options.model must be those the mode trains.
+// Every parameter of `params` frozen for the object's lifetime (Var::set_requires_grad).
+class Frozen {
+ public:
+  explicit Frozen(std::vector<Var<float>> params) : params_(std::move(params)) {
+    for (const Var<float>& p : params_) p.set_requires_grad(false);
+  }
+  ~Frozen() {
+    for (const Var<float>& p : params_) p.set_requires_grad(true);
+  }
+  Frozen(const Frozen&) = delete;
+  Frozen& operator=(const Frozen&) = delete;
+
+ private:
+  std::vector<Var<float>> params_;
+};
+
+// The heads of options.model must be those the mode trains; a heads' warm-up needs heads and
+// a flow step after it.
 const TrainerOptions& CheckHeads(const TrainerOptions& options) {
   const ModeSpec& spec = SpecOf(options.mode);
   const FlowClasModelOptions& m = options.model;
+  if (options.head_warmup_steps < 0 ||
+      (options.head_warmup_steps > 0 && options.head_warmup_steps >= options.schedule.total_steps))
+    throw std::invalid_argument("Trainer: the heads' warm-up of " +
+                                std::to_string(options.head_warmup_steps) +
+                                " steps must be at least 0 and below the run's " +
+                                std::to_string(options.schedule.total_steps) + " steps");
+  if (options.head_warmup_steps > 0 && !spec.projection_head() &&
+      spec.terms.segmentation == SegmentationTarget::kNone)
+    throw std::invalid_argument(std::string("Trainer: mode ") + NameOf(options.mode) +
+                                " trains no head, so it has no heads' warm-up");
   const bool projection = m.projection_channels > 0;
   if (projection != spec.projection_head())
     throw std::invalid_argument(std::string("Trainer: mode ") + NameOf(options.mode) +
@@ -113,6 +140,14 @@ StepReport Trainer::Step(const data::TrainBatch& batch, bool diagnose) {
   optimizer_.set_lr(report.lr);
   optimizer_.set_beta1(schedule_.Beta1(step_));
   model_.set_training(true);
+  // In the heads' warm-up everything but the heads is a constant for this step.
+  std::vector<Var<float>> frozen;
+  if (step_ < options_.head_warmup_steps) {
+    const std::vector<Var<float>> heads = model_.HeadParameters();
+    for (const Var<float>& p : model_.Parameters())
+      if (!Contains(heads, p)) frozen.push_back(p);
+  }
+  const Frozen freeze(std::move(frozen));
   std::mt19937_64 rank_rng;
   if (group_ && group_->rank() > 0)
     rank_rng.seed(data::SampleSeed(options_.seed, static_cast<uint64_t>(step_), group_->rank() + 1));

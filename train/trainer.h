@@ -62,6 +62,12 @@ struct TrainerOptions {
   // The heads' (projection, segmentation) learning rate as a multiple of the flow's [official 1].
   // On a short budget the heads otherwise move too little to give the flow a useful gradient.
   double head_lr_scale = 1;
+  // The heads' warm-up: for the first steps, only the projection and segmentation heads learn;
+  // the input norm, the flow and the base are frozen (no gradient, no update, their AdamW step
+  // counts do not advance) [official 0: none]. The flow starts as the identity, so the heads
+  // first learn on the encoder's own features, and the flow's first updates then come through
+  // heads that already separate. Must be below the run's steps; modes without heads refuse it.
+  int64_t head_warmup_steps = 0;
   uint64_t seed = 0;                 // the contrastive sampler
 };
 

@@ -248,6 +248,20 @@ TEST_F(Cli, CpuPresetSetsTheCpuBudgetAndGivenFlagsWin) {
     EXPECT_NE(config.find(expected), std::string::npos) << expected << "\n" << config;
 }
 
+TEST_F(Cli, HeadWarmupIsRecordedAndMustLeaveFlowSteps) {
+  Result r = RunApp("flowclas_train --data=synthetic:train" + kTiny +
+                    " --head_warmup=2 --run_dir=" + Path("run"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string config = ReadBytes(Path("run/config.json"));
+  EXPECT_NE(config.find("\"head_warmup_steps\": 2,"), std::string::npos) << config;
+  r = RunApp("flowclas_train --data=synthetic:train" + kTiny +
+             " --head_warmup=4 --run_dir=" + Path("run2"));
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.output.find("warm-up of 4 steps must be at least 0 and below the run's 4 steps"),
+            std::string::npos)
+      << r.output;
+}
+
 TEST_F(Cli, EvalScoresAReleasedCheckpointWithTheGivenEncoder) {
   // C = 34, the builtin encoder's channels.
   const std::string ckpt = std::string(FLOWCLAS_FIXTURE_DIR) + "/official/flowclas_tiny.ckpt";

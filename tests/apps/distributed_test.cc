@@ -134,6 +134,17 @@ TEST_F(Distributed, TwoRanksTrainAsOneProcessWithTheWholeBatch) {
   EXPECT_EQ(lines, 5);
 }
 
+TEST_F(Distributed, AHeadWarmupOnTwoRanksTrainsAsOneProcess) {
+  // Steps 0-1 train the segmentation head alone; at step 2 the flow's gradients appear, which the
+  // gradient reducer expected none of (its buckets are then redone, from the final gradients).
+  const std::string args = kSeg + " --head_warmup=2 --bucket_mib=0.01 --run_dir=";
+  Result r = Train(1, args + Path("n1"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  r = Train(2, args + Path("n2"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  ExpectClose("n2", "n1");
+}
+
 TEST_F(Distributed, ModeFullKeepsEveryRankBitIdenticalAfterEveryStep) {
   // --check_sync_every=1: the ranks compare their parameters' bits after every step and stop
   // with an error when they differ. 10 KiB buckets: the model's gradients in several, which the

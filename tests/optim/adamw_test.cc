@@ -136,6 +136,72 @@ TEST(AdamW, StateRoundTripContinuesIdentically) {
   for (int i = 0; i < 3; ++i) EXPECT_EQ(p1.value()[i], p2.value()[i]);
 }
 
+TEST(AdamW, AParameterWithoutAGradientKeepsItsOwnStepCount) {
+  // b has no gradient in the first three steps (frozen): it is not moved, and its first update
+  // is a first update (t = 1), the same as a fresh optimizer's, as torch counts per parameter.
+  auto make = [](const char* name) {
+    return Var<double>::Parameter(Tensor<double>(Shape{2}, std::vector<double>{0.5, -1.0}), name);
+  };
+  Var<double> a = make("a"), b = make("b"), b_fresh = make("b");
+  AdamW<double> opt({{{a, b}, 0.1}}, {.lr = 0.01});
+  AdamW<double> fresh({{{b_fresh}, 0.1}}, {.lr = 0.01});
+  const Tensor<double> g(Shape{2}, std::vector<double>{2.0, -0.5});
+  for (int step = 0; step < 3; ++step) {
+    SetGrad(a, g);
+    opt.Step();
+    opt.ZeroGrad();
+  }
+  EXPECT_EQ(b.value()[0], 0.5);
+  EXPECT_EQ(opt.parameter_steps(0, 0), 3);
+  EXPECT_EQ(opt.parameter_steps(0, 1), 0);
+  for (int step = 0; step < 2; ++step) {
+    for (const Var<double>& p : {a, b, b_fresh}) SetGrad(p, g);
+    opt.Step();
+    fresh.Step();
+    for (int i = 0; i < 2; ++i) EXPECT_DOUBLE_EQ(b.value()[i], b_fresh.value()[i]) << step;
+  }
+  EXPECT_EQ(opt.step(), 5);
+  EXPECT_EQ(opt.parameter_steps(0, 1), 2);
+}
+
+TEST(AdamW, PerParameterStepCountsAreSavedAndOldStatesGetTheStepCount) {
+  Var<double> a = Var<double>::Parameter(Tensor<double>(Shape{2}, 1.0), "a");
+  Var<double> b = Var<double>::Parameter(Tensor<double>(Shape{2}, 1.0), "b");
+  AdamW<double> o1({{{a, b}, 0.0}});
+  for (int k = 0; k < 3; ++k) {
+    SetGrad(a, Tensor<double>(Shape{2}, 0.5));
+    if (k == 2) SetGrad(b, Tensor<double>(Shape{2}, 0.5));
+    o1.Step();
+    o1.ZeroGrad();
+  }
+  AdamW<double> o2({{{a, b}, 0.0}});
+  o2.LoadState(o1.State());
+  EXPECT_EQ(o2.parameter_steps(0, 0), 3);
+  EXPECT_EQ(o2.parameter_steps(0, 1), 1);
+  // A state written before the counts existed: every parameter had every step.
+  Archive old;
+  for (const std::string& name : o1.State().Names())
+    if (name != "parameter_steps") {
+      const Archive s = o1.State();
+      if (name == "step")
+        old.PutInts(name, s.GetInts(name));
+      else
+        old.PutTensor(name, s.GetTensor<double>(name));
+    }
+  AdamW<double> o3({{{a, b}, 0.0}});
+  o3.LoadState(old);
+  EXPECT_EQ(o3.parameter_steps(0, 1), 3);
+  // Counts for another number of parameters are refused, naming the problem.
+  Archive wrong = o1.State();
+  wrong.PutInts("parameter_steps", {3});
+  try {
+    o3.LoadState(wrong);
+    FAIL() << "expected ArchiveError";
+  } catch (const ArchiveError& e) {
+    EXPECT_NE(std::string(e.what()).find("parameter step counts"), std::string::npos) << e.what();
+  }
+}
+
 TEST(AdamW, LoadStateRejectsOtherShapes) {
   Var<double> p = Var<double>::Parameter(Tensor<double>(Shape{3}), "p");
   Var<double> q = Var<double>::Parameter(Tensor<double>(Shape{4}), "q");

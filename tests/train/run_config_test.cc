@@ -32,6 +32,7 @@ RunConfig NonDefaultConfig() {
   c.trainer.schedule.total_steps = 321;
   c.trainer.seed = 9;
   c.trainer.head_lr_scale = 10;
+  c.trainer.head_warmup_steps = 40;
   c.checkpoint_every = 17;
   c.diagnose_every = 25;
   return c;
@@ -48,6 +49,7 @@ TEST(RunConfig, JsonRoundTripKeepsEverySetting) {
   EXPECT_EQ(j["model"]["clamp_kind"], "tanh_scaled");
   EXPECT_EQ(j["objective"]["mode"], "k_plus_1_seg_oe");
   EXPECT_EQ(back.trainer.head_lr_scale, 10);
+  EXPECT_EQ(back.trainer.head_warmup_steps, 40);
   EXPECT_TRUE(ChangedOnResume(c, back).empty());
 }
 
@@ -97,13 +99,16 @@ TEST(RunConfig, SettingsAddedLaterAreLeftOutAtTheirOldValueAndReadBackWhenAbsent
   RunConfig c = NonDefaultConfig();
   c.diagnose_every = 0;  // before diagnostics existed, every run had none
   c.trainer.head_lr_scale = 1;  // and every head learnt at the flow's rate
+  c.trainer.head_warmup_steps = 0;  // from the first step
   nlohmann::json j = ToJson(c);
   EXPECT_FALSE(j["run"].contains("diagnose_every"));
   EXPECT_FALSE(j["optimisation"].contains("head_lr_scale"));
+  EXPECT_FALSE(j["optimisation"].contains("head_warmup_steps"));
   EXPECT_FALSE(j["model"].contains("input_norm"));  // kLayerNorm, the only one before
   RunConfig back = RunConfigFromJson(j, "c");
   EXPECT_EQ(back.diagnose_every, 0);
   EXPECT_EQ(back.trainer.head_lr_scale, 1);
+  EXPECT_EQ(back.trainer.head_warmup_steps, 0);
   EXPECT_EQ(back.trainer.model.input_norm, InputNorm::kLayerNorm);
   c.trainer.model.input_norm = InputNorm::kNone;
   c.diagnose_every = 7;

@@ -190,6 +190,74 @@ TEST(Trainer, HeadLrScaleMovesOnlyTheHeadsFaster) {
   EXPECT_GT(moved_heads, 100);
 }
 
+TEST(Trainer, HeadWarmupFreezesEverythingButTheHeadsThenTrainsAll) {
+  // Steps 0-2 are the heads' warm-up: after step 0 (whose data-dependent Actnorm init sets the
+  // flow's start), no parameter outside the heads moves, while the heads do; step 3 moves the
+  // flow: the base and each coupling's zero-initialised last conv (the only subnet weights with
+  // a gradient while that conv is zero).
+  const Mixtures m;
+  TrainerOptions options = SmallRun(ObjectiveMode::kFull, 6);
+  options.head_warmup_steps = 3;
+  Trainer trainer(options);
+  auto snapshot = [&] {
+    std::vector<Tensor<float>> v;
+    for (const Var<float>& p : trainer.model().Parameters()) v.push_back(p.value().Clone());
+    return v;
+  };
+  trainer.Step(MakeBatch(m, 0));
+  const std::vector<Tensor<float>> after_first = snapshot();
+  trainer.Step(MakeBatch(m, 1));
+  trainer.Step(MakeBatch(m, 2));
+  const std::vector<Tensor<float>> after_warmup = snapshot();
+  trainer.Step(MakeBatch(m, 3));
+  const std::vector<Tensor<float>> after_flow_step = snapshot();
+
+  const std::vector<Var<float>> params = trainer.model().Parameters();
+  const std::vector<Var<float>> heads = trainer.model().HeadParameters();
+  const std::vector<std::string> names = trainer.model().ParameterNames();
+  auto moved = [](const Tensor<float>& a, const Tensor<float>& b) {
+    for (int64_t j = 0; j < a.numel(); ++j)
+      if (a[j] != b[j]) return true;
+    return false;
+  };
+  auto ends_with = [](const std::string& s, const std::string& suffix) {
+    return s.size() >= suffix.size() &&
+           s.compare(s.size() - suffix.size(), suffix.size(), suffix) == 0;
+  };
+  int heads_moved = 0, last_convs_moved = 0;
+  for (size_t i = 0; i < params.size(); ++i) {
+    if (Contains(heads, params[i])) {
+      heads_moved += moved(after_first[i], after_warmup[i]);
+      continue;
+    }
+    EXPECT_FALSE(moved(after_first[i], after_warmup[i])) << names[i] << " moved in the warm-up";
+    EXPECT_TRUE(params[i].requires_grad()) << names[i] << " stayed frozen";
+    const bool flow_step_moves =
+        ends_with(names[i], "mu") || ends_with(names[i], "subnet.out.weight");
+    if (flow_step_moves)
+      EXPECT_TRUE(moved(after_warmup[i], after_flow_step[i])) << names[i] << " did not move";
+    last_convs_moved += ends_with(names[i], "subnet.out.weight");
+  }
+  EXPECT_GT(heads_moved, 0);
+  EXPECT_EQ(last_convs_moved, 2);  // one per block
+}
+
+TEST(Trainer, HeadWarmupMustLeaveFlowStepsAndNeedsHeads) {
+  TrainerOptions options = SmallRun(ObjectiveMode::kFull, 4);
+  options.head_warmup_steps = 4;
+  EXPECT_THROW(Trainer{options}, std::invalid_argument);
+  options.head_warmup_steps = -1;
+  EXPECT_THROW(Trainer{options}, std::invalid_argument);
+  TrainerOptions baseline = SmallRun(ObjectiveMode::kBaseline, 4);
+  baseline.head_warmup_steps = 2;
+  try {
+    Trainer t(baseline);
+    FAIL() << "expected std::invalid_argument";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("trains no head"), std::string::npos) << e.what();
+  }
+}
+
 TEST(Trainer, InvertibleBackwardTrainsLikeTheStoredMode) {
   // The whole objective (NLL, InfoNCE, CE, Lovasz) through the memory mode's rebuilt activations:
   // the same loss and gradient norm at every step, to float rounding.
