@@ -64,8 +64,9 @@ DEFINE_bool(invertible_backward, false, "memory mode: the flow's backward rebuil
 // Objective
 // The modes' names come from the mode table (train/mode_spec.h), the official one first.
 static const std::string kModeHelp =
-    "objective (paper Table 5): " + flowclas::EnumNameList<flowclas::train::ObjectiveMode>() +
-    " [official: full]";
+    "objective (paper Table 5, and k_plus_1_seg_cl: full with the outliers as class K+1; "
+    "train/mode_spec.h): " +
+    flowclas::EnumNameList<flowclas::train::ObjectiveMode>() + " [official: full]";
 DEFINE_string(mode, "full", kModeHelp.c_str());
 DEFINE_double(alpha, 1e-6, "weight of the NLL term [official 1e-6]");
 DEFINE_double(tau, 0.13, "InfoNCE temperature [official Cityscapes 0.13, ALLO 0.10]");

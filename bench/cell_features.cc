@@ -9,12 +9,18 @@
 // semantic one), C features], one row per feature cell, frames in dataset order, cells row-major.
 // The first line on stdout gives C, the grid and the number of frames. Frames must share one
 // size (bench/feature_ceiling.py reads the grid from it).
+//
+// --images_out=DIR also writes each padded frame as DIR/<i>_img.png (RGB) and its labels as
+// DIR/<i>_lab.png, for analyses that learn their own features (bench/scene_cnn_ceiling.py).
 #include <gflags/gflags.h>
 
 #include <array>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <stdexcept>
 
 #include "data/dataset_spec.h"
@@ -23,12 +29,14 @@
 DEFINE_string(data, "synthetic:test", "dataset spec (data/dataset_spec.h)");
 DEFINE_string(encoder, "builtin", "encoder spec (data/encoder_factory.h)");
 DEFINE_string(out, "", "output file (float32 rows)");
+DEFINE_string(images_out, "", "also write each padded frame and its labels as PNGs here");
 
 int main(int argc, char** argv) {
   gflags::ParseCommandLineFlags(&argc, &argv, true);
   using namespace flowclas::data;
   try {
     if (FLAGS_out.empty()) throw std::invalid_argument("--out is required");
+    if (!FLAGS_images_out.empty()) std::filesystem::create_directories(FLAGS_images_out);
     const std::unique_ptr<Dataset> data = OpenDataset(FLAGS_data);
     const std::unique_ptr<Encoder> encoder = OpenEncoder(FLAGS_encoder);
     std::ofstream out(FLAGS_out, std::ios::binary);
@@ -40,6 +48,15 @@ int main(int argc, char** argv) {
       const cv::Mat image =
           PadImage(sample.image, PaddingToMultiple(sample.image.size(), encoder->input_multiple()));
       const flowclas::Tensor<float> f = encoder->Encode({image});
+      if (!FLAGS_images_out.empty()) {
+        const std::string stem = FLAGS_images_out + "/" + std::to_string(i);
+        cv::Mat bgr;
+        cv::cvtColor(image, bgr, cv::COLOR_RGB2BGR);
+        const Padding pad = PaddingToMultiple(sample.image.size(), encoder->input_multiple());
+        if (!cv::imwrite(stem + "_img.png", bgr) ||
+            !cv::imwrite(stem + "_lab.png", PadLabels(sample.labels, pad)))
+          throw std::runtime_error(stem + "_*.png: cannot write");
+      }
       const int64_t c = f.dim(1), h = f.dim(2), w = f.dim(3);
       if (i == 0)
         std::cout << "C " << c << " grid " << h << " x " << w << " frames " << data->size() << "\n";

@@ -12,6 +12,13 @@
 //                                         outlier pixels (unbounded below, as the paper states it)
 //   cl_only           yes    yes   yes    -                                             proj
 //   full              yes    yes   yes    K classes (254 -> ignore) [official]          proj, seg K
+//   k_plus_1_seg_cl   yes    yes   yes    K+1 classes: outlier (254) = class K          proj,
+//                                                                                   seg K+1
+//
+// k_plus_1_seg_cl is not a row of Table 5: it is FlowCLAS with the segmentation of the paper's
+// text read as DenseHybrid's and UNO's outlier class, so that the segmentation head puts an
+// outlier-vs-inlier gradient on z beside L_con (with --ce_weight=1 --lovasz_weight=1, the
+// paper's weights, it is the method section's L_NF with that reading).
 //
 // "x_out" modes run the model on the stacked [mix; out] batch (so the segmentation head's
 // BatchNorm statistics include both, as the official code does) and initialise Actnorm on both;
@@ -37,6 +44,7 @@ enum class ObjectiveMode {
   kOutlierMinOE,  // L_ml - w_om NLL of the outlier pixels (OE)
   kCLOnly,        // L_ml + L_con (OE)
   kFull,          // L_ml + L_con + K-class segmentation (OE) [official]
+  kKPlus1SegCL,   // L_ml + L_con + (K+1)-class segmentation, outliers = class K (OE)
 };
 
 struct ModeSpec {
@@ -63,6 +71,7 @@ struct EnumNames<train::ObjectiveMode> {
   using ModeEntry = train::ModeEntry;
   using Target = SegmentationTarget;
   // The default (official) mode first.
+  // clang-format off
   static constexpr ModeEntry kTable[] = {
       {ObjectiveMode::kFull, "full",
        {.uses_outliers = true, .terms = {.contrastive = true, .segmentation = Target::kInlierClasses}}},
@@ -79,7 +88,10 @@ struct EnumNames<train::ObjectiveMode> {
         .terms = {.contrastive = false, .segmentation = Target::kNone, .outlier_min = true}}},
       {ObjectiveMode::kCLOnly, "cl_only",
        {.uses_outliers = true, .terms = {.contrastive = true, .segmentation = Target::kNone}}},
+      {ObjectiveMode::kKPlus1SegCL, "k_plus_1_seg_cl",
+       {.uses_outliers = true, .terms = {.contrastive = true, .segmentation = Target::kOutlierClass}}},
   };
+  // clang-format on
 };
 }  // namespace flowclas
 

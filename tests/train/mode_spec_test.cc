@@ -1,5 +1,5 @@
 // The mode table: every mode has one row and one name, and the rows say what the paper's Table 5
-// says each ablation trains (outliers, terms, heads).
+// says each ablation trains (outliers, terms, heads), and the K+1 variant with L_con.
 #include "train/mode_spec.h"
 
 #include <gtest/gtest.h>
@@ -13,7 +13,7 @@ namespace {
 constexpr ObjectiveMode kAllModes[] = {ObjectiveMode::kBaseline,     ObjectiveMode::kSegmentation,
                                        ObjectiveMode::kBinarySegOE,  ObjectiveMode::kKPlus1SegOE,
                                        ObjectiveMode::kOutlierMinOE, ObjectiveMode::kCLOnly,
-                                       ObjectiveMode::kFull};
+                                       ObjectiveMode::kFull,         ObjectiveMode::kKPlus1SegCL};
 
 TEST(ModeSpec, EveryModeHasOneRowAndANameThatParsesBack) {
   std::set<std::string> names;
@@ -34,7 +34,7 @@ TEST(ModeSpec, UnknownNameListsTheValidOnes) {
   } catch (const std::invalid_argument& e) {
     EXPECT_EQ(std::string(e.what()),
               "unknown value 'fulll' (valid: full, baseline, segmentation, binary_seg_oe, "
-              "k_plus_1_seg_oe, outlier_min_oe, cl_only)");
+              "k_plus_1_seg_oe, outlier_min_oe, cl_only, k_plus_1_seg_cl)");
   }
 }
 
@@ -50,7 +50,8 @@ TEST(ModeSpec, RowsAreThePapersTable5) {
                        Row{ObjectiveMode::kKPlus1SegOE, true, false, false, 20},
                        Row{ObjectiveMode::kOutlierMinOE, true, false, true, 0},
                        Row{ObjectiveMode::kCLOnly, true, true, false, 0},
-                       Row{ObjectiveMode::kFull, true, true, false, 19}}) {
+                       Row{ObjectiveMode::kFull, true, true, false, 19},
+                       Row{ObjectiveMode::kKPlus1SegCL, true, true, false, 20}}) {
     SCOPED_TRACE(NameOf(r.mode));
     const ModeSpec& s = SpecOf(r.mode);
     EXPECT_EQ(s.uses_outliers, r.outliers);

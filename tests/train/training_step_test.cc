@@ -132,7 +132,8 @@ TEST(ObjectiveOnBatch, EachModeUsesItsTerms) {
                         Case{ObjectiveMode::kKPlus1SegOE, 4, false, true, false},
                         Case{ObjectiveMode::kOutlierMinOE, 0, false, false, true},
                         Case{ObjectiveMode::kCLOnly, 0, true, false, false},
-                        Case{ObjectiveMode::kFull, 3, true, true, false}}) {
+                        Case{ObjectiveMode::kFull, 3, true, true, false},
+                        Case{ObjectiveMode::kKPlus1SegCL, 4, true, true, false}}) {
     SCOPED_TRACE(NameOf(c.mode));
     auto model_ptr = std::make_unique<FlowClasModel<double>>(ModelForMode(TinyModel(3), c.mode, 3));
     model_ptr->InitializeFromData(ConcatBatch({b.mix.value(), b.out.value()}));
