@@ -5,15 +5,18 @@ Trains a small CNN for semantic segmentation on the synthetic training scenes' l
 inlier classes only: it never sees an outlier or an anomaly, as ESPNetv2 never saw one on
 Cityscapes), then writes its stride-8 features per cell in bench/cell_features's format, with
 the label and anomaly-fraction columns taken from cell_features' own files so that both agree
-cell for cell. bench/feature_ceiling.py then scores them. With --concat the learned channels
-are appended to the cell_features channels (hand-made and learned together).
+cell for cell: OUT_{train,test}.f32 with the learned channels alone and
+OUT_concat_{train,test}.f32 with them appended to the cell_features channels (hand-made and
+learned together). bench/feature_ceiling.py then scores them.
 
   ./build/bench/cell_features --data=synthetic:train --out=/tmp/train.f32 --images_out=/tmp/train
   ./build/bench/cell_features --data=synthetic:test --out=/tmp/test.f32 --images_out=/tmp/test
   /usr/bin/python3 bench/scene_cnn_ceiling.py /tmp/train /tmp/test /tmp/train.f32 /tmp/test.f32 \
-      --channels 34 --out /tmp/cnn [--concat]
+      --channels 34 --out /tmp/cnn
   /usr/bin/python3 bench/feature_ceiling.py /tmp/cnn_train.f32 /tmp/cnn_test.f32 --channels 64 \
-      --cells 2048 --fit_cells 60000            # --channels 98 with --concat
+      --cells 2048 --fit_cells 60000
+  /usr/bin/python3 bench/feature_ceiling.py /tmp/cnn_concat_train.f32 /tmp/cnn_concat_test.f32 \
+      --channels 98 --cells 2048 --fit_cells 60000
 
 The CNN: seven 3 x 3 conv -> BatchNorm -> ReLU layers, widths W/4, W/4, W/2, W/2, W, W, W, the
 first, third and fifth with stride 2 (stride 8 in all), a 1 x 1 conv to the 19 Cityscapes
@@ -69,16 +72,18 @@ def train(cnn, x, y, epochs, batch):
         print(f"epoch {epoch}: cross-entropy {loss.item():.4f}", flush=True)
 
 
-def write(cnn, x, cells_file, channels, concat, out):
+def write(cnn, x, cells_file, channels, out, split):
     rows = np.fromfile(cells_file, np.float32).reshape(-1, channels + 2)
     with torch.no_grad():
         f = torch.cat([cnn(x[i:i + 10]) for i in range(0, len(x), 10)])
     learned = f.permute(0, 2, 3, 1).reshape(-1, f.shape[1]).numpy()
     if len(learned) != len(rows):
         raise SystemExit(f"{cells_file}: {len(rows)} cells, the CNN gives {len(learned)}")
-    parts = [rows] if concat else [rows[:, :2]]
-    np.concatenate(parts + [learned], 1).astype(np.float32).tofile(out)
-    print(f"{out}: {len(rows)} cells x {parts[0].shape[1] - 2 + learned.shape[1]} channels")
+    for name, parts in ((f"{out}_{split}.f32", [rows[:, :2], learned]),
+                        (f"{out}_concat_{split}.f32", [rows, learned])):
+        a = np.concatenate(parts, 1).astype(np.float32)
+        a.tofile(name)
+        print(f"{name}: {len(a)} cells x {a.shape[1] - 2} channels")
 
 
 def main():
@@ -88,8 +93,7 @@ def main():
     p.add_argument("train_cells")
     p.add_argument("test_cells")
     p.add_argument("--channels", type=int, required=True, help="C of the cell_features files")
-    p.add_argument("--out", required=True, help="prefix: writes OUT_train.f32 and OUT_test.f32")
-    p.add_argument("--concat", action="store_true", help="append to the cell_features channels")
+    p.add_argument("--out", required=True, help="prefix of the four output files")
     p.add_argument("--width", type=int, default=64)
     p.add_argument("--epochs", type=int, default=20)
     p.add_argument("--batch", type=int, default=8)
@@ -103,8 +107,8 @@ def main():
     cnn = make_cnn(a.width)
     train(cnn, (x_train - mean) / std, y_train, a.epochs, a.batch)
     cnn.eval()
-    write(cnn, (x_train - mean) / std, a.train_cells, a.channels, a.concat, a.out + "_train.f32")
-    write(cnn, (x_test - mean) / std, a.test_cells, a.channels, a.concat, a.out + "_test.f32")
+    write(cnn, (x_train - mean) / std, a.train_cells, a.channels, a.out, "train")
+    write(cnn, (x_test - mean) / std, a.test_cells, a.channels, a.out, "test")
 
 
 if __name__ == "__main__":

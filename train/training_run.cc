@@ -111,8 +111,12 @@ bool TrainingRun::Train(const RunHooks& hooks) {
   while (trainer_.step() < total) {
     const bool diagnose =
         config_.diagnose_every > 0 && trainer_.step() % config_.diagnose_every == 0;
-    const data::TrainBatch batch = loader.Next();
+    data::TrainBatch batch = loader.Next();
     const StepReport r = trainer_.Step(batch, diagnose);
+    // Which frames and pasted objects the step saw ("inlier+outlier", this rank's share), so a
+    // loss spike can be traced to its batch; the features are freed before the checkpoint.
+    const std::vector<std::string> batch_names = std::move(batch.names);
+    batch = data::TrainBatch();
     if (trainer_.ranks() > 1 && parallel_.check_sync_every > 0 &&
         trainer_.step() % parallel_.check_sync_every == 0)
       RequireInSync(*parallel_.group, trainer_.model().Parameters(), r.step);
@@ -131,9 +135,7 @@ bool TrainingRun::Train(const RunHooks& hooks) {
       line["sync_early"] = r.sync.started_in_backward;
       line["sync_redone"] = r.sync.redone;
     }
-    // Which frames and pasted objects the step saw ("inlier+outlier", this rank's share), so a
-    // loss spike can be traced to its batch.
-    line["batch"] = batch.names;
+    line["batch"] = batch_names;
     if (r.diagnostics) line["diagnostics"] = ToJson(*r.diagnostics);
     if (log) log->Write(line);
     if (hooks.on_step) hooks.on_step(r);
