@@ -234,8 +234,9 @@ TEST(Trainer, HeadWarmupFreezesEverythingButTheHeadsThenTrainsAll) {
     EXPECT_TRUE(params[i].requires_grad()) << names[i] << " stayed frozen";
     const bool flow_step_moves =
         ends_with(names[i], "mu") || ends_with(names[i], "subnet.out.weight");
-    if (flow_step_moves)
+    if (flow_step_moves) {
       EXPECT_TRUE(moved(after_warmup[i], after_flow_step[i])) << names[i] << " did not move";
+    }
     last_convs_moved += ends_with(names[i], "subnet.out.weight");
   }
   EXPECT_GT(heads_moved, 0);
