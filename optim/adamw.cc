@@ -97,25 +97,22 @@ void AdamW<T>::LoadState(const Archive& state) {
   const Tensor<double> hyper = state.GetTensor<double>("hyper", Shape{4});
   std::vector<std::vector<Tensor<T>>> m = m_, v = v_;
   std::vector<std::vector<int64_t>> t = t_;
+  size_t parameters = 0;
+  for (const auto& g : groups_) parameters += g.params.size();
   const std::vector<int64_t>* saved_t =
       state.Has("parameter_steps") ? &state.GetInts("parameter_steps") : nullptr;
+  if (saved_t && saved_t->size() != parameters)
+    throw ArchiveError(state.source() + ": optimizer state has " + std::to_string(saved_t->size()) +
+                       " parameter step counts for " + std::to_string(parameters) + " parameters");
   size_t flat = 0;
   for (size_t gi = 0; gi < groups_.size(); ++gi)
-    for (size_t pi = 0; pi < groups_[gi].params.size(); ++pi) {
+    for (size_t pi = 0; pi < groups_[gi].params.size(); ++pi, ++flat) {
       const std::string key = std::to_string(gi) + "." + std::to_string(pi);
       const Shape& s = groups_[gi].params[pi].shape();
       m[gi][pi] = state.GetTensor<T>("m." + key, s);
       v[gi][pi] = state.GetTensor<T>("v." + key, s);
-      if (saved_t && flat >= saved_t->size())
-        throw ArchiveError(state.source() + ": optimizer state has " +
-                           std::to_string(saved_t->size()) +
-                           " parameter step counts, fewer than the parameters");
       t[gi][pi] = saved_t ? (*saved_t)[flat] : step;
-      ++flat;
     }
-  if (saved_t && flat != saved_t->size())
-    throw ArchiveError(state.source() + ": optimizer state has " + std::to_string(saved_t->size()) +
-                       " parameter step counts for " + std::to_string(flat) + " parameters");
   // Everything read and checked: commit.
   m_ = std::move(m);
   v_ = std::move(v);

@@ -180,9 +180,9 @@ TEST(AdamW, PerParameterStepCountsAreSavedAndOldStatesGetTheStepCount) {
   EXPECT_EQ(o2.parameter_steps(0, 1), 1);
   // A state written before the counts existed: every parameter had every step.
   Archive old;
-  for (const std::string& name : o1.State().Names())
+  const Archive s = o1.State();
+  for (const std::string& name : s.Names())
     if (name != "parameter_steps") {
-      const Archive s = o1.State();
       if (name == "step")
         old.PutInts(name, s.GetInts(name));
       else
