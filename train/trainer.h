@@ -102,9 +102,6 @@ class Trainer {
   int ranks() const { return group_ ? group_->size() : 1; }
   int64_t skipped_contrastive_steps() const { return skipped_contrastive_steps_; }
 
-  // Extends or shortens the run (the schedule is a function of the total); not below step().
-  void set_total_steps(int64_t total_steps);
-
   Archive Checkpoint() const;
   void Restore(const Archive& checkpoint);
 

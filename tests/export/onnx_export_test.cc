@@ -153,12 +153,9 @@ TEST(OnnxExport, SimpleSubnetAndScaledClampMapToo) {
   o.num_classes = 0;
   FlowClasModel<float> model(o);
   // Non-zero last convs: perturb every parameter so the couplings do something.
+  testing::PerturbParameters(model.Parameters(), 1, 0.05);
   std::mt19937 rng(1);
   std::normal_distribution<float> noise(0.0f, 0.05f);
-  for (const Var<float>& p : model.Parameters()) {
-    Tensor<float>& v = const_cast<Tensor<float>&>(p.value());
-    for (int64_t i = 0; i < v.numel(); ++i) v.data()[i] += noise(rng);
-  }
   Tensor<float> f(Shape{1, 16, 6, 10});
   for (int64_t i = 0; i < f.numel(); ++i) f.data()[i] = noise(rng) * 20 + 0.1f * (i % 7);
   model.InitializeFromData(f);
