@@ -13,6 +13,7 @@
 
 #include <gflags/gflags.h>
 
+#include <algorithm>
 #include <atomic>
 #include <csignal>
 #include <cstdio>
@@ -26,6 +27,7 @@
 #include "dist/process_group.h"
 #include "graph/enum_names.h"
 #include "graph/parallel.h"
+#include "train/mode_spec.h"
 #include "train/training_run.h"
 
 DEFINE_string(preset, "",
@@ -33,7 +35,8 @@ DEFINE_string(preset, "",
               "300 steps, lr 1e-3, alpha 2e-5 for its 34 channels, tau 0.1, no input LayerNorm "
               "for its mixed channels) | cityscapes (the official run: the defaults) | cpu (the "
               "official run on 2 CPU cores with the ESPNetv2-Cityscapes encoder: L 8, 256x512 "
-              "crops, batch 4, 200 steps, lr 1e-4 and alpha 2e-5 for the step budget; "
+              "crops, batch 4, 200 steps, lr 1e-4 and alpha 2e-5 for the step budget, the heads at "
+              "10x the lr and alone on the frozen flow for the first 50 steps; "
               "docs/results.md) | allo "
               "(lr 1e-5, tau 0.10, batch 64, 50 epochs, 540x960, cl_only); empty: synthetic when "
               "--data is synthetic");
@@ -146,6 +149,16 @@ void PresetFlag(const char* name, const std::string& value) {
   gflags::SetCommandLineOptionWithMode(name, value.c_str(), gflags::SET_FLAG_IF_DEFAULT);
 }
 
+// An enum flag through the enum's name table.
+template <typename E>
+E EnumFlag(const char* flag, const std::string& value) {
+  try {
+    return ParseEnum<E>(value);
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(std::string("--") + flag + ": " + e.what());
+  }
+}
+
 std::string ApplyPreset() {
   std::string preset = FLAGS_preset;
   if (preset.empty()) preset = FLAGS_data.rfind("synthetic", 0) == 0 ? "synthetic" : "custom";
@@ -180,6 +193,12 @@ std::string ApplyPreset() {
     // core beside another run. Left official on purpose: the NLL (`--nll=exact` ranked the
     // anomalies below the inliers, run 13) and no clipping (`--clip_norm=30` doubled Fishyscapes
     // Static's AUPRC and cut ObstacleTrack's to a quarter over 3 seeds, runs 12, 17, 20).
+    // The heads learn at 10x the flow's rate, and alone on the frozen flow for the first 50
+    // steps (`--head_warmup`; a quarter of a shorter run): over 3 seeds (runs 24-26) FlowCLAS then
+    // has 2x the baseline's Fishyscapes Static AUPRC with a 14 points lower FPR95, and gains on
+    // AnomalyTrack. It still loses ObstacleTrack at 200 steps, as every FlowCLAS variant did; at
+    // 600 steps it wins ObstacleTrack's AUPRC, not its FPR95 (runs 29, 30). A mode without heads
+    // has no warm-up.
     PresetFlag("encoder", "espnetv2_s2.0_cityscapes");
     PresetFlag("alpha", "2e-5");
     PresetFlag("blocks", "8");
@@ -188,6 +207,9 @@ std::string ApplyPreset() {
     PresetFlag("batch", "4");
     PresetFlag("steps", "200");
     PresetFlag("lr", "1e-4");
+    PresetFlag("head_lr_scale", "10");
+    if (train::SpecOf(EnumFlag<train::ObjectiveMode>("mode", FLAGS_mode)).trains_heads())
+      PresetFlag("head_warmup", std::to_string(std::min<int64_t>(50, FLAGS_steps / 4)));
     PresetFlag("checkpoint_every", "50");
   } else if (preset == "allo") {
     PresetFlag("lr", "1e-5");
@@ -202,16 +224,6 @@ std::string ApplyPreset() {
                                 "' (expected synthetic, cityscapes, cpu or allo)");
   }
   return preset;
-}
-
-// An enum flag through the enum's name table.
-template <typename E>
-E EnumFlag(const char* flag, const std::string& value) {
-  try {
-    return ParseEnum<E>(value);
-  } catch (const std::invalid_argument& e) {
-    throw std::invalid_argument(std::string("--") + flag + ": " + e.what());
-  }
 }
 
 void CheckPositive() {

@@ -58,8 +58,7 @@ const TrainerOptions& CheckHeads(const TrainerOptions& options) {
                                 std::to_string(options.head_warmup_steps) +
                                 " steps must be at least 0 and below the run's " +
                                 std::to_string(options.schedule.total_steps) + " steps");
-  if (options.head_warmup_steps > 0 && !spec.projection_head() &&
-      spec.terms.segmentation == SegmentationTarget::kNone)
+  if (options.head_warmup_steps > 0 && !spec.trains_heads())
     throw std::invalid_argument(std::string("Trainer: mode ") + NameOf(options.mode) +
                                 " trains no head, so it has no heads' warm-up");
   const bool projection = m.projection_channels > 0;
