@@ -238,28 +238,23 @@ TEST_F(Cli, SyntheticPresetDropsTheInputNormAndTheDensityScoreEvaluates) {
 TEST_F(Cli, CpuPresetSetsTheCpuBudgetAndGivenFlagsWin) {
   // The preset's step budget is recorded; the command's own flags (the tiny run's, the encoder)
   // win over it. The heads' warm-up is 50 steps, or the first quarter of a shorter run.
-  Result r = RunApp("flowclas_train --preset=cpu --encoder=builtin --data=synthetic:train" + kTiny +
-                    " --run_dir=" + Path("run"));
-  ASSERT_EQ(r.exit_code, 0) << r.output;
-  std::string config = ReadBytes(Path("run/config.json"));
+  const auto config_of = [&](const std::string& flags, const std::string& run) {
+    const Result r = RunApp("flowclas_train --preset=cpu --encoder=builtin --data=synthetic:train" +
+                            kTiny + flags + " --run_dir=" + Path(run));
+    EXPECT_EQ(r.exit_code, 0) << r.output;
+    return ReadBytes(Path(run + "/config.json"));
+  };
+  const std::string config = config_of("", "run");
   for (const char* expected :
        {"\"preset\": \"cpu\"", "\"lr\": \"0.0001\"", "\"alpha\": \"2.0000000000000002e-05\"",
         "\"encoder\": \"builtin\"", "\"blocks\": \"1\"", "\"steps\": \"4\"",
         "\"nll\": \"official\"", "\"head_lr_scale\": \"10\"", "\"head_warmup_steps\": 1,"})
     EXPECT_NE(config.find(expected), std::string::npos) << expected << "\n" << config;
   // The baseline has no heads, so no warm-up; a given warm-up wins.
-  r = RunApp(
-      "flowclas_train --preset=cpu --mode=baseline --encoder=builtin --data=synthetic:train" +
-      kTiny + " --run_dir=" + Path("baseline"));
-  ASSERT_EQ(r.exit_code, 0) << r.output;
-  config = ReadBytes(Path("baseline/config.json"));
-  EXPECT_NE(config.find("\"head_warmup\": \"0\""), std::string::npos) << config;
-  r = RunApp(
-      "flowclas_train --preset=cpu --head_warmup=2 --encoder=builtin --data=synthetic:train" +
-      kTiny + " --run_dir=" + Path("given"));
-  ASSERT_EQ(r.exit_code, 0) << r.output;
-  config = ReadBytes(Path("given/config.json"));
-  EXPECT_NE(config.find("\"head_warmup_steps\": 2,"), std::string::npos) << config;
+  const std::string baseline = config_of(" --mode=baseline", "baseline");
+  EXPECT_NE(baseline.find("\"head_warmup\": \"0\""), std::string::npos) << baseline;
+  const std::string given = config_of(" --head_warmup=2", "given");
+  EXPECT_NE(given.find("\"head_warmup_steps\": 2,"), std::string::npos) << given;
 }
 
 TEST_F(Cli, HeadWarmupIsRecordedAndMustLeaveFlowSteps) {
