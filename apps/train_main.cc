@@ -76,6 +76,10 @@ DEFINE_double(tau, 0.13, "InfoNCE temperature [official Cityscapes 0.13, ALLO 0.
 DEFINE_int32(max_views, 512, "cap on the contrastive set size N [official 512]");
 DEFINE_double(ce_weight, 0.5, "cross-entropy weight [official 0.5; paper 1]");
 DEFINE_double(lovasz_weight, 0.5, "Lovasz-Softmax weight [official 0.5; paper 1]");
+DEFINE_int64(seg_fade_start, 0,
+             "step from which the CE and Lovasz weights fall along a cosine "
+             "to 0 at the last step, leaving the late steps to L_ml and L_con; 0 = no fade "
+             "[official 0]");
 DEFINE_string(lovasz_norm, "classes", "classes: sum / K [official] | present: mean over present");
 DEFINE_string(nll, "official", "official: image log-det x inlier fraction | exact: masked per-pixel");
 // Optimisation
@@ -124,7 +128,8 @@ const AppInfo kInfo = {
       {"blocks", "subnet", "clamp", "clamp_kind", "input_norm", "proj_dim", "num_classes",
        "invertible_backward"}},
      {"objective",
-      {"mode", "alpha", "tau", "max_views", "ce_weight", "lovasz_weight", "lovasz_norm", "nll"}},
+      {"mode", "alpha", "tau", "max_views", "ce_weight", "lovasz_weight", "seg_fade_start",
+       "lovasz_norm", "nll"}},
      {"optimisation",
       {"lr", "head_lr_scale", "head_warmup", "steps", "epochs", "warmup", "weight_decay",
        "clip_norm"}},
@@ -240,12 +245,12 @@ void CheckPositive() {
     if (!(v > 0))
       throw std::invalid_argument(std::string("--") + flag + " must be positive, got " +
                                   std::to_string(v));
-  if (FLAGS_head_warmup < 0)
-    throw std::invalid_argument("--head_warmup must be 0 (none) or positive, got " +
-                                std::to_string(FLAGS_head_warmup));
-  if (FLAGS_diagnose_every < 0)
-    throw std::invalid_argument("--diagnose_every must be 0 (off) or positive, got " +
-                                std::to_string(FLAGS_diagnose_every));
+  for (auto [flag, v] : {std::pair{"head_warmup", FLAGS_head_warmup},
+                         {"seg_fade_start", FLAGS_seg_fade_start},
+                         {"diagnose_every", FLAGS_diagnose_every}})
+    if (v < 0)
+      throw std::invalid_argument(std::string("--") + flag + " must be 0 (off) or positive, got " +
+                                  std::to_string(v));
 }
 
 // The run configuration the flags describe (C, K and the step count resolved later).
@@ -287,6 +292,7 @@ train::RunConfig ConfigFromFlags(const std::string& preset) {
   t.clip_norm = FLAGS_clip_norm;
   t.head_lr_scale = FLAGS_head_lr_scale;
   t.head_warmup_steps = FLAGS_head_warmup;
+  t.segmentation_fade_start = FLAGS_seg_fade_start;
   t.seed = FLAGS_seed;
 
   c.threads = FLAGS_threads;

@@ -17,9 +17,10 @@ namespace {
 class Panels {
  public:
   Panels() {
-    for (const char* title : {"loss", "L_ml", "L_con, L_ce, L_Lovasz", "learning rate",
-                              "contrastive N", "log10 |g|, all", "log10 |g|, flow",
-                              "log10 |g|, heads", "cosine, all", "cosine, flow", "cosine, heads"})
+    for (const char* title :
+         {"loss", "L_ml", "L_con, L_ce, L_Lovasz", "learning rate", "segmentation weights' scale",
+          "contrastive N", "log10 |g|, all", "log10 |g|, flow", "log10 |g|, heads", "cosine, all",
+          "cosine, flow", "cosine, heads"})
       panels_.push_back({title, {}});
   }
 
@@ -135,6 +136,8 @@ std::vector<CurvePanel> ReadTrainingCurves(const std::string& path) {
     for (const char* key : {"con", "ce", "lovasz"})  // named as in the diagnostics' panels
       panels.Add("L_con, L_ce, L_Lovasz", key, step, r.value(key, nlohmann::json()));
     panels.Add("learning rate", "lr", step, r.value("lr", nlohmann::json()));
+    panels.Add("segmentation weights' scale", "x w_ce, w_Lovasz", step,
+               r.value("seg_scale", nlohmann::json()));
     panels.Add("contrastive N", "N", step, r.value("n", nlohmann::json()));
     panels.Add("log10 |g|, all", "total", step, r.value("grad_norm", nlohmann::json()), true);
     if (!r.contains("diagnostics") || !r["diagnostics"].is_object()) continue;

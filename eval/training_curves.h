@@ -8,6 +8,7 @@
 //   L_ml                          before alpha
 //   L_con, L_ce, L_Lovasz         before their weights (those the mode has)
 //   learning rate                 the schedule's (every AdamW group shares it)
+//   segmentation weights' scale   the factor on w_ce and w_Lovasz, in a run that fades them
 //   contrastive N                 each sampled set's size
 //   log10 |g|, all                the step's gradient norm (before clipping) and, on diagnosed
 //                                 steps (train/diagnostics.h), each term's weighted gradient's

@@ -45,4 +45,16 @@ double Schedule::Beta1(int64_t k) const {
   return Interp(k, options_.beta1_max, options_.beta1_min, options_.beta1_max);
 }
 
+double CosineFade(int64_t k, int64_t start, int64_t total) {
+  if (start < 0 || start >= total - 1)
+    throw std::invalid_argument("CosineFade: start " + std::to_string(start) + " must lie in [0, " +
+                                std::to_string(total - 1) + ")");
+  if (k < 0 || k >= total)
+    throw std::out_of_range("CosineFade: step " + std::to_string(k) + " outside [0, " +
+                            std::to_string(total) + ")");
+  if (k < start) return 1.0;
+  return CosInterp(1.0, 0.0,
+                   static_cast<double>(k - start) / static_cast<double>(total - 1 - start));
+}
+
 }  // namespace flowclas

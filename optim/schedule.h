@@ -46,6 +46,12 @@ class Schedule {
   ScheduleOptions options_;
 };
 
+// A loss weight's factor that holds 1 before step `start` and then falls along a cosine to 0 at
+// the last step: 1 for k < start, cos_interp(1, 0, (k - start) / (total - 1 - start)) after.
+// The trainer's fade of the segmentation terms (TrainerOptions::segmentation_fade_start).
+// Needs 0 <= start < total - 1 and 0 <= k < total.
+double CosineFade(int64_t k, int64_t start, int64_t total);
+
 }  // namespace flowclas
 
 #endif  // FLOWCLAS_OPTIM_SCHEDULE_H_

@@ -52,10 +52,9 @@ struct ModeSpec {
   HybridTerms terms;          // the loss terms beside L_ml
 
   bool projection_head() const { return terms.contrastive; }
+  bool segmentation_head() const { return terms.segmentation != SegmentationTarget::kNone; }
   // A projection or a segmentation head: what a heads' warm-up trains.
-  bool trains_heads() const {
-    return projection_head() || terms.segmentation != SegmentationTarget::kNone;
-  }
+  bool trains_heads() const { return projection_head() || segmentation_head(); }
   // The segmentation head's classes for a training set of K classes (0: no head).
   int64_t head_classes(int64_t k) const { return SegmentationClasses(terms.segmentation, k); }
 };

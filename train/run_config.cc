@@ -202,6 +202,7 @@ void OptimisationFields(V& v, TrainerOptions& t) {
   v("sampler_seed", t.seed);
   v.Added("head_lr_scale", t.head_lr_scale, 1.0);
   v.Added("head_warmup_steps", t.head_warmup_steps, int64_t{0});
+  v.Added("segmentation_fade_start", t.segmentation_fade_start, int64_t{0});
 }
 
 template <typename V>

@@ -61,6 +61,15 @@ const TrainerOptions& CheckHeads(const TrainerOptions& options) {
   if (options.head_warmup_steps > 0 && !spec.trains_heads())
     throw std::invalid_argument(std::string("Trainer: mode ") + NameOf(options.mode) +
                                 " trains no head, so it has no heads' warm-up");
+  const int64_t fade = options.segmentation_fade_start;
+  if (fade < 0 || (fade > 0 && fade >= options.schedule.total_steps - 1))
+    throw std::invalid_argument("Trainer: the segmentation terms' fade from step " +
+                                std::to_string(fade) + " must start at 0 (none) or before step " +
+                                std::to_string(options.schedule.total_steps - 1) +
+                                ", the run's last");
+  if (fade > 0 && !spec.segmentation_head())
+    throw std::invalid_argument(std::string("Trainer: mode ") + NameOf(options.mode) +
+                                " has no segmentation terms to fade");
   const bool projection = m.projection_channels > 0;
   if (projection != spec.projection_head())
     throw std::invalid_argument(std::string("Trainer: mode ") + NameOf(options.mode) +
@@ -69,7 +78,7 @@ const TrainerOptions& CheckHeads(const TrainerOptions& options) {
                                 ", the model has " + (projection ? "one" : "none") +
                                 " (build the model options with ModelForMode)");
   const bool segmentation = m.num_classes > 0;
-  const bool wants_segmentation = spec.terms.segmentation != SegmentationTarget::kNone;
+  const bool wants_segmentation = spec.segmentation_head();
   if (segmentation != wants_segmentation)
     throw std::invalid_argument(std::string("Trainer: mode ") + NameOf(options.mode) +
                                 (wants_segmentation ? " needs a segmentation head"
@@ -136,6 +145,13 @@ StepReport Trainer::Step(const data::TrainBatch& batch, bool diagnose) {
   StepReport report;
   report.step = step_;
   report.lr = schedule_.LearningRate(step_);
+  HybridObjectiveOptions objective = options_.objective;
+  if (options_.segmentation_fade_start > 0) {
+    report.segmentation_scale =
+        CosineFade(step_, options_.segmentation_fade_start, options_.schedule.total_steps);
+    objective.ce_weight *= report.segmentation_scale;
+    objective.lovasz_weight *= report.segmentation_scale;
+  }
   optimizer_.set_lr(report.lr);
   optimizer_.set_beta1(schedule_.Beta1(step_));
   model_.set_training(true);
@@ -150,11 +166,10 @@ StepReport Trainer::Step(const data::TrainBatch& batch, bool diagnose) {
   std::mt19937_64 rank_rng;
   if (group_ && group_->rank() > 0)
     rank_rng.seed(data::SampleSeed(options_.seed, static_cast<uint64_t>(step_), group_->rank() + 1));
-  report.terms = ObjectiveOnBatch(model_, options_.mode, options_.objective,
-                                  Var<float>(batch.features_mix), batch.labels_mix,
-                                  Var<float>(batch.features_out), batch.labels_out,
-                                  group_ && group_->rank() > 0 ? &rank_rng : &rng_,
-                                  group_ ? &ranks_sum_ : nullptr);
+  report.terms = ObjectiveOnBatch(
+      model_, options_.mode, objective, Var<float>(batch.features_mix), batch.labels_mix,
+      Var<float>(batch.features_out), batch.labels_out,
+      group_ && group_->rank() > 0 ? &rank_rng : &rng_, group_ ? &ranks_sum_ : nullptr);
   if (diagnose) report.diagnostics = DiagnoseTerms(report.terms, model_, group_);
   const std::vector<Var<float>> params = model_.Parameters();
   if (reducer_) {

@@ -6,7 +6,7 @@
 // A step, on a batch from data::TrainLoader (mix features + labels, outlier features + labels):
 //   0. (first step only) Actnorm's data-dependent init on the features the mode trains on (mix
 //      and outlier features together when the mode uses x_out, train/mode_spec.h);
-//   1. lr and beta1 from the schedule for this step;
+//   1. lr and beta1 from the schedule for this step (and the segmentation weights' fade);
 //   2. the objective on the batch (train/training_step.h) -> the loss and its terms (on a
 //      diagnosed step, also each term's own gradient: train/diagnostics.h);
 //   3. Backward; optional global gradient-norm clipping; AdamW step (groups: weight decay on the
@@ -68,6 +68,12 @@ struct TrainerOptions {
   // first learn on the encoder's own features, and the flow's first updates then come through
   // heads that already separate. Must be below the run's steps; modes without heads refuse it.
   int64_t head_warmup_steps = 0;
+  // The segmentation terms' fade: from this step on, the CE and Lovasz weights
+  // (objective.ce_weight, objective.lovasz_weight) fall along a cosine to 0 at the last step
+  // (CosineFade, optim/schedule.h); 0 = no fade, the weights hold all run [official 0]. The
+  // segmentation head then shapes z early and leaves the late steps to L_ml and L_con. Needs a
+  // mode with a segmentation head and a step left after it to fade over.
+  int64_t segmentation_fade_start = 0;
   uint64_t seed = 0;                 // the contrastive sampler
 };
 
@@ -79,6 +85,7 @@ FlowClasModelOptions ModelForMode(FlowClasModelOptions model, ObjectiveMode mode
 struct StepReport {
   int64_t step = 0;  // the step just taken (0-based)
   double lr = 0;
+  double segmentation_scale = 1;  // the factor on the CE and Lovasz weights at this step
   double grad_norm = 0;  // before clipping
   HybridResult<float> terms;
   GradientSyncTiming sync;  // averaging the gradients over the ranks (zeros in one process)

@@ -135,6 +135,7 @@ bool TrainingRun::Train(const RunHooks& hooks) {
       line["sync_early"] = r.sync.started_in_backward;
       line["sync_redone"] = r.sync.redone;
     }
+    if (config_.trainer.segmentation_fade_start > 0) line["seg_scale"] = r.segmentation_scale;
     line["batch"] = batch_names;
     if (r.diagnostics) line["diagnostics"] = ToJson(*r.diagnostics);
     if (log) log->Write(line);

@@ -21,7 +21,7 @@ HybridResult<T> ObjectiveOnBatch(const FlowClasModel<T>& model, ObjectiveMode mo
   if (spec.projection_head() && !model.has_projection_head())
     throw std::invalid_argument(std::string("ObjectiveOnBatch: mode ") + NameOf(mode) +
                                 " needs a model with a projection head");
-  if (spec.terms.segmentation != SegmentationTarget::kNone && !model.has_segmentation_head())
+  if (spec.segmentation_head() && !model.has_segmentation_head())
     throw std::invalid_argument(std::string("ObjectiveOnBatch: mode ") + NameOf(mode) +
                                 " needs a model with a segmentation head");
   const int64_t batch = fs[0];
@@ -47,7 +47,7 @@ HybridResult<T> ObjectiveOnBatch(const FlowClasModel<T>& model, ObjectiveMode mo
     in.mix_labels = mix_labels;
     if (spec.uses_outliers) in.out_labels = out_labels;
     if (spec.terms.contrastive) in.projections = model.Project(out.z);
-    if (spec.terms.segmentation != SegmentationTarget::kNone) in.logits = mix_rows(model.Segment(out.z));
+    if (spec.segmentation_head()) in.logits = mix_rows(model.Segment(out.z));
     return HybridObjective(in, spec.terms, options, rng);
   } catch (const NonFiniteError& e) {
     Tape<T>::Current().Clear();  // nothing of this step may reach a Backward

@@ -5,6 +5,7 @@
 // is scored with the encoder given on the command line.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
+#include <nlohmann/json.hpp>
 
 #include <cstdio>
 #include <filesystem>
@@ -268,6 +269,30 @@ TEST_F(Cli, HeadWarmupIsRecordedAndMustLeaveFlowSteps) {
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.output.find("warm-up of 4 steps must be at least 0 and below the run's 4 steps"),
             std::string::npos)
+      << r.output;
+}
+
+TEST_F(Cli, SegmentationFadeIsRecordedAndLoggedAndNeedsSegmentationTerms) {
+  // A fade from step 1 of 4: the scale is in the configuration and on every log line, 0 at the
+  // last step; a mode without the segmentation terms refuses it.
+  Result r = RunApp("flowclas_train --data=synthetic:train" + kTiny +
+                    " --seg_fade_start=1 --run_dir=" + Path("run"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::string config = ReadBytes(Path("run/config.json"));
+  EXPECT_NE(config.find("\"segmentation_fade_start\": 1"), std::string::npos) << config;
+  std::istringstream log(ReadBytes(Path("run/log.jsonl")));
+  std::vector<double> scales;
+  for (std::string line; std::getline(log, line);)
+    scales.push_back(nlohmann::json::parse(line).at("seg_scale").get<double>());
+  ASSERT_EQ(scales.size(), 4u);
+  EXPECT_EQ(scales[0], 1.0);
+  EXPECT_EQ(scales[1], 1.0);
+  EXPECT_NEAR(scales[2], 0.5, 1e-12);
+  EXPECT_EQ(scales[3], 0.0);
+  r = RunApp("flowclas_train --data=synthetic:train --mode=baseline" + kTiny +
+             " --seg_fade_start=1 --run_dir=" + Path("baseline"));
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.output.find("mode baseline has no segmentation terms to fade"), std::string::npos)
       << r.output;
 }
 

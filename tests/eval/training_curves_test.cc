@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <map>
@@ -57,6 +58,25 @@ TEST(TrainingCurves, RecordsBecomeThePanelsSeries) {
   EXPECT_EQ(cosine.series[0].label, "ml/con");
   EXPECT_EQ(cosine.series[0].points, (std::vector<cv::Point2d>{{2, -0.5}}));
   EXPECT_EQ(by_title.at("learning rate")->series[0].points.size(), 3u);
+}
+
+TEST(TrainingCurves, AFadedRunGetsThePanelOfItsSegmentationWeightsScale) {
+  const std::vector<CurvePanel> plain = ReadTrainingCurves(WriteLog("plain", kLog));
+  EXPECT_TRUE(std::none_of(plain.begin(), plain.end(), [](const CurvePanel& p) {
+    return p.title == "segmentation weights' scale";
+  }));
+  const std::vector<CurvePanel> faded = ReadTrainingCurves(WriteLog(
+      "faded",
+      R"({"step":0,"loss":3.0,"ml":100.0,"con":2.5,"ce":1.0,"lovasz":0.5,"lr":1e-5,"seg_scale":1.0})"
+      "\n"
+      R"({"step":1,"loss":2.0,"ml":90.0,"con":1.5,"ce":0.9,"lovasz":0.4,"lr":2e-5,"seg_scale":0.0})"
+      "\n"));
+  const auto panel = std::find_if(faded.begin(), faded.end(), [](const CurvePanel& p) {
+    return p.title == "segmentation weights' scale";
+  });
+  ASSERT_NE(panel, faded.end());
+  ASSERT_EQ(panel->series.size(), 1u);
+  EXPECT_EQ(panel->series[0].points, (std::vector<cv::Point2d>{{0, 1}, {1, 0}}));
 }
 
 TEST(TrainingCurves, TornOrForeignLinesNameTheFileAndLine) {

@@ -1,7 +1,10 @@
-// The one-cycle schedule's shape: endpoints, peak, monotone phases, option of a cosine warm-up.
+// The one-cycle schedule's shape: endpoints, peak, monotone phases, option of a cosine warm-up;
+// and the cosine fade of a loss weight.
 #include "optim/schedule.h"
 
 #include <gtest/gtest.h>
+
+#include <cmath>
 
 namespace flowclas {
 namespace {
@@ -40,6 +43,22 @@ TEST(Schedule, RejectsBadSettings) {
 TEST(Schedule, FixedBeta1WhenNotCycled) {
   const Schedule s({.total_steps = 10, .cycle_beta1 = false, .beta1_max = 0.9});
   for (int k = 0; k < 10; ++k) EXPECT_EQ(s.Beta1(k), 0.9);
+}
+
+TEST(CosineFade, HoldsThenFallsAlongACosineToZeroAtTheLastStep) {
+  for (int64_t k = 0; k < 40; ++k) EXPECT_EQ(CosineFade(k, 40, 101), 1.0) << k;
+  EXPECT_EQ(CosineFade(40, 40, 101), 1.0);
+  EXPECT_NEAR(CosineFade(70, 40, 101), 0.5, 1e-12);  // halfway from 40 to 100
+  EXPECT_NEAR(CosineFade(100, 40, 101), 0.0, 1e-12);
+  for (int64_t k = 41; k < 101; ++k) EXPECT_LT(CosineFade(k, 40, 101), CosineFade(k - 1, 40, 101));
+  EXPECT_NEAR(CosineFade(55, 40, 101), (1 + std::cos(M_PI / 4)) / 2, 1e-12);
+}
+
+TEST(CosineFade, RejectsAStartWithoutAFadeAndStepsOutsideTheRun) {
+  EXPECT_THROW(CosineFade(0, 100, 101), std::invalid_argument);  // nothing left to fade over
+  EXPECT_THROW(CosineFade(0, -1, 101), std::invalid_argument);
+  EXPECT_THROW(CosineFade(101, 40, 101), std::out_of_range);
+  EXPECT_THROW(CosineFade(-1, 40, 101), std::out_of_range);
 }
 
 }  // namespace

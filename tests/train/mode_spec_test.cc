@@ -59,6 +59,8 @@ TEST(ModeSpec, RowsAreThePapersTable5) {
     EXPECT_EQ(s.projection_head(), r.contrastive);
     EXPECT_EQ(s.terms.outlier_min, r.outlier_min);
     EXPECT_EQ(s.head_classes(19), r.head_classes);
+    EXPECT_EQ(s.segmentation_head(), r.head_classes > 0);
+    EXPECT_EQ(s.trains_heads(), r.contrastive || r.head_classes > 0);
   }
 }
 

@@ -33,6 +33,7 @@ RunConfig NonDefaultConfig() {
   c.trainer.seed = 9;
   c.trainer.head_lr_scale = 10;
   c.trainer.head_warmup_steps = 40;
+  c.trainer.segmentation_fade_start = 200;
   c.checkpoint_every = 17;
   c.diagnose_every = 25;
   return c;
@@ -50,6 +51,7 @@ TEST(RunConfig, JsonRoundTripKeepsEverySetting) {
   EXPECT_EQ(j["objective"]["mode"], "k_plus_1_seg_oe");
   EXPECT_EQ(back.trainer.head_lr_scale, 10);
   EXPECT_EQ(back.trainer.head_warmup_steps, 40);
+  EXPECT_EQ(back.trainer.segmentation_fade_start, 200);
   EXPECT_TRUE(ChangedOnResume(c, back).empty());
 }
 
@@ -100,7 +102,9 @@ TEST(RunConfig, SettingsAddedLaterAreLeftOutAtTheirOldValueAndReadBackWhenAbsent
   c.diagnose_every = 0;  // before diagnostics existed, every run had none
   c.trainer.head_lr_scale = 1;  // and every head learnt at the flow's rate
   c.trainer.head_warmup_steps = 0;  // from the first step
+  c.trainer.segmentation_fade_start = 0;  // and the segmentation weights held all run
   nlohmann::json j = ToJson(c);
+  EXPECT_FALSE(j["optimisation"].contains("segmentation_fade_start"));
   EXPECT_FALSE(j["run"].contains("diagnose_every"));
   EXPECT_FALSE(j["optimisation"].contains("head_lr_scale"));
   EXPECT_FALSE(j["optimisation"].contains("head_warmup_steps"));
@@ -109,6 +113,7 @@ TEST(RunConfig, SettingsAddedLaterAreLeftOutAtTheirOldValueAndReadBackWhenAbsent
   EXPECT_EQ(back.diagnose_every, 0);
   EXPECT_EQ(back.trainer.head_lr_scale, 1);
   EXPECT_EQ(back.trainer.head_warmup_steps, 0);
+  EXPECT_EQ(back.trainer.segmentation_fade_start, 0);
   EXPECT_EQ(back.trainer.model.input_norm, InputNorm::kLayerNorm);
   c.trainer.model.input_norm = InputNorm::kNone;
   c.diagnose_every = 7;

@@ -12,6 +12,8 @@
 #include <random>
 
 #include "eval/exact_metrics.h"
+#include "optim/schedule.h"
+#include "tests/error_of.h"
 
 namespace flowclas::train {
 namespace {
@@ -256,6 +258,53 @@ TEST(Trainer, HeadWarmupMustLeaveFlowStepsAndNeedsHeads) {
     FAIL() << "expected std::invalid_argument";
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find("trains no head"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Trainer, SegmentationFadeScalesTheCeAndLovaszWeightsAlongItsCosine) {
+  // From step 3 of 8, w_ce and w_Lovasz fall along CosineFade to exactly 0 at step 7, while L_ml
+  // and L_con keep theirs; up to step 3 (scale 1) the run is the unfaded one bit for bit.
+  const Mixtures m;
+  TrainerOptions options = SmallRun(ObjectiveMode::kFull, 8);
+  Trainer plain(options);
+  options.segmentation_fade_start = 3;
+  Trainer faded(options);
+  for (int64_t s = 0; s < 8; ++s) {
+    const StepReport a = plain.Step(MakeBatch(m, s)), b = faded.Step(MakeBatch(m, s));
+    const double scale = CosineFade(s, 3, 8);
+    EXPECT_EQ(a.segmentation_scale, 1.0);
+    EXPECT_EQ(b.segmentation_scale, scale) << "step " << s;
+    ASSERT_EQ(b.terms.weighted.size(), 4u);
+    for (const WeightedTerm<float>& t : b.terms.weighted) {
+      const std::string name = t.name;
+      const double want = name == "L_ml"    ? options.objective.alpha
+                          : name == "L_con" ? 1.0
+                                            : 0.5 * scale;
+      EXPECT_DOUBLE_EQ(t.weight, want) << name << " at step " << s;
+    }
+    if (s <= 3) {
+      EXPECT_EQ(a.terms.total, b.terms.total) << "step " << s;
+    } else if (s == 4) {
+      EXPECT_NE(a.terms.total, b.terms.total);
+    }
+  }
+  EXPECT_EQ(CosineFade(7, 3, 8), 0.0);
+}
+
+TEST(Trainer, SegmentationFadeNeedsSegmentationTermsAndAStepToFadeOver) {
+  TrainerOptions options = SmallRun(ObjectiveMode::kFull, 8);
+  options.segmentation_fade_start = 7;  // the last step: nothing to fade over
+  EXPECT_THROW(Trainer{options}, std::invalid_argument);
+  options.segmentation_fade_start = -1;
+  EXPECT_THROW(Trainer{options}, std::invalid_argument);
+  for (ObjectiveMode mode : {ObjectiveMode::kBaseline, ObjectiveMode::kCLOnly}) {
+    TrainerOptions no_head = SmallRun(mode, 8);
+    no_head.segmentation_fade_start = 3;
+    EXPECT_NE(testing::ErrorOf<std::invalid_argument>([&] {
+                Trainer t(no_head);
+              }).find("has no segmentation terms to fade"),
+              std::string::npos)
+        << NameOf(mode);
   }
 }
 
