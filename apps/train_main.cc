@@ -164,6 +164,9 @@ E EnumFlag(const char* flag, const std::string& value) {
   }
 }
 
+// The cpu preset's heads' warm-up for a run of `steps`: 50, or a quarter of a shorter run.
+int64_t CpuPresetHeadWarmup(int64_t steps) { return std::min<int64_t>(50, steps / 4); }
+
 std::string ApplyPreset() {
   std::string preset = FLAGS_preset;
   if (preset.empty()) preset = FLAGS_data.rfind("synthetic", 0) == 0 ? "synthetic" : "custom";
@@ -213,8 +216,10 @@ std::string ApplyPreset() {
     PresetFlag("steps", "200");
     PresetFlag("lr", "1e-4");
     PresetFlag("head_lr_scale", "10");
-    if (train::SpecOf(EnumFlag<train::ObjectiveMode>("mode", FLAGS_mode)).trains_heads())
-      PresetFlag("head_warmup", std::to_string(std::min<int64_t>(50, FLAGS_steps / 4)));
+    // With --steps=0 the run's length comes from --epochs and the data: see Run.
+    if (FLAGS_steps > 0 &&
+        train::SpecOf(EnumFlag<train::ObjectiveMode>("mode", FLAGS_mode)).trains_heads())
+      PresetFlag("head_warmup", std::to_string(CpuPresetHeadWarmup(FLAGS_steps)));
     PresetFlag("checkpoint_every", "50");
   } else if (preset == "allo") {
     PresetFlag("lr", "1e-5");
@@ -392,13 +397,20 @@ int Run(const dist::ProcessGroup& world) {
     saved = train::LoadRunConfig(ResumedFolder());
   }
   const std::string preset = saved ? saved->preset : ApplyPreset();
-  const nlohmann::json command = {{"flags", FlagValues()}};
   CheckPositive();
   if (FLAGS_threads > 0) SetNumThreads(FLAGS_threads);
 
   train::RunConfig config = ConfigFromFlags(preset);
   const train::RunInputs inputs = train::OpenRunInputs(config.data);
   train::ResolveRunConfig(&config, inputs, {.num_classes = FLAGS_num_classes, .epochs = FLAGS_epochs});
+  if (!saved && preset == "cpu" && FLAGS_steps == 0 &&
+      train::SpecOf(config.trainer.mode).trains_heads()) {
+    // The preset's warm-up of a run whose length --epochs gave (ApplyPreset could not know it).
+    PresetFlag("head_warmup",
+               std::to_string(CpuPresetHeadWarmup(config.trainer.schedule.total_steps)));
+    config.trainer.head_warmup_steps = FLAGS_head_warmup;
+  }
+  const nlohmann::json command = {{"flags", FlagValues()}};
   const RunPaths paths = ResolvePaths(config.preset, world);
   if (saved) CheckResumable(*saved, config, ResumedFolder());
 

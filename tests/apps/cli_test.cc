@@ -238,7 +238,8 @@ TEST_F(Cli, SyntheticPresetDropsTheInputNormAndTheDensityScoreEvaluates) {
 
 TEST_F(Cli, CpuPresetSetsTheCpuBudgetAndGivenFlagsWin) {
   // The preset's step budget is recorded; the command's own flags (the tiny run's, the encoder)
-  // win over it. The heads' warm-up is 50 steps, or the first quarter of a shorter run.
+  // win over it. The heads' warm-up is 50 steps, or the first quarter of a shorter run, also
+  // when --epochs sets the length.
   const auto config_of = [&](const std::string& flags, const std::string& run) {
     const Result r = RunApp("flowclas_train --preset=cpu --encoder=builtin --data=synthetic:train" +
                             kTiny + flags + " --run_dir=" + Path(run));
@@ -256,6 +257,12 @@ TEST_F(Cli, CpuPresetSetsTheCpuBudgetAndGivenFlagsWin) {
   EXPECT_NE(baseline.find("\"head_warmup\": \"0\""), std::string::npos) << baseline;
   const std::string given = config_of(" --head_warmup=2", "given");
   EXPECT_NE(given.find("\"head_warmup_steps\": 2,"), std::string::npos) << given;
+  // A length from --epochs (1 epoch of 8 scenes in batches of 2) gets the warm-up of its steps.
+  const std::string epochs =
+      config_of(" --steps=0 --epochs=1 --data=synthetic,size=8:train", "epochs");
+  EXPECT_NE(epochs.find("\"total_steps\": 4,"), std::string::npos) << epochs;
+  EXPECT_NE(epochs.find("\"head_warmup_steps\": 1,"), std::string::npos) << epochs;
+  EXPECT_NE(epochs.find("\"head_warmup\": \"1\""), std::string::npos) << epochs;
 }
 
 TEST_F(Cli, HeadWarmupIsRecordedAndMustLeaveFlowSteps) {
