@@ -252,7 +252,8 @@ void CheckPositive() {
                                   std::to_string(v));
   for (auto [flag, v] : {std::pair{"head_warmup", FLAGS_head_warmup},
                          {"seg_fade_start", FLAGS_seg_fade_start},
-                         {"diagnose_every", FLAGS_diagnose_every}})
+                         {"diagnose_every", FLAGS_diagnose_every},
+                         {"stop_after", FLAGS_stop_after}})
     if (v < 0)
       throw std::invalid_argument(std::string("--") + flag + " must be 0 (off) or positive, got " +
                                   std::to_string(v));

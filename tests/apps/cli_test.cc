@@ -279,6 +279,20 @@ TEST_F(Cli, HeadWarmupIsRecordedAndMustLeaveFlowSteps) {
       << r.output;
 }
 
+TEST_F(Cli, NegativeStepCountsAreRefusedNamingTheFlag) {
+  // Each of these counts steps with 0 for off; a negative one (before: --stop_after=-1 ran to
+  // the end) is an error before anything is read or written.
+  for (const char* flag : {"head_warmup", "seg_fade_start", "diagnose_every", "stop_after"}) {
+    const Result r = RunApp("flowclas_train --data=synthetic:train" + kTiny + " --" + flag +
+                            "=-1 --run_dir=" + Path("negative"));
+    EXPECT_EQ(r.exit_code, 1) << flag;
+    EXPECT_NE(r.output.find(std::string("--") + flag + " must be 0 (off) or positive, got -1"),
+              std::string::npos)
+        << r.output;
+    EXPECT_FALSE(fs::exists(Path("negative"))) << flag;
+  }
+}
+
 TEST_F(Cli, SegmentationFadeIsRecordedAndLoggedAndNeedsSegmentationTerms) {
   // A fade from step 1 of 4: the scale is in the configuration and on every log line, 0 at the
   // last step; a mode without the segmentation terms refuses it.
