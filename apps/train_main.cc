@@ -216,10 +216,8 @@ std::string ApplyPreset() {
     PresetFlag("steps", "200");
     PresetFlag("lr", "1e-4");
     PresetFlag("head_lr_scale", "10");
-    // With --steps=0 the run's length comes from --epochs and the data: see Run.
-    if (FLAGS_steps > 0 &&
-        train::SpecOf(EnumFlag<train::ObjectiveMode>("mode", FLAGS_mode)).trains_heads())
-      PresetFlag("head_warmup", std::to_string(CpuPresetHeadWarmup(FLAGS_steps)));
+    // The heads' warm-up follows the run's length, which --epochs and the data may give: Run
+    // sets it once the configuration is resolved (CpuPresetHeadWarmup).
     PresetFlag("checkpoint_every", "50");
   } else if (preset == "allo") {
     PresetFlag("lr", "1e-5");
@@ -404,9 +402,8 @@ int Run(const dist::ProcessGroup& world) {
   train::RunConfig config = ConfigFromFlags(preset);
   const train::RunInputs inputs = train::OpenRunInputs(config.data);
   train::ResolveRunConfig(&config, inputs, {.num_classes = FLAGS_num_classes, .epochs = FLAGS_epochs});
-  if (!saved && preset == "cpu" && FLAGS_steps == 0 &&
-      train::SpecOf(config.trainer.mode).trains_heads()) {
-    // The preset's warm-up of a run whose length --epochs gave (ApplyPreset could not know it).
+  if (!saved && preset == "cpu" && train::SpecOf(config.trainer.mode).trains_heads()) {
+    // The preset's warm-up, from the resolved length (ApplyPreset cannot know an --epochs one).
     PresetFlag("head_warmup",
                std::to_string(CpuPresetHeadWarmup(config.trainer.schedule.total_steps)));
     config.trainer.head_warmup_steps = FLAGS_head_warmup;
