@@ -8,6 +8,7 @@
 #include <unsupported/Eigen/SpecialFunctions>
 
 #include "data/pos_embed_resample.h"
+#include "graph/aligned_buffer.h"
 #include "graph/ops/gemm.h"
 #include "graph/parallel.h"
 
@@ -265,7 +266,7 @@ void Dinov2Vit<S>::RunBlock(const Block& b, S* t, int64_t n, S* scratch) const {
   const int64_t qblocks = (n + kQueryBlock - 1) / kQueryBlock;
   const S scale = S(1) / std::sqrt(S(dh));
   ParallelFor(heads * qblocks, [&](int64_t i0, int64_t i1) {
-    std::vector<S> scores(kQueryBlock * n), sums(kQueryBlock);
+    AlignedBuffer<S> scores(kQueryBlock * n), sums(kQueryBlock);
     for (int64_t item = i0; item < i1; ++item) {
       const int64_t h = item / qblocks, q0 = (item % qblocks) * kQueryBlock,
                     qn = std::min(kQueryBlock, n - q0);
@@ -353,7 +354,8 @@ Tensor<S> Dinov2Vit<S>::Forward(const Tensor<S>& x, const VitTap& tap) const {
   const int64_t kp = 3 * p * p;
   const int64_t scratch_size =
       std::max({n * (5 * d + config_.mlp_hidden), n * (t_rein + 2 * d), np * kp});
-  std::vector<S> scratch(scratch_size), tokens(n * d);
+  // Aligned, as every buffer the row kernels and the GEMMs see (graph/aligned_buffer.h).
+  AlignedBuffer<S> scratch(scratch_size), tokens(n * d);
   Tensor<S> out = Tensor<S>::Uninitialized(Shape{batch, d, h, w});
   for (int64_t bi = 0; bi < batch; ++bi) {
     // Patch embedding: the n patches as rows of a (np x 3 p p) matrix, then one GEMM.

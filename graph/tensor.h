@@ -24,38 +24,17 @@
 #include <utility>
 #include <vector>
 
+#include "graph/aligned_buffer.h"
 #include "graph/shape.h"
 
 namespace flowclas {
-
-// Eigen's aligned allocator, except that an element made without a value is default-initialised
-// rather than value-initialised: a float or double is then left as the memory held it (no
-// memset), while a jet's own constructor still zeroes it. Every other construction is unchanged.
-template <typename S>
-struct DefaultInitAllocator : Eigen::aligned_allocator<S> {
-  template <typename U>
-  struct rebind {
-    using other = DefaultInitAllocator<U>;
-  };
-  DefaultInitAllocator() = default;
-  template <typename U>
-  DefaultInitAllocator(const DefaultInitAllocator<U>&) noexcept {}
-
-  template <typename U>
-  void construct(U* p) {
-    ::new (static_cast<void*>(p)) U;
-  }
-  template <typename U, typename... Args>
-  void construct(U* p, Args&&... args) {
-    ::new (static_cast<void*>(p)) U(std::forward<Args>(args)...);
-  }
-};
 
 template <typename S>
 class Tensor {
  public:
   using Scalar = S;
-  using Storage = std::vector<S, DefaultInitAllocator<S>>;
+  // 64-byte aligned, whatever malloc and the build's Eigen settings give (graph/aligned_buffer.h).
+  using Storage = AlignedBuffer<S>;
   using MatrixMap = Eigen::Map<Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>;
   using ConstMatrixMap =
       Eigen::Map<const Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>;

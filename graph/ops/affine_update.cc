@@ -5,6 +5,7 @@
 #include <cmath>
 #include <string>
 
+#include "graph/aligned_buffer.h"
 #include "graph/ops/axis_util.h"
 
 namespace flowclas {
@@ -67,7 +68,8 @@ std::pair<Tensor<S>, Tensor<S>> Forward(const Tensor<S>& x, const Tensor<S>& a,
   auto logdet = Tensor<S>::Uninitialized(Shape{d.batch, 1, x.shape()[2], x.shape()[3]});
   const int64_t P = d.pixels, C = d.c1 + d.c2;
   ParallelForPixelBlocks(d.batch, d.pixels, [&](int64_t b, int64_t p0, int64_t n) {
-    S th[kPixelBlock], e[kPixelBlock];
+    // Aligned: ClampBlock<float> vectorises over them (graph/aligned_buffer.h).
+    alignas(kBufferAlignment) S th[kPixelBlock], e[kPixelBlock];
     const S* xb = x.data() + b * C * P + p0;
     const S* ab = a.data() + b * 2 * d.c2 * P + p0;
     S* yb = y.data() + b * C * P + p0;
@@ -102,7 +104,7 @@ std::pair<Tensor<T>, Tensor<T>> Backward(const Tensor<T>& x, const Tensor<T>& a,
   const int64_t P = d.pixels, C = d.c1 + d.c2;
   const bool has_gy = g_y.defined(), has_gld = g_ld.defined();
   ParallelForPixelBlocks(d.batch, d.pixels, [&](int64_t b, int64_t p0, int64_t n) {
-    T th[kPixelBlock], e[kPixelBlock];
+    alignas(kBufferAlignment) T th[kPixelBlock], e[kPixelBlock];
     const T* xb = x.data() + b * C * P + p0;
     const T* ab = a.data() + b * 2 * d.c2 * P + p0;
     const T* gyb = has_gy ? g_y.data() + b * C * P + p0 : nullptr;

@@ -4,6 +4,7 @@
 #include <string>
 #include <vector>
 
+#include "graph/aligned_buffer.h"
 #include "graph/ops/gemm.h"
 #include "graph/parallel.h"
 
@@ -37,7 +38,7 @@ Tasks MakeTasks(int64_t batch, int64_t height) {
 enum ScratchSlot { kColumns, kPartials };
 template <typename S, ScratchSlot Slot>
 S* Scratch(int64_t size) {
-  thread_local std::vector<S, Eigen::aligned_allocator<S>> buffer;
+  thread_local AlignedBuffer<S> buffer;
   if (static_cast<int64_t>(buffer.size()) < size) buffer.resize(size);
   return buffer.data();
 }

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <vector>
 
+#include "graph/aligned_buffer.h"
 #include "graph/ops/axis_util.h"
 
 namespace flowclas {
@@ -21,8 +22,8 @@ Tensor<S> L2NormalizeKernel(const Tensor<S>& x, int axis, double eps, Tensor<S>*
   Tensor<S> y(x.shape());
   if (inv_d) *inv_d = Tensor<S>(Shape{v.outer * v.inner});
   if (active) *active = Tensor<S>(Shape{v.outer * v.inner});
-  std::vector<A, Eigen::aligned_allocator<A>> ss(v.inner);
-  std::vector<S, Eigen::aligned_allocator<S>> scale(v.inner);
+  AlignedBuffer<A> ss(v.inner);
+  AlignedBuffer<S> scale(v.inner);
   for (int64_t o = 0; o < v.outer; ++o) {
     const S* px = x.data() + o * v.n * v.inner;
     S* py = y.data() + o * v.n * v.inner;

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <string>
 
+#include "graph/aligned_buffer.h"
 #include "graph/ops/axis_util.h"
 #include "graph/ops/broadcast.h"
 #include "graph/ops/lane_sum.h"
@@ -53,7 +54,7 @@ ReducePlan PlanFull(const Shape& x) {
 template <typename S>
 Tensor<S> SumKernel(const Tensor<S>& x, const ReducePlan& p, double scale) {
   using A = Accumulator<S>;
-  std::vector<A, Eigen::aligned_allocator<A>> acc(p.keep.numel(), A(0));
+  AlignedBuffer<A> acc(p.keep.numel(), A(0));
   const std::array<int64_t, 4> d = Dims4(x.shape()), st = BroadcastStrides4(p.keep);
   ForEachReducedRow(d, st, [&](int64_t i0, int64_t i1, int64_t i2) {
     const S* px = x.data() + ((i0 * d[1] + i1) * d[2] + i2) * d[3];

@@ -10,6 +10,7 @@
 
 #include "data/pos_embed_resample.h"
 #include "tests/json_fixtures.h"
+#include "tests/placement.h"
 #include "tests/test_data.h"
 
 namespace flowclas::data {
@@ -247,6 +248,22 @@ TEST(Dinov2Vit, AttentionOverSeveralQueryBlocksMatchesTheDirectComputation) {
   EXPECT_LE(e, 1e-10);
   EXPECT_LE(ef, 1e-4);
   std::cout << "601 tokens: max relative error " << e << " (double), " << ef << " (float)\n";
+}
+
+// One computation, one result: the forward's bits do not depend on where the heap puts its
+// buffers or where the main thread's stack starts (they did: Eigen's vectorised sums, exp and erf
+// split a buffer by its address; graph/aligned_buffer.h). Registers, Rein, the resampled position
+// embedding and two query blocks of attention (301 and 305 tokens) all run.
+TEST(Dinov2Vit, ForwardDoesNotDependOnWhereItsMemoryLies) {
+  const TensorFile f = TensorFile::Open(Vit("vit_a.pth"));
+  Dinov2Vit<float> a(TinyConfig(false), f);
+  a.LoadRein(TensorFile::Open(Vit("rein_a.pth"), {"state_dict", "backbone.reins.", false}));
+  const Dinov2Vit<float> b(TinyConfig(true), TensorFile::Open(Vit("vit_b.pth")));
+  const Tensor<float> x = Input<float>(2, 14 * 20, 14 * 15);
+  testing::ExpectPlacementIndependent([&] {
+    return testing::BytesOf(a.Forward(x, VitTap::LastBlockNorm())) +
+           testing::BytesOf(b.Forward(x, VitTap::LastBlock()));
+  });
 }
 
 TEST(VitConfig, PresetsAndTaps) {

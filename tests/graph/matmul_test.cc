@@ -4,10 +4,13 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 #include <tuple>
+#include <vector>
 
+#include "graph/aligned_buffer.h"
 #include "graph/ops/gemm.h"
 #include "tests/gradcheck.h"
 
@@ -74,6 +77,8 @@ TEST(MatMul, Values) {
   const Tensor<double> a(Shape{2, 3}, std::vector<double>{1, 2, 3, 4, 5, 6});
   const Tensor<double> b(Shape{3, 2}, std::vector<double>{7, 8, 9, 10, 11, 12});
   const Tensor<double> c = MatMul(a, b);
+  // Small integers: every product and partial sum is exact in double, so any backend (Eigen,
+  // OpenBLAS, any kernel width, order or FMA) gives these values bit for bit.
   const std::vector<double> expected{58, 64, 139, 154};
   ASSERT_EQ(c.shape(), (Shape{2, 2}));
   for (int i = 0; i < 4; ++i) EXPECT_EQ(c[i], expected[i]);
@@ -87,6 +92,48 @@ TEST(MatMul, GradientsAccumulateWhenAnOperandIsUsedTwice) {
   // y = x x^T uses x as both operands: g_x = (g + g^T) x.
   const Tensor<double> x = RandomNormal(Shape{3, 2}, 5);
   EXPECT_TRUE(GradCheck([](const auto& in) { return MatMul(in[0], in[0], false, true); }, {x}));
+}
+
+// What the thread-count promise rests on: a thread's block of C starts at another row (or
+// column), so at another address mod 64, for each thread count, and an element must not change
+// with that. So a product's bits may depend on the shapes and the backend, never on where its
+// operands lie: each of A, B and C at 0 to 15 floats past a 64-byte boundary gives the bits of
+// the aligned product. Shapes: tall, wide, a row, a column, and both transposes.
+TEST(Gemm, ProductDoesNotDependOnWhereItsOperandsLie) {
+  struct Case {
+    int64_t m, n, k;
+    bool ta, tb;
+  };
+  const Case cases[] = {{301, 45, 67, false, false},
+                        {37, 263, 129, true, false},
+                        {1, 77, 130, false, true},
+                        {130, 1, 77, true, true},
+                        {64, 96, 128, false, false}};
+  std::vector<GemmBackend> backends{GemmBackend::kEigen};
+  if (BlasAvailable()) backends.push_back(GemmBackend::kBlas);
+  for (GemmBackend backend : backends) {
+    const ScopedGemmBackend scoped(backend);
+    for (const Case& c : cases) {
+      const Tensor<float> a = Cast<float>(RandomNormal(Shape{c.m * c.k}, 31));
+      const Tensor<float> b = Cast<float>(RandomNormal(Shape{c.k * c.n}, 32));
+      const int64_t lda = c.ta ? c.m : c.k, ldb = c.tb ? c.k : c.n;
+      auto product = [&](int64_t oa, int64_t ob, int64_t oc) {
+        AlignedBuffer<float> pa(oa + a.numel()), pb(ob + b.numel()), pc(oc + c.m * c.n);
+        std::copy(a.data(), a.data() + a.numel(), pa.data() + oa);
+        std::copy(b.data(), b.data() + b.numel(), pb.data() + ob);
+        Gemm(c.ta, c.tb, c.m, c.n, c.k, pa.data() + oa, lda, pb.data() + ob, ldb, false,
+             pc.data() + oc, c.n);
+        return std::vector<float>(pc.begin() + oc, pc.end());
+      };
+      const std::vector<float> aligned = product(0, 0, 0);
+      for (int64_t o = 1; o < 16; ++o)
+        for (const auto& [oa, ob, oc] :
+             {std::tuple{o, 0L, 0L}, {0L, o, 0L}, {0L, 0L, o}, {o, o, o}})
+          ASSERT_TRUE(product(oa, ob, oc) == aligned)
+              << GemmBackendName(backend) << " " << c.m << "x" << c.n << "x" << c.k << " ta "
+              << c.ta << " tb " << c.tb << ", offsets (floats) " << oa << " " << ob << " " << oc;
+    }
+  }
 }
 
 TEST(MatMul, ShapeErrorNamesOpAndBothShapes) {
