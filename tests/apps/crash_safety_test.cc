@@ -30,11 +30,11 @@ namespace flowclas {
 namespace {
 
 namespace fs = std::filesystem;
+using testing::FreshRunDir;
 using testing::ReadBytes;
 using testing::StartTrain;
 using testing::WaitTrain;
 using testing::With;
-using testing::FreshRunDir;
 
 // A tiny run of `steps` steps.
 std::vector<std::string> Tiny(int steps) {
@@ -79,7 +79,7 @@ TEST(CrashSafety, RandomKillsThenResumeEndLikeTheStraightRun) {
             << " of them inside a checkpoint write\n";
   const bool resumable = fs::exists(killed / "checkpoint.bin");
   ASSERT_EQ(WaitTrain(StartTrain(resumable ? std::vector<std::string>{"--resume=" + killed.string()}
-                                 : With(tiny, {"--run_dir=" + killed.string()}))),
+                                           : With(tiny, {"--run_dir=" + killed.string()}))),
             0);
   EXPECT_EQ(ReadBytes(killed / "checkpoint.bin"), reference) << "final checkpoint differs";
   std::ifstream log(killed / "log.jsonl");
@@ -97,31 +97,66 @@ TEST(CrashSafety, FullDiskIsAnErrorAndKeepsTheCheckpoint) {
   ASSERT_EQ(WaitTrain(StartTrain(With(Tiny(4), {"--run_dir=" + dir.string()}))), 0);
   const std::string before = ReadBytes(dir / "checkpoint.bin");
   const rlim_t limit = before.size() / 2;  // room for config.json and the log, not a checkpoint
-  const int code = WaitTrain(StartTrain({"--resume=" + dir.string(), "--steps=8"}, {.setup = [limit] {
-    signal(SIGXFSZ, SIG_IGN);  // a write past the limit then fails with EFBIG instead of killing
-    const rlimit r{limit, limit};
-    setrlimit(RLIMIT_FSIZE, &r);
-  }}));
+  const int code =
+      WaitTrain(StartTrain({"--resume=" + dir.string(), "--steps=8"}, {.setup = [limit] {
+                             // A write past the limit then fails with EFBIG instead of killing.
+                             signal(SIGXFSZ, SIG_IGN);
+                             const rlimit r{limit, limit};
+                             setrlimit(RLIMIT_FSIZE, &r);
+                           }}));
   EXPECT_EQ(code, 1);
   EXPECT_EQ(ReadBytes(dir / "checkpoint.bin"), before);
   EXPECT_FALSE(fs::exists(dir / "checkpoint.bin.tmp"));
   EXPECT_NO_THROW(Archive::Load((dir / "checkpoint.bin").string()));
 }
 
+// True when user nobody (65534) can reach `path` with `mode` (access(2) bits): checked in a
+// child that drops to that user, as the run below will.
+bool NobodyCanAccess(const fs::path& path, int mode) {
+  const pid_t pid = fork();
+  if (pid == 0)
+    _exit(setgid(65534) == 0 && setuid(65534) == 0 && access(path.c_str(), mode) == 0 ? 0 : 1);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  return WIFEXITED(status) && WEXITSTATUS(status) == 0;
+}
+
 TEST(CrashSafety, ReadOnlyRunFolderIsAnErrorAndKeepsTheCheckpoint) {
   const fs::path dir = FreshDir("read_only");
+  // Root ignores permissions, so as root the child drops to nobody; otherwise the mode bits
+  // suffice. Nobody may not reach this build (a clone in /root, or in any 0700 folder), so as root
+  // the child runs a copy of the binary in a folder of its own that everyone can read (the binary
+  // links our libraries statically: the copy is the same program).
+  const bool as_root = geteuid() == 0;
+  std::string program;
+  if (as_root) {
+    const fs::path bin = FreshDir("read_only_bin");
+    fs::create_directories(bin);
+    fs::permissions(bin, fs::perms::owner_all | fs::perms::group_read | fs::perms::group_exec |
+                             fs::perms::others_read | fs::perms::others_exec);
+    program = (bin / "flowclas_train").string();
+    fs::copy_file(std::string(FLOWCLAS_APPS_DIR) + "/flowclas_train", program);
+    if (!NobodyCanAccess(program, X_OK))
+      GTEST_SKIP() << "as root this test runs the binary as user nobody, who cannot reach "
+                   << program << " (the test temp dir " << ::testing::TempDir()
+                   << " or a folder above it is closed to other users)";
+  }
   ASSERT_EQ(WaitTrain(StartTrain(With(Tiny(4), {"--run_dir=" + dir.string()}))), 0);
   const std::string before = ReadBytes(dir / "checkpoint.bin");
   fs::permissions(dir, fs::perms::owner_read | fs::perms::owner_exec | fs::perms::group_read |
                            fs::perms::group_exec | fs::perms::others_read | fs::perms::others_exec);
-  // Root ignores permissions, so as root the child drops to nobody; otherwise the mode bits suffice.
-  const bool as_root = geteuid() == 0;
-  const int code = WaitTrain(StartTrain({"--resume=" + dir.string(), "--steps=8"}, {.setup = [as_root] {
-    if (as_root && (setgid(65534) != 0 || setuid(65534) != 0)) _exit(126);
-  }}));
+  const int code =
+      WaitTrain(StartTrain({"--resume=" + dir.string(), "--steps=8"},
+                           {.setup =
+                                [as_root] {
+                                  if (as_root && (setgid(65534) != 0 || setuid(65534) != 0))
+                                    _exit(126);
+                                },
+                            .program = program}));
   fs::permissions(dir, fs::perms::owner_all, fs::perm_options::add);
+  if (as_root) fs::remove_all(fs::path(program).parent_path());
   ASSERT_NE(code, 126) << "could not drop to user nobody";
-  ASSERT_NE(code, 127) << "nobody cannot run " << FLOWCLAS_APPS_DIR << "/flowclas_train";
+  ASSERT_NE(code, 127) << "cannot run " << (program.empty() ? FLOWCLAS_APPS_DIR : program);
   EXPECT_EQ(code, 1);
   EXPECT_EQ(ReadBytes(dir / "checkpoint.bin"), before);
   EXPECT_NO_THROW(Archive::Load((dir / "checkpoint.bin").string()));

@@ -35,6 +35,7 @@ struct TrainChildOptions {
   std::function<void()> setup;  // runs in the child before exec (limits, identity)
   std::string slow_write_us;    // FLOWCLAS_SLOW_WRITE_US for the child, when not empty
   std::string stderr_path;      // where the child's stderr goes, when not empty
+  std::string program;          // the binary to run, when not this build's flowclas_train
 };
 
 struct TrainChild {
@@ -52,7 +53,9 @@ inline TrainChild StartTrain(const std::vector<std::string>& args,
     if (!freopen("/dev/null", "w", stdout)) _exit(125);
     if (!options.stderr_path.empty() && !freopen(options.stderr_path.c_str(), "w", stderr))
       _exit(125);
-    std::vector<std::string> all = {std::string(FLOWCLAS_APPS_DIR) + "/flowclas_train"};
+    std::vector<std::string> all = {options.program.empty()
+                                        ? std::string(FLOWCLAS_APPS_DIR) + "/flowclas_train"
+                                        : options.program};
     all.insert(all.end(), args.begin(), args.end());
     std::vector<char*> argv;
     for (std::string& a : all) argv.push_back(a.data());
@@ -112,7 +115,8 @@ inline std::string ReadBytes(const std::filesystem::path& p) {
   return s.str();
 }
 
-inline std::vector<std::string> With(std::vector<std::string> a, const std::vector<std::string>& b) {
+inline std::vector<std::string> With(std::vector<std::string> a,
+                                     const std::vector<std::string>& b) {
   a.insert(a.end(), b.begin(), b.end());
   return a;
 }
@@ -133,8 +137,8 @@ inline std::string Mpirun(int ranks) {
 
 // An empty folder under the test temp dir, unique to this process.
 inline std::filesystem::path FreshRunDir(const std::string& name) {
-  const std::filesystem::path dir = std::filesystem::path(::testing::TempDir()) /
-                                    (name + "_" + std::to_string(getpid()));
+  const std::filesystem::path dir =
+      std::filesystem::path(::testing::TempDir()) / (name + "_" + std::to_string(getpid()));
   std::filesystem::remove_all(dir);
   return dir;
 }
