@@ -13,6 +13,7 @@
 #include <sstream>
 
 #include "tests/apps/train_child.h"
+#include "tests/temp_path.h"
 
 namespace {
 
@@ -33,8 +34,8 @@ const std::string kTiny =
 class Cli : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = fs::path(::testing::TempDir()) /
-           ("cli_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+    dir_ = ::flowclas::testing::UniqueTempPath(
+        "cli_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
     fs::remove_all(dir_);
     fs::create_directories(dir_);
   }
@@ -76,6 +77,10 @@ TEST_F(Cli, ResumedRunEqualsTheStraightRun) {
   // --resume alone: the run's own settings, not the flag defaults.
   r = RunApp("flowclas_train --resume=" + Path("resumed"));
   ASSERT_EQ(r.exit_code, 0) << r.output;
+  // Byte equality across three processes: the resume restores every state bit; each process
+  // picks the same GEMM backend (same machine, same environment), the thread count does not
+  // matter (graph/parallel.h), and every buffer is 64-byte aligned (graph/aligned_buffer.h), so
+  // neither does where each process's heap put it.
   EXPECT_EQ(ReadBytes(Path("straight/checkpoint.bin")), ReadBytes(Path("resumed/checkpoint.bin")));
   // Every step logged once, across the two invocations.
   std::ifstream log(Path("resumed/log.jsonl"));

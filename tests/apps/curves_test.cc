@@ -35,6 +35,9 @@ TEST(Curves, DiagnosedRunIsKeptOnResumeAndDrawn) {
   ASSERT_EQ(r.exit_code, 0) << r.output;
   r = RunApp("flowclas_train --resume=" + dir.string());
   ASSERT_EQ(r.exit_code, 0) << r.output;
+  // Byte equality across processes: the diagnostics only read, the resume restores every state
+  // bit, each process picks the same GEMM backend (same machine and environment), and every
+  // buffer is 64-byte aligned (graph/aligned_buffer.h), so heap placement does not enter.
   EXPECT_EQ(ReadBytes(plain / "checkpoint.bin"), ReadBytes(dir / "checkpoint.bin"));
   std::ifstream log(dir / "log.jsonl");
   int64_t steps = 0;

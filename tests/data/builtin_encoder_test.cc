@@ -33,6 +33,10 @@ TEST(BuiltinEncoder, DeterministicAndBatchIndependent) {
   const cv::Mat b = GenerateRoadScene(3, Size(64, 128)).image;
   const Tensor<float> ab = enc.Encode({a, b}), bb = enc.Encode({b}), again = enc.Encode({a, b});
   const int64_t per = ab.numel() / 2;
+  // Bit equality: each image goes through EncodeOne on its own (the batch only places the maps),
+  // so b's features are one computation whether b comes second or alone; OpenCV's Mats
+  // (cv::fastMalloc) and our tensors (graph/aligned_buffer.h) are 64-byte aligned, so no SIMD path
+  // depends on where the heap put them.
   for (int64_t i = 0; i < per; ++i) ASSERT_EQ(ab[per + i], bb[i]);
   for (int64_t i = 0; i < ab.numel(); ++i) ASSERT_EQ(ab[i], again[i]);
 }

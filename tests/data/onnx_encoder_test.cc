@@ -102,7 +102,7 @@ TEST(OnnxEncoder, TokensReshapeToTheGrid) {
     for (int c = 0; c < 2; ++c) blob.ptr<float>()[t * 2 + c] = static_cast<float>(10 * t + c);
   const Tensor<float> g = TokensToGrid(blob, 1, 2, 3, "vit");
   EXPECT_EQ(g.shape(), (Shape{1, 2, 2, 3}));
-  EXPECT_EQ(g.at(0, 0, 0, 0), 10.f);  // token 1
+  EXPECT_EQ(g.at(0, 0, 0, 0), 10.f);  // token 1 (a reshape copies the values)
   EXPECT_EQ(g.at(0, 1, 1, 2), 61.f);  // token 6, channel 1
   EXPECT_THROW(TokensToGrid(blob, 0, 2, 3, "vit"), std::runtime_error);
 }

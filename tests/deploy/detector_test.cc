@@ -41,6 +41,10 @@ TEST(Detector, ScoresAsFlowclasInferAtTheImagesOwnSize) {
   const cv::Mat rgb = data::GenerateAnomalyScene(3, SceneSize(70, 130)).image;
   const Detection d = detector.Score(Bgr(rgb));
   const deploy::ScoredImage expected = trained.scorer().Score(rgb);
+  // Bit equality: the Detector scores through the same deploy::TrainedScorer code (BGR -> RGB
+  // is a channel swap, a copy), on a model loaded from the same checkpoint bits: one computation
+  // in one process. Every tensor and scratch buffer is 64-byte aligned (graph/aligned_buffer.h), so
+  // the two loaded copies' heap placement does not enter.
   EXPECT_TRUE(Same(d.anomaly, expected.scores));
   EXPECT_TRUE(Same(d.log_likelihood, expected.log_likelihood));
   EXPECT_EQ(d.anomaly.size(), rgb.size());
@@ -96,6 +100,10 @@ TEST(Detector, ConcurrentScoreCallsGetTheSerialResults) {
         parallel[i] = detector.Score(images[i]);
     });
   for (std::thread& t : threads) t.join();
+  // Bit equality: a Score call on a thread of its own runs its ParallelFors serially while
+  // another holds the pool, and the kernels give the same bits for any thread count (the promise
+  // of graph/parallel.h and graph/ops/gemm.h, tests/graph/thread_count.h); buffers are 64-byte
+  // aligned, so their placement does not enter either.
   for (size_t i = 0; i < images.size(); ++i) {
     EXPECT_TRUE(Same(parallel[i].anomaly, serial[i].anomaly)) << "image " << i;
     EXPECT_TRUE(Same(parallel[i].log_likelihood, serial[i].log_likelihood)) << "image " << i;

@@ -52,7 +52,7 @@ TEST(BenchmarkExport, FishyscapesAnomalyNpy) {
   cv::Mat scores(2, 3, CV_32FC1, cv::Scalar(0.25));
   const std::string path = WriteFishyscapesFrame(dir + "/fs", "0007", scores);
   EXPECT_EQ(path, dir + "/fs/0007_anomaly.npy");
-  EXPECT_EQ(cv::norm(ReadNpy(path), scores, cv::NORM_INF), 0.0);
+  EXPECT_EQ(cv::norm(ReadNpy(path), scores, cv::NORM_INF), 0.0);  // the float bits, copied
 }
 
 }  // namespace

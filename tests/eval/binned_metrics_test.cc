@@ -17,6 +17,8 @@ TEST(BinnedMetrics, ThresholdGridIsTorchLinspaceBitForBit) {
   const std::vector<double> expected = fixture["thresholds"].get<std::vector<double>>();
   const std::vector<float> grid = TorchLinspace01(5000);
   ASSERT_EQ(grid.size(), expected.size());
+  // Bit equality is the code's promise: torch's own float operations, in torch's order
+  // (eval/binned_metrics.cc), each correctly rounded on any x86-64 CPU.
   int mismatches = 0;
   for (size_t i = 0; i < grid.size(); ++i) mismatches += grid[i] != static_cast<float>(expected[i]);
   EXPECT_EQ(mismatches, 0);
@@ -33,6 +35,7 @@ TEST(BinnedMetrics, ScoreOnAThresholdCountsAtThatThreshold) {
   metrics.Add(s, y, 4);
   const PixelMetrics m = metrics.Compute();
   // score >= 0.5: both anomalies and no inlier -> FPR95 = 0; AUROC 1 on a perfect ranking.
+  // Ratios and trapezoids of counts 0..2: exact in double.
   EXPECT_DOUBLE_EQ(m.fpr95, 0.0);
   EXPECT_DOUBLE_EQ(m.auroc, 1.0);
   EXPECT_DOUBLE_EQ(m.ap, 1.0);
@@ -49,7 +52,8 @@ TEST(BinnedMetrics, MapsOnlyImagesOutsideTheUnitInterval) {
   EXPECT_EQ(metrics.images(), 2);
   EXPECT_EQ(metrics.images_mapped(), 1);
   EXPECT_NE(metrics.Compute().note.find("1 of 2 images"), std::string::npos);
-  // The map fixes 0 and 1 and is monotone.
+  // The map fixes 0 and 1 and is monotone: (sigmoid(0) - 0.5) is 0 exactly, and at 1 the
+  // quotient is one double of itself, 1 exactly; FLOAT_EQ's 4 ulps are slack.
   EXPECT_FLOAT_EQ(ShiftedSigmoid(0.0f), 0.0f);
   EXPECT_FLOAT_EQ(ShiftedSigmoid(1.0f), 1.0f);
   EXPECT_LT(ShiftedSigmoid(-2.0f), 0.0f);

@@ -11,15 +11,16 @@
 #include <nlohmann/json.hpp>
 
 #include "tests/json_fixtures.h"
+#include "tests/temp_path.h"
 
 namespace flowclas::eval::testing {
 
-// An empty directory under the GoogleTest temp dir, unique to the running test.
+// An empty directory under the GoogleTest temp dir, unique to the running test and process
+// (tests/temp_path.h says why the process id).
 inline std::string FreshDir(const std::string& tag) {
   const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-  const std::filesystem::path dir =
-      std::filesystem::path(::testing::TempDir()) /
-      ("flowclas_eval_" + tag + "_" + info->test_suite_name() + "_" + info->name());
+  const std::filesystem::path dir = ::flowclas::testing::UniqueTempPath(
+      "flowclas_eval_" + tag + "_" + info->test_suite_name() + "_" + info->name());
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir);
   return dir.string();

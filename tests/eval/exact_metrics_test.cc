@@ -102,7 +102,8 @@ TEST(ExactMetrics, IdenticalScoresFormOneThreshold) {
   metrics.Add(s, y, 4);
   const PixelMetrics m = metrics.Compute();
   EXPECT_EQ(m.num_points, 1);
-  // One point (R 1, P .5) plus the (0, 1) endpoint: trapezoid (1 + .5) / 2.
+  // One point (R 1, P .5) plus the (0, 1) endpoint: trapezoid (1 + .5) / 2. Ratios of small
+  // counts and halves: exact in double.
   EXPECT_DOUBLE_EQ(m.auprc, 0.75);
   EXPECT_DOUBLE_EQ(m.ap, 0.5);
   EXPECT_DOUBLE_EQ(m.auroc, 0.5);
@@ -124,6 +125,9 @@ TEST(ExactMetrics, AccumulatesAcrossImagesLikeOneBigImage) {
   for (int k = 0; k < 3; ++k) parts.Add(s.data() + 1000 * k, y.data() + 1000 * k, 1000);
   const PixelMetrics a = whole.Compute();
   const PixelMetrics b = parts.Compute();
+  // Bit equality: Add only stores the scores' keys; Compute radix-sorts all of them and forms the
+  // curve from integer counts per distinct score, so its arithmetic does not depend on how the
+  // pixels were split into images.
   EXPECT_EQ(a.auprc, b.auprc);
   EXPECT_EQ(a.ap, b.ap);
   EXPECT_EQ(a.auroc, b.auroc);

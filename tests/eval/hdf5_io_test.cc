@@ -55,6 +55,8 @@ TEST(Hdf5Io, WritesGzipFloat16ValueReadableByTheCApi) {
   map.convertTo(half, CV_16F);
   cv::Mat rounded;
   half.convertTo(rounded, CV_32F);
+  // Bit equality: the writer rounds with the same cv::Mat::convertTo(CV_16F) (round to nearest
+  // even, with F16C or without), and HDF5's widening of a float16 to float is exact.
   for (int i = 0; i < 63; ++i) {
     EXPECT_EQ(values[i], rounded.at<float>(i / 9, i % 9)) << i;
     EXPECT_NEAR(values[i], map.at<float>(i / 9, i % 9), 1e-3);

@@ -42,6 +42,7 @@ TEST(MaskIo, FolderWithJsonIous) {
                                                {"file": "001.png", "predicted_iou": 0.95}]})");
   const std::vector<ScoreMask> masks = ReadMaskFolder(dir);
   ASSERT_EQ(masks.size(), 2u);
+  // Decimal text parsed to the nearest double, as the literal is: the same value.
   EXPECT_DOUBLE_EQ(masks[0].predicted_iou, 0.8);
   EXPECT_DOUBLE_EQ(masks[1].predicted_iou, 0.95);
   EXPECT_EQ(cv::countNonZero(masks[0].mask), 8);
@@ -58,7 +59,7 @@ TEST(MaskIo, FolderWithCsvAndWithoutMetadata) {
   EXPECT_DOUBLE_EQ(plain[0].predicted_iou, 1.0);
   WriteText(dir + "/masks.csv", "file,predicted_iou\na.png,0.5\nb.png,0.75\n");
   const std::vector<ScoreMask> csv = ReadMaskFolder(dir);
-  EXPECT_DOUBLE_EQ(csv[0].predicted_iou, 0.5);
+  EXPECT_DOUBLE_EQ(csv[0].predicted_iou, 0.5);  // parsed text, as the literal: the same double
   EXPECT_DOUBLE_EQ(csv[1].predicted_iou, 0.75);
   WriteText(dir + "/masks.csv", "file,predicted_iou\na.png,high\n");
   EXPECT_NE(ErrorOf([&] { ReadMaskFolder(dir); }).find("line 2"), std::string::npos);
@@ -123,7 +124,7 @@ TEST(MaskIo, InstanceMapWithIous) {
   WriteText(dir + "/frame.json", R"({"instances": [{"id": 3, "predicted_iou": 0.6},
                                                    {"id": 300, "predicted_iou": 0.9}]})");
   masks = ReadMasks(dir + "/frame.png");
-  EXPECT_DOUBLE_EQ(masks[0].predicted_iou, 0.6);
+  EXPECT_DOUBLE_EQ(masks[0].predicted_iou, 0.6);  // parsed text, as the literal: the same double
   EXPECT_DOUBLE_EQ(masks[1].predicted_iou, 0.9);
   WriteText(dir + "/frame.json", R"({"instances": [{"id": 3, "predicted_iou": 0.6}]})");
   EXPECT_NE(ErrorOf([&] { ReadInstanceMap(dir + "/frame.png"); }).find("instance id 300"),

@@ -29,6 +29,9 @@ TEST(MaskSmoothing, HeaderExampleByHand) {
   cv::Mat s = Row({0.10f, 0.11f, 0.12f, 0.50f, 0.90f, 0.70f});
   SmoothScoresWithMasks({MaskOf({0, 1, 2, 3, 4}, 6)}, &s);
   // Bin 0 = [0.10, 0.14) holds three scores; mean* = (0.10 + 0.11 + 0.12) / 3.
+  // Bit equality is the code's promise (eval/mask_smoothing.h: NumPy's arithmetic, operation for
+  // operation): a float sum in NumPy's order (in sequence below 8 terms), divided in double and
+  // rounded to float; the same correctly rounded operations as this expression on any CPU.
   const float mean = static_cast<float>(static_cast<double>(0.10f + 0.11f + 0.12f) / 3);
   EXPECT_EQ(s.at<float>(0, 0), 0.10f);
   EXPECT_EQ(s.at<float>(0, 1), 0.11f);
@@ -100,6 +103,8 @@ TEST(MaskSmoothing, MatchesOfficialNumpyTorchFixtureBitForBit) {
     options.num_bins = fixture["num_bins"];
     SmoothScoresWithMasks(masks, &scores, options);
     EXPECT_EQ(cv::countNonZero(scores != before), c["changed"].get<int>());
+    // Bit equality is the code's promise (eval/mask_smoothing.h): the official NumPy/PyTorch
+    // float32 arithmetic operation for operation, each correctly rounded on any x86-64 CPU.
     int mismatches = 0;
     for (int i = 0; i < h * w; ++i) {
       mismatches += scores.at<float>(i / w, i % w) != expect.at<float>(i / w, i % w);
@@ -122,6 +127,8 @@ TEST(MaskSmoothing, NumpyPairwiseSumMatchesNumpy) {
       a[i] = static_cast<float>(static_cast<double>(k) / (1 << 24));
     }
     const float sum = NumpyPairwiseSum(a.data(), n);
+    // Bit equality is the promise: NumPy's pairwise order, one float addition at a time, each
+    // correctly rounded on any CPU (additions only: nothing for the compiler to fuse).
     EXPECT_EQ(sum, static_cast<float>(c["sum"].get<double>())) << "n = " << n;
     EXPECT_EQ(static_cast<float>(static_cast<double>(sum) / n),
               static_cast<float>(c["mean"].get<double>()))
@@ -147,6 +154,8 @@ TEST(MaskSmoothing, RegionMapEqualsOneMaskPerRegion) {
   cv::Mat b = scores.clone();
   SmoothScoresWithRegions(regions, &a);
   SmoothScoresWithMasks(masks, &b);
+  // Bit equality: both collect each region's pixels in the same row-major order and smooth them
+  // with the same per-mask code (histogram, mode, NumPy-order mean): one computation per region.
   EXPECT_EQ(cv::norm(a, b, cv::NORM_INF), 0.0);
   EXPECT_GT(cv::countNonZero(a != scores), 0);
   EXPECT_EQ(cv::norm(a(cv::Rect(0, 0, 5, 5)), scores(cv::Rect(0, 0, 5, 5)), cv::NORM_INF), 0.0);

@@ -47,7 +47,7 @@ TEST(MetricsReport, JsonKeepsFullPrecisionAndNulls) {
   ASSERT_EQ(j["datasets"].size(), 2u);
   const auto& a = j["datasets"][0];
   EXPECT_EQ(a["dataset"], "fs_static");
-  EXPECT_DOUBLE_EQ(a["auprc"].get<double>(), 0.888);
+  EXPECT_DOUBLE_EQ(a["auprc"].get<double>(), 0.888);  // the value it was given, copied
   EXPECT_EQ(a["pixels"]["inlier"], 9000);
   EXPECT_EQ(a["pixels"]["void"], 30);
   EXPECT_TRUE(a["defined"].get<bool>());

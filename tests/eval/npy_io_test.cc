@@ -35,7 +35,7 @@ TEST(NpyIo, RoundTripAndNumpyHeader) {
   EXPECT_EQ(header.back(), '\n');
   EXPECT_EQ(bytes.size(), 10 + header_len + 15 * 4);
   const cv::Mat back = ReadNpy(dir + "/m.npy");
-  EXPECT_EQ(cv::norm(back, map, cv::NORM_INF), 0.0);
+  EXPECT_EQ(cv::norm(back, map, cv::NORM_INF), 0.0);  // a round trip copies the float bits
 }
 
 // A minimal .npy written by hand, as NumPy would for np.float64 of shape (2,).
@@ -53,7 +53,7 @@ TEST(NpyIo, ReadsFloat64AndOneDimensional) {
   std::ofstream(dir + "/v.npy", std::ios::binary) << bytes;
   const cv::Mat m = ReadNpy(dir + "/v.npy");
   ASSERT_EQ(m.size(), cv::Size(2, 1));
-  EXPECT_EQ(m.at<float>(0, 0), 0.25f);
+  EXPECT_EQ(m.at<float>(0, 0), 0.25f);  // dyadic: exact in float
   EXPECT_EQ(m.at<float>(0, 1), -3.5f);
 }
 

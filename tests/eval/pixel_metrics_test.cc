@@ -21,6 +21,8 @@ PixelMetrics HeaderExample() {
 
 TEST(CurveIntegrator, HandComputedExample) {
   const PixelMetrics m = HeaderExample();
+  // Trapezoids and ratios of counts 0..2: each value a few correctly rounded double operations
+  // from these expressions, within DOUBLE_EQ's 4 ulps on any CPU.
   EXPECT_DOUBLE_EQ(m.auprc, 0.625);
   EXPECT_DOUBLE_EQ(m.ap, 0.5 * 0.5 + 0.5 * (2.0 / 3.0));
   EXPECT_DOUBLE_EQ(m.auroc, 0.5);

@@ -12,12 +12,14 @@
 
 #include "eval/plot_canvas.h"
 #include "tests/error_of.h"
+#include "tests/temp_path.h"
 
 namespace flowclas::eval {
 namespace {
 
 std::string WriteLog(const std::string& name, const std::string& text) {
-  const std::string path = ::testing::TempDir() + "/training_curves_" + name + ".jsonl";
+  const std::string path =
+      ::flowclas::testing::UniqueTempPath("training_curves_" + name + ".jsonl");
   std::ofstream(path) << text;
   return path;
 }

@@ -21,6 +21,7 @@
 #include "data/synthetic_scene.h"
 #include "deploy/scoring.h"
 #include "tests/gradcheck.h"
+#include "tests/temp_path.h"
 #include "tests/test_data.h"
 #include "tests/tiny_run.h"
 
@@ -49,7 +50,7 @@ std::pair<double, double> MatchThroughOpenCvDnn(const FlowClasModel<float>& mode
                                                 ScoreFormula formula, const std::string& name) {
   const cv::Size padded = data::PaddedSize(images[0].size(), encoder.input_multiple());
   const cv::Size grid = encoder.FeatureSize(images[0].size());
-  const std::string path = ::testing::TempDir() + "/" + name + ".onnx";
+  const std::string path = ::flowclas::testing::UniqueTempPath(name + ".onnx");
   WriteOnnx(ScoringModel(model, {.feature_height = grid.height,
                                  .feature_width = grid.width,
                                  .image_height = padded.height,
@@ -135,7 +136,7 @@ TEST(OnnxExport, TheOnnxCheckerAcceptsTheExport) {
   if (!HaveOnnxChecker())
     GTEST_SKIP() << "no /usr/bin/python3 with onnx (Debian's python3-onnx): checker not run";
   const deploy::TrainedScorer trained(testing::TinyTrainedRun(), "", "official");
-  const std::string path = ::testing::TempDir() + "/checked.onnx";
+  const std::string path = ::flowclas::testing::UniqueTempPath("checked.onnx");
   WriteOnnx(ScoringModel(
                 trained.model(),
                 {.feature_height = 8, .feature_width = 16, .image_height = 64, .image_width = 128}),
@@ -159,7 +160,7 @@ TEST(OnnxExport, SimpleSubnetAndScaledClampMapToo) {
   Tensor<float> f(Shape{1, 16, 6, 10});
   for (int64_t i = 0; i < f.numel(); ++i) f.data()[i] = noise(rng) * 20 + 0.1f * (i % 7);
   model.InitializeFromData(f);
-  const std::string path = ::testing::TempDir() + "/simple.onnx";
+  const std::string path = ::flowclas::testing::UniqueTempPath("simple.onnx");
   WriteOnnx(
       ScoringModel(
           model, {.feature_height = 6, .feature_width = 10, .image_height = 48, .image_width = 80}),
@@ -193,7 +194,7 @@ void CheckWithRealEncoder(const data::OnnxEncoder& encoder, const cv::Mat& frame
       .tap = encoder.tap_name(), .scale = encoder.input_scale(), .offset = encoder.input_offset()};
   std::ifstream in(encoder.model_path(), std::ios::binary);
   ASSERT_TRUE(e.model.ParseFromIstream(&in)) << encoder.model_path();
-  const std::string path = ::testing::TempDir() + "/real_chained.onnx";
+  const std::string path = ::flowclas::testing::UniqueTempPath("real_chained.onnx");
   WriteOnnx(ChainEncoder(e,
                          ScoringModel(model, {.feature_height = f.dim(2),
                                               .feature_width = f.dim(3),

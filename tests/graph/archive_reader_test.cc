@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "graph/archive.h"
+#include "tests/temp_path.h"
 
 namespace flowclas {
 namespace {
@@ -30,7 +31,7 @@ std::string WriteArchive(const std::string& name, const std::vector<int64_t>& di
   b.append(payload, '\0');
   const uint32_t crc = Crc32(b.data(), b.size());
   put(&crc, 4);
-  const std::string path = ::testing::TempDir() + "/" + name;
+  const std::string path = ::flowclas::testing::UniqueTempPath(name);
   std::ofstream(path, std::ios::binary) << b;
   return path;
 }

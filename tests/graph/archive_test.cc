@@ -1,5 +1,6 @@
 // The archive format: round trip, atomic save, and clear errors on bad files.
 #include "graph/archive.h"
+#include "tests/temp_path.h"
 
 #include <gtest/gtest.h>
 
@@ -9,7 +10,7 @@
 namespace flowclas {
 namespace {
 
-std::string TempPath(const std::string& name) { return ::testing::TempDir() + "/" + name; }
+std::string TempPath(const std::string& name) { return ::flowclas::testing::UniqueTempPath(name); }
 
 Archive Sample() {
   Archive a;
@@ -27,7 +28,7 @@ TEST(Archive, RoundTripKeepsEveryEntry) {
   const Archive b = Archive::Load(path);
   EXPECT_EQ(b.Names().size(), 4u);
   const Tensor<float> w = b.GetTensor<float>("flow.0.weight", Shape{2, 3});
-  EXPECT_EQ(w[5], 6.5f);
+  EXPECT_EQ(w[5], 6.5f);  // a save/load round trip keeps every bit
   EXPECT_EQ(b.GetTensor<double>("mu")[3], 0.25);
   EXPECT_EQ(b.GetInts("flow.0.perm"), (std::vector<int64_t>{2, 0, 1}));
   EXPECT_EQ(b.GetString("config"), "{\"L\": 8}");

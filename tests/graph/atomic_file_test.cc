@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "tests/error_of.h"
+#include "tests/temp_path.h"
 
 namespace flowclas {
 namespace {
@@ -23,7 +24,7 @@ std::string Read(const fs::path& p) {
 }
 
 fs::path FreshDir(const std::string& name) {
-  const fs::path dir = fs::path(::testing::TempDir()) / ("atomic_file_" + name);
+  const fs::path dir = ::flowclas::testing::UniqueTempPath("atomic_file_" + name);
   fs::remove_all(dir);
   fs::create_directories(dir);
   return dir;

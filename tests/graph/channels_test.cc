@@ -34,6 +34,7 @@ Tensor<double> Positions(const Shape& s) {
 using testing::ExpectThrowsWith;
 
 TEST(Channels, SliceAndConcatValues) {
+  // Slices, concats and gathers copy values without arithmetic: bit equality throughout.
   const Tensor<double> x = Positions(Shape{2, 5, 2, 3});
   const Tensor<double> x2 = SliceChannels(x, 2, 5);
   ASSERT_EQ(x2.shape(), (Shape{2, 3, 2, 3}));

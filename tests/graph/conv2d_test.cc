@@ -144,6 +144,9 @@ TEST(Conv2d, RepeatedRunsAreBitIdenticalAndThreadCountOnlyRounds) {
   SetNumThreads(2);  // B = 3 on two threads: six half-image tasks
   const Tensor<float> gw1 = Conv2dWeightGrad(x, g, 3), gw2 = Conv2dWeightGrad(x, g, 3);
   const Tensor<float> y1 = Conv2d(x, w), y2 = Conv2d(x, w);
+  // Bit equality: one computation (same backend, same thread count, same task split) on one
+  // input, run twice into two allocations. Every tensor and scratch buffer is 64-byte aligned
+  // (graph/aligned_buffer.h), so no kernel's path depends on where the heap put them.
   for (int64_t i = 0; i < gw1.numel(); ++i) ASSERT_EQ(gw1[i], gw2[i]) << i;
   for (int64_t i = 0; i < y1.numel(); ++i) ASSERT_EQ(y1[i], y2[i]) << i;
   SetNumThreads(1);

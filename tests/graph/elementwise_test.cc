@@ -57,7 +57,7 @@ TEST(Elementwise, BroadcastValues) {
   const Tensor<double> y = Add(a, b);
   ASSERT_EQ(y.shape(), (Shape{2, 3}));
   const std::vector<double> expected{11, 21, 31, 12, 22, 32};
-  for (int i = 0; i < 6; ++i) EXPECT_EQ(y[i], expected[i]);
+  for (int i = 0; i < 6; ++i) EXPECT_EQ(y[i], expected[i]);  // sums of small integers: exact
 }
 
 TEST(Elementwise, ShapeErrorNamesOpAndBothShapes) {

@@ -33,6 +33,7 @@ TEST(GatherRows, RepeatedRowsAddUpInTheGradient) {
   for (int64_t i = 0; i < g.numel(); ++i) g[i] = i + 1;  // rows (1, 2), (3, 4), (5, 6), (7, 8)
   Backward(GatherRows(x, {3, 1, 3, 3}), g);
   const Tensor<double>& g_x = x.grad();
+  // Sums of small integers: exact in any order.
   EXPECT_EQ(g_x.at(0, 0, 3, 0), 1 + 5 + 7);
   EXPECT_EQ(g_x.at(0, 0, 3, 1), 2 + 6 + 8);
   EXPECT_EQ(g_x.at(0, 0, 1, 0), 3);

@@ -31,11 +31,11 @@ TEST(Layout, NchwToRowsIsPermuteThenReshape) {
   for (int64_t b = 0; b < s[0]; ++b)
     for (int64_t c = 0; c < s[1]; ++c)
       for (int64_t h = 0; h < s[2]; ++h)
-        for (int64_t w = 0; w < s[3]; ++w)
+        for (int64_t w = 0; w < s[3]; ++w)  // bit equality: a permutation copies, no arithmetic
           ASSERT_EQ(rows.at(0, 0, (b * s[2] + h) * s[3] + w, c), x.at(b, c, h, w));
   const Tensor<double> back = RowsToNchw(rows, 2, 5, 9);
   ASSERT_EQ(back.shape(), s);
-  for (int64_t i = 0; i < x.numel(); ++i) ASSERT_EQ(back[i], x[i]);
+  for (int64_t i = 0; i < x.numel(); ++i) ASSERT_EQ(back[i], x[i]);  // copies, no arithmetic
 }
 
 TEST(Layout, TransposeValues) {
@@ -43,7 +43,8 @@ TEST(Layout, TransposeValues) {
   const Tensor<double> y = Transpose(x);
   ASSERT_EQ(y.shape(), (Shape{70, 33}));
   for (int64_t r = 0; r < 33; ++r)
-    for (int64_t c = 0; c < 70; ++c) ASSERT_EQ(y.at(0, 0, c, r), x.at(0, 0, r, c));
+    for (int64_t c = 0; c < 70; ++c)  // bit equality: a transpose copies, no arithmetic
+      ASSERT_EQ(y.at(0, 0, c, r), x.at(0, 0, r, c));
 }
 
 TEST(Layout, ReshapeSharesStorage) {

@@ -122,6 +122,9 @@ TEST(GroupNormRelu, PassesGradcheckAndEqualsReluOfGroupNorm) {
     EXPECT_TRUE(FloatMatchesDouble(f, in)) << groups << " groups";
     const Tensor<double> fused = f(in), composed = Relu(GroupNorm(in[0], in[1], in[2], groups));
     int zeros = 0;
+    // Bit equality holds on every CPU (and no GEMM is involved): both are ApplyNorm's one loop
+    // (graph/ops/norm_layers.cc), the fused one its kRelu instantiation, which computes the same
+    // statistics and the same per-entry expression and only then selects 0 or the value, as Relu.
     for (int64_t i = 0; i < fused.numel(); ++i) {
       EXPECT_EQ(fused[i], composed[i]) << i;
       zeros += fused[i] == 0;

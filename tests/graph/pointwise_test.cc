@@ -47,6 +47,7 @@ POINTWISE_CASE(SoftClampScaled, SoftClampScaled(in[0], 2.0), SignedAwayFromZero(
 TEST(Pointwise, StableForLargeArguments) {
   Tensor<double> x(Shape{2}, std::vector<double>{-800.0, 800.0});
   const Tensor<double> sp = Softplus(x), sg = Sigmoid(x);
+  // Exact on any libm: e^-800 underflows to 0 in double, so the stable forms give 0, x and 1.
   EXPECT_EQ(sp[0], 0.0);
   EXPECT_EQ(sp[1], 800.0);
   EXPECT_EQ(sg[0], 0.0);
@@ -60,6 +61,7 @@ TEST(Pointwise, SoftClampsBoundTheScale) {
   EXPECT_EQ(a[1], 0.0);
   EXPECT_NEAR(b[2], 2.0, 1e-12);
   // Slopes at zero: c for c tanh(x), 1 for c tanh(x / c).
+  // At 0 exactly: tanh(0) = 0, so the slopes c (1 - 0) and (1 - 0) are exact.
   Var<double> v(Tensor<double>(Shape{1}, 0.0), true);
   Backward(SoftClamp(v, 2.0));
   EXPECT_DOUBLE_EQ(v.grad()[0], 2.0);

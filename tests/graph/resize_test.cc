@@ -143,9 +143,10 @@ TEST(Resize, BilinearTapsOfTheScoreUpsampling) {
   EXPECT_EQ(t.i0[0], 0);
   EXPECT_EQ(t.w1[0], 0.0);  // src < 0 is clamped to 0
   EXPECT_EQ(t.i0[4], 0);
-  EXPECT_DOUBLE_EQ(t.w1[4], 0.0625);  // src = 4.5 / 8 - 0.5
+  EXPECT_DOUBLE_EQ(t.w1[4], 0.0625);  // src = 4.5 / 8 - 0.5, dyadic: exact
   EXPECT_EQ(t.i0[255], 31);
   EXPECT_EQ(t.i1[255], 31);  // the last pixel has no right neighbour
+  // (1 - w1) + w1: two roundings of at most half an ulp of 1 each, within DOUBLE_EQ's 4 ulps.
   for (int64_t o = 0; o < 256; ++o) EXPECT_DOUBLE_EQ(t.w0[o] + t.w1[o], 1.0);
 }
 
@@ -157,6 +158,9 @@ TEST(Resize, LeadingDimensionsAreCarried) {
       Tensor<double>(Shape{4, 5}, std::vector<double>(x.data() + 20 * 4, x.data() + 20 * 5)), 7, 3);
   ASSERT_EQ(y4.shape(), (Shape{2, 3, 7, 3}));
   ASSERT_EQ(y2.shape(), (Shape{6, 7, 3}));
+  // Bit equality on every CPU: every plane goes through the same per-plane loop with the same
+  // taps, and each output entry is w0 a + w1 b of its own two inputs (no sum across entries), so
+  // neither the leading dimensions nor where a plane lies in memory enter its values.
   for (int64_t i = 0; i < y4.numel(); ++i) EXPECT_EQ(y4[i], y2[i]);
   for (int64_t i = 0; i < 21; ++i) EXPECT_EQ(plane[i], y4[4 * 21 + i]);  // plane (1, 1)
 }

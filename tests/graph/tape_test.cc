@@ -22,14 +22,14 @@ TEST(Tape, ValueUsedTwiceGetsBothContributions) {
   Var<double> c = Mul(b, b);  // c = 4a^2, dc/da = 8a = 24
   Backward(c);
   ASSERT_TRUE(a.has_grad());
-  EXPECT_DOUBLE_EQ(a.grad()[0], 24.0);
+  EXPECT_DOUBLE_EQ(a.grad()[0], 24.0);  // small integers all the way: exact
 }
 
 TEST(Tape, GradientsAccumulateAcrossBackwardCalls) {
   Var<double> a = Scalar(2.0, true);
   Backward(Square(a));
   Backward(Square(a));  // a second graph over the same leaf adds to its gradient
-  EXPECT_DOUBLE_EQ(a.grad()[0], 8.0);
+  EXPECT_DOUBLE_EQ(a.grad()[0], 8.0);  // 4 + 4, exact
 }
 
 TEST(Tape, RetainedTapeGivesTheSameResultAfterClearingGrads) {
@@ -40,6 +40,7 @@ TEST(Tape, RetainedTapeGivesTheSameResultAfterClearingGrads) {
   const Tensor<double> first = a.grad().Clone();
   a.ZeroGrad();
   Backward(y, seed, {.retain_tape = true});
+  // The same closures on the same saved values, in the same order: the same bits.
   for (int i = 0; i < 3; ++i) EXPECT_DOUBLE_EQ(a.grad()[i], first[i]);
   // d/da [e^a * 2a] = 2 e^a (1 + a)
   for (int i = 0; i < 3; ++i)
@@ -130,7 +131,7 @@ TEST(Tape, TapeScopeRunsANestedBackwardInsideABackwardClosure) {
   }
   EXPECT_EQ(Tape<double>::Current().size(), 2u);
   Backward(z);
-  EXPECT_DOUBLE_EQ(a.grad()[0], 2 * 2.0 * 5.0);
+  EXPECT_DOUBLE_EQ(a.grad()[0], 2 * 2.0 * 5.0);  // small integers: exact
   EXPECT_DOUBLE_EQ(b.grad()[0], 4.0);
   EXPECT_EQ(Tape<double>::Current().size(), 0u);
 }
@@ -155,7 +156,7 @@ TEST(Tape, AfterEntryRunsAfterEachOuterEntryOnlyWithEverythingItAccumulated) {
   EXPECT_EQ(seen[0], std::make_pair(int64_t(0), int64_t(1)));
   EXPECT_EQ(seen[1], std::make_pair(int64_t(2), int64_t(1)));
   EXPECT_EQ(unused.accumulations(), 0);
-  EXPECT_DOUBLE_EQ(a.grad()[0], 2 * 2.0 * 5.0);
+  EXPECT_DOUBLE_EQ(a.grad()[0], 2 * 2.0 * 5.0);  // small integers: exact
 }
 
 TEST(Tape, AccumulationsCountEveryWriteIntoAGradientAndSurviveZeroGrad) {

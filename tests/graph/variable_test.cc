@@ -35,7 +35,7 @@ TEST(Variable, AFrozenLeafGetsNoGradientAndThawsAgain) {
   const Var<double> a = Var<double>::Parameter(Tensor<double>(Shape{2}, 2.0), "a");
   const Var<double> b = Var<double>::Parameter(Tensor<double>(Shape{2}, 3.0), "b");
   a.set_requires_grad(false);
-  Backward(Sum(Mul(a, b)));
+  Backward(Sum(Mul(a, b)));  // gradients 3 and 2: exact
   EXPECT_FALSE(a.has_grad());
   ASSERT_TRUE(b.has_grad());
   EXPECT_EQ(b.grad()[0], 2.0);

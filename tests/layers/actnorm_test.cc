@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include "tests/gradcheck.h"
+#include "tests/temp_path.h"
 
 namespace flowclas {
 namespace {
@@ -42,7 +43,7 @@ TEST(Actnorm, ConstantChannelGetsTheMeanStdOfTheOthers) {
   const std::vector<Var<double>> p = a.Parameters();  // b, log_s
   const double s0 = std::exp(p[1].value()[0]), s2 = std::exp(p[1].value()[2]);
   EXPECT_NEAR(std::exp(p[1].value()[1]), (s0 + s2) / 2, 1e-12);
-  EXPECT_DOUBLE_EQ(p[0].value()[1], 7.0);
+  EXPECT_DOUBLE_EQ(p[0].value()[1], 7.0);  // the mean of 32 copies of 7: 224 / 32, exact
   const Tensor<double> y = a.Forward(x).y;
   for (int64_t i = 0; i < y.numel(); ++i) EXPECT_TRUE(std::isfinite(y[i]));
 }
@@ -52,13 +53,13 @@ TEST(Actnorm, StateSurvivesSaveAndLoad) {
   a.InitializeFromData(Cast<float>(RandomNormal(Shape{2, 5, 3, 3}, 3, 1.0, 2.0)));
   Archive archive;
   a.Save(&archive, "flow.0.actnorm");
-  const std::string path = ::testing::TempDir() + "/actnorm.bin";
+  const std::string path = ::flowclas::testing::UniqueTempPath("actnorm.bin");
   archive.Save(path);
   Actnorm<float> b(5);
   b.Load(Archive::Load(path), "flow.0.actnorm");
   EXPECT_TRUE(b.initialised());
   for (size_t i = 0; i < 2; ++i)
-    for (int64_t c = 0; c < 5; ++c)
+    for (int64_t c = 0; c < 5; ++c)  // bit equality: save/load copies the values
       EXPECT_EQ(a.Parameters()[i].value()[c], b.Parameters()[i].value()[c]);
 }
 
@@ -69,7 +70,7 @@ TEST(Actnorm, LoadRefusesAnotherWidthAndChangesNothing) {
   Archive archive;
   wide.Save(&archive);
   EXPECT_THROW(narrow.Load(archive), ArchiveError);
-  EXPECT_EQ(narrow.Parameters()[0].value()[0], before);
+  EXPECT_EQ(narrow.Parameters()[0].value()[0], before);  // untouched: no arithmetic ran
   EXPECT_TRUE(narrow.initialised());
 }
 

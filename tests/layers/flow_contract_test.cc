@@ -17,6 +17,7 @@
 #include "layers/flow.h"
 #include "layers/permutation.h"
 #include "tests/gradcheck.h"
+#include "tests/temp_path.h"
 
 namespace flowclas {
 namespace {
@@ -133,13 +134,18 @@ TEST_P(FlowContract, GradcheckOfInputAndParameters) {
 }
 
 TEST_P(FlowContract, SaveLoadRestoresTheMap) {
-  const std::string path = ::testing::TempDir() + "/flow_contract_" + GetParam().name + ".bin";
+  const std::string path =
+      ::flowclas::testing::UniqueTempPath("flow_contract_" + GetParam().name + ".bin");
   Archive a;
   layer_->Save(&a);
   a.Save(path);
   std::unique_ptr<FlowLayer<double>> other = GetParam().make(GetParam().channels);
   other->Load(Archive::Load(path));
   const Tensor<double> x = RandomNormal(Shape{1, GetParam().channels, 3, 2}, 4);
+  // Bit equality on every CPU and backend: the load restores every parameter bit (a copy, no
+  // arithmetic), and then it is one computation on one input in one process (same backend, same
+  // threads). Every tensor and scratch buffer is 64-byte aligned (graph/aligned_buffer.h), so no
+  // kernel's path depends on where the two layers' buffers lie.
   EXPECT_EQ(MaxAbsDiff(layer_->Forward(x).y, other->Forward(x).y), 0.0);
 }
 

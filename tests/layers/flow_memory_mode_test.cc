@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
+#include <limits>
 
 #include "graph/ops/elementwise.h"
 #include "graph/ops/pointwise.h"
@@ -118,8 +120,17 @@ TEST(FlowMemoryMode, ForwardValuesAreTheStoredModes) {
   const FlowResult<Var<double>> stored = flow->Forward(Var<double>(x, true));
   flow->set_invertible_backward(true);
   const FlowResult<Var<double>> rebuilt = flow->Forward(Var<double>(x, true));
-  EXPECT_EQ(RelativeDiff(stored.y.value(), rebuilt.y.value()), 0.0);
-  EXPECT_EQ(RelativeDiff(stored.logdet.value(), rebuilt.logdet.value()), 0.0);
+  // Equal to rounding, not bit for bit: the memory mode's forward runs the bare-tensor kernels
+  // (Flow::ApplyForward on Tensor<T>), the stored mode the taped ops, which need not compute
+  // their values by the same path (a pointwise op takes its value from a jet's real part, where
+  // a / b is a * (1 / b); GradCheck allows a taped forward 1e-12 from its kernel). Each of the
+  // about 30 ops of the two blocks is within K eps of the exact value of its sums, so two paths
+  // differ by at most 2 K eps, K <= 45 terms (GroupNorm over 3 channels x 15 pixels; a 3x3
+  // conv sums 27), and each coupling's exp(s), |s| <= c = 2, amplifies what comes in by at most
+  // e^2: 2 * 45 * 30 * e^4 * eps, about 3e-11 of the largest magnitude.
+  const double tolerance = 2 * 45 * 30 * std::exp(4.0) * std::numeric_limits<double>::epsilon();
+  EXPECT_LE(RelativeDiff(stored.y.value(), rebuilt.y.value()), tolerance);
+  EXPECT_LE(RelativeDiff(stored.logdet.value(), rebuilt.logdet.value()), tolerance);
   Tape<double>::Current().Clear();
 }
 

@@ -148,6 +148,9 @@ TEST(FlowClasModel, SaveLoadRoundTripAndWrongConfigurationRefused) {
   b.Load(archive);
   const Tensor<float> f = Cast<float>(RandomNormal(Shape{1, 6, 4, 4}, 8));
   const Tensor<float> sa = a.AnomalyScore(f, 4, 4), sb = b.AnomalyScore(f, 4, 4);
+  // Bit equality: the load copies every parameter bit, then it is one computation on one input
+  // in one process; every buffer is 64-byte aligned (graph/aligned_buffer.h), so the two models'
+  // heap placement does not enter.
   for (int64_t i = 0; i < sa.numel(); ++i) EXPECT_EQ(sa[i], sb[i]);
   FlowClasModel<float> other({.flow = {.channels = 6, .blocks = 3}, .projection_channels = 4, .num_classes = 3});
   EXPECT_THROW(other.Load(archive), ArchiveError);

@@ -9,6 +9,7 @@
 
 #include "optim/schedule.h"
 #include "tests/json_fixtures.h"
+#include "tests/temp_path.h"
 
 namespace flowclas {
 namespace {
@@ -65,6 +66,7 @@ TEST(AdamW, WeightDecayOnlyInItsGroup) {
   a.GradBuffer();
   b.GradBuffer();
   opt.Step();
+  // The update is 1 * (1 - lr * wd) - 0: the same two roundings as the expression.
   EXPECT_DOUBLE_EQ(a.value()[0], 1.0 - 0.1 * 0.5);
   EXPECT_DOUBLE_EQ(b.value()[0], 1.0);
 }
@@ -85,6 +87,8 @@ TEST(AdamW, AnLrScaleIsThatParametersOwnLearningRate) {
     shared.Step();
     fast.Step();
     slow.Step();
+    // The same arithmetic on both sides, so in fact bit for bit on any CPU: a's lr, 0.01 * 3.0,
+    // rounds to the double 0.03 itself, and b's, 0.01 * 1.0, is 0.01.
     for (int i = 0; i < 2; ++i) {
       EXPECT_DOUBLE_EQ(a.value()[i], a_alone.value()[i]) << step;
       EXPECT_DOUBLE_EQ(b.value()[i], b_alone.value()[i]) << step;
@@ -125,7 +129,7 @@ TEST(AdamW, StateRoundTripContinuesIdentically) {
     p1.GradBuffer().Fill(0.3 * (k + 1));
     o1.Step();
   }
-  const std::string path = ::testing::TempDir() + "/adamw_state.bin";
+  const std::string path = ::flowclas::testing::UniqueTempPath("adamw_state.bin");
   o1.State().Save(path);
   p2.mutable_value() = p1.value().Clone();
   o2.LoadState(Archive::Load(path));
@@ -133,6 +137,7 @@ TEST(AdamW, StateRoundTripContinuesIdentically) {
   for (Var<double>* p : {&p1, &p2}) p->GradBuffer().Fill(-0.7);
   o1.Step();
   o2.Step();
+  // Bit equality: the state round trip restores every bit, then the same step's arithmetic.
   for (int i = 0; i < 3; ++i) EXPECT_EQ(p1.value()[i], p2.value()[i]);
 }
 
@@ -158,6 +163,7 @@ TEST(AdamW, AParameterWithoutAGradientKeepsItsOwnStepCount) {
     for (const Var<double>& p : {a, b, b_fresh}) SetGrad(p, g);
     opt.Step();
     fresh.Step();
+    // b's own step count makes its update the fresh optimizer's arithmetic: the same bits.
     for (int i = 0; i < 2; ++i) EXPECT_DOUBLE_EQ(b.value()[i], b_fresh.value()[i]) << step;
   }
   EXPECT_EQ(opt.step(), 5);

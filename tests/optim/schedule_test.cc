@@ -11,6 +11,7 @@ namespace {
 
 TEST(Schedule, OfficialSettingEndpoints) {
   const Schedule s({.max_lr = 1e-6, .total_steps = 1001});
+  // Step 0 is a + (b - a) * 0 = a exactly, a = max_lr / 25 the same division as here.
   EXPECT_DOUBLE_EQ(s.LearningRate(0), 1e-6 / 25);
   EXPECT_NEAR(s.LearningRate(1000), 1e-6 / 2.5e5, 1e-22);
   EXPECT_DOUBLE_EQ(s.Beta1(0), 0.95);
@@ -42,12 +43,12 @@ TEST(Schedule, RejectsBadSettings) {
 
 TEST(Schedule, FixedBeta1WhenNotCycled) {
   const Schedule s({.total_steps = 10, .cycle_beta1 = false, .beta1_max = 0.9});
-  for (int k = 0; k < 10; ++k) EXPECT_EQ(s.Beta1(k), 0.9);
+  for (int k = 0; k < 10; ++k) EXPECT_EQ(s.Beta1(k), 0.9);  // returned as given
 }
 
 TEST(CosineFade, HoldsThenFallsAlongACosineToZeroAtTheLastStep) {
   for (int64_t k = 0; k < 40; ++k) EXPECT_EQ(CosineFade(k, 40, 101), 1.0) << k;
-  EXPECT_EQ(CosineFade(40, 40, 101), 1.0);
+  EXPECT_EQ(CosineFade(40, 40, 101), 1.0);           // (1 + cos 0) / 2: cos(0) is 1 on every libm
   EXPECT_NEAR(CosineFade(70, 40, 101), 0.5, 1e-12);  // halfway from 40 to 100
   EXPECT_NEAR(CosineFade(100, 40, 101), 0.0, 1e-12);
   for (int64_t k = 41; k < 101; ++k) EXPECT_LT(CosineFade(k, 40, 101), CosineFade(k - 1, 40, 101));

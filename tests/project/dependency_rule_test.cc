@@ -28,6 +28,8 @@
 #include <string>
 #include <vector>
 
+#include "tests/temp_path.h"
+
 namespace flowclas {
 namespace {
 
@@ -100,7 +102,7 @@ TEST(DependencyRule, NoIncludeCrossesTheRule) {
 }
 
 TEST(DependencyRule, AForbiddenEdgeIsCaught) {
-  const fs::path root = fs::path(::testing::TempDir()) / "dependency_rule_tree";
+  const fs::path root = ::flowclas::testing::UniqueTempPath("dependency_rule_tree");
   fs::remove_all(root);
   for (const char* d : {"graph", "losses", "eval", "data"}) fs::create_directories(root / d);
   std::ofstream(root / "graph/tensor.h") << "#include \"graph/shape.h\"\n";

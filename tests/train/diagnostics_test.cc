@@ -93,7 +93,7 @@ TEST(Diagnostics, EachTermsNormsEqualABackwardOfThatTermAlone) {
     EXPECT_NEAR(d.norm.at("flow").at(key), std::sqrt(all * all - head * head), 1e-4 * all);
     if (key == "ml") {
       EXPECT_EQ(d.norm.at("heads").count("ml"), 0u);  // L_ml never reaches the heads
-      EXPECT_EQ(head, 0.0);
+      EXPECT_EQ(head, 0.0);                           // no head has a gradient: an empty sum
     } else {
       EXPECT_NEAR(d.norm.at("heads").at(key), head, 1e-5 * head);
     }

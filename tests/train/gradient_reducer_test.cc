@@ -105,6 +105,10 @@ GradientSyncTiming CheckedStep(GradientReducer* reducer, const std::vector<Var<f
   for (int k = 0; k < kParams; ++k) {
     EXPECT_EQ(p[k].has_grad(), has[k]) << "step " << step << " p" << k;
     if (!has[k] || !p[k].has_grad()) continue;
+    // Bit equality on every CPU: the backward is the same computation with and without the hook,
+    // and on two ranks each entry's sum is one addition a + b (commutative, correctly rounded)
+    // whichever algorithm MPI picks for a bucket's or a parameter's size; both sides then scale
+    // by 1/2, exactly. (With three or more ranks MPI's order could depend on the message size.)
     EXPECT_EQ(std::memcmp(p[k].grad().data(), want[k].data(), kSize * sizeof(float)), 0)
         << "step " << step << " p" << k << ": " << p[k].grad()[0] << " vs " << want[k][0];
   }
@@ -165,7 +169,7 @@ TEST(GradientReducer, AParameterNoRankReachesKeepsNoneOneRankReachesGetsItsShare
     EXPECT_FALSE(none.has_grad()) << "step " << step;
     ASSERT_TRUE(rank0.has_grad()) << "step " << step;
     ASSERT_TRUE(both.has_grad()) << "step " << step;
-    for (int64_t j = 0; j < 3; ++j) {
+    for (int64_t j = 0; j < 3; ++j) {  // (3 + 0) / 2 and (1 + 2) / 2: exact
       EXPECT_EQ(rank0.grad()[j], 1.5f);
       EXPECT_EQ(both.grad()[j], 1.5f);
     }

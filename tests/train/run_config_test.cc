@@ -43,7 +43,7 @@ TEST(RunConfig, JsonRoundTripKeepsEverySetting) {
   const RunConfig c = NonDefaultConfig();
   const nlohmann::json j = ToJson(c);
   const RunConfig back = RunConfigFromJson(j, "test");
-  EXPECT_EQ(ToJson(back), j);
+  EXPECT_EQ(ToJson(back), j);  // doubles round-trip exactly through nlohmann::json's text
   EXPECT_EQ(back.trainer.model.flow.subnet, SubnetKind::kSimple);
   EXPECT_EQ(back.trainer.mode, ObjectiveMode::kKPlus1SegOE);
   EXPECT_EQ(back.data.loader.mix.scale_factors, (std::vector<double>{0.2, 0.4}));

@@ -14,6 +14,7 @@
 #include "eval/exact_metrics.h"
 #include "optim/schedule.h"
 #include "tests/error_of.h"
+#include "tests/temp_path.h"
 
 namespace flowclas::train {
 namespace {
@@ -144,7 +145,7 @@ TEST(Trainer, ResumeFromCheckpointIsBitForBit) {
 
   Trainer first_half(options);
   for (int64_t s = 0; s < 4; ++s) first_half.Step(MakeBatch(m, s));
-  const std::string path = ::testing::TempDir() + "/trainer_resume.bin";
+  const std::string path = ::flowclas::testing::UniqueTempPath("trainer_resume.bin");
   first_half.Checkpoint().Save(path);
   Trainer resumed(options);
   resumed.Restore(Archive::Load(path));
@@ -153,6 +154,11 @@ TEST(Trainer, ResumeFromCheckpointIsBitForBit) {
 
   const std::vector<Var<float>> a = straight.model().Parameters(), b = resumed.model().Parameters();
   ASSERT_EQ(a.size(), b.size());
+  // Bit equality on every CPU and backend: the restore brings back every state bit (parameters,
+  // optimizer moments, step counts), and steps 4-7 are then the same computation on the same
+  // batches in one process (same backend, same threads). Every tensor and scratch buffer is
+  // 64-byte aligned (graph/aligned_buffer.h), so the trainers' different heap placement does not
+  // enter.
   for (size_t i = 0; i < a.size(); ++i)
     for (int64_t j = 0; j < a[i].numel(); ++j)
       ASSERT_EQ(a[i].value()[j], b[i].value()[j]) << straight.model().ParameterNames()[i];
@@ -180,6 +186,9 @@ TEST(Trainer, HeadLrScaleMovesOnlyTheHeadsFaster) {
     for (int64_t j = 0; j < a[i].numel(); ++j) {
       const double x0 = start[i].value()[j];
       if (!head) {
+        // Bit equality: the flow's step is the same arithmetic in both trainers (the same
+        // gradient, lr, moments); one computation, one result, as every buffer is 64-byte
+        // aligned (graph/aligned_buffer.h).
         ASSERT_EQ(a[i].value()[j], b[i].value()[j]) << names[i];
         continue;
       }
@@ -273,21 +282,25 @@ TEST(Trainer, SegmentationFadeScalesTheCeAndLovaszWeightsAlongItsCosine) {
     const StepReport a = plain.Step(MakeBatch(m, s)), b = faded.Step(MakeBatch(m, s));
     const double scale = CosineFade(s, 3, 8);
     EXPECT_EQ(a.segmentation_scale, 1.0);
-    EXPECT_EQ(b.segmentation_scale, scale) << "step " << s;
+    EXPECT_EQ(b.segmentation_scale, scale) << "step " << s;  // the trainer calls CosineFade too
     ASSERT_EQ(b.terms.weighted.size(), 4u);
     for (const WeightedTerm<float>& t : b.terms.weighted) {
       const std::string name = t.name;
       const double want = name == "L_ml"    ? options.objective.alpha
                           : name == "L_con" ? 1.0
                                             : 0.5 * scale;
-      EXPECT_DOUBLE_EQ(t.weight, want) << name << " at step " << s;
+      EXPECT_DOUBLE_EQ(t.weight, want) << name << " at step " << s;  // one product: 1 rounding
     }
     if (s <= 3) {
+      // Bit equality: at scale 1 the weights are 0.5 * 1.0 = 0.5 exactly, so the two trainers do
+      // the same computation; one result wherever their buffers lie (64-byte aligned).
       EXPECT_EQ(a.terms.total, b.terms.total) << "step " << s;
     } else if (s == 4) {
       EXPECT_NE(a.terms.total, b.terms.total);
     }
   }
+  // 1 + cos(fl(pi)) = 0 exactly: cos(fl(pi)) = -1 + 7.5e-33, which every libm variant (glibc
+  // picks an FMA or an SSE2 one by the CPU) rounds to -1.
   EXPECT_EQ(CosineFade(7, 3, 8), 0.0);
 }
 
@@ -361,7 +374,7 @@ TEST(Trainer, NonFiniteFeaturesStopTheStepWithoutTouchingParameters) {
   EXPECT_THROW(trainer.Step(bad), NonFiniteError);
   EXPECT_EQ(trainer.step(), 1);
   for (size_t i = 0; i < params.size(); ++i)
-    for (int64_t j = 0; j < params[i].numel(); ++j)
+    for (int64_t j = 0; j < params[i].numel(); ++j)  // untouched: compared with a copy
       ASSERT_EQ(params[i].value()[j], before[i][j]);
 }
 

@@ -12,6 +12,7 @@
 #include <sstream>
 #include <string>
 
+#include "tests/temp_path.h"
 #include "tests/tiny_run.h"
 
 namespace flowclas::train {
@@ -39,7 +40,7 @@ RunConfig TinyRun() {
 }
 
 std::string FreshDir(const std::string& name) {
-  const std::string dir = ::testing::TempDir() + "/training_run_test_" + name;
+  const std::string dir = ::flowclas::testing::UniqueTempPath("training_run_test_" + name);
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir);
   return dir;
@@ -93,6 +94,10 @@ TEST(TrainingRun, StoppedAndResumedEndsWithTheStraightRunsCheckpoint) {
   TrainingRun second(LoadRunConfig(halves), inputs, halves, halves + "/checkpoint.bin");
   EXPECT_EQ(second.trainer().step(), 1);
   EXPECT_TRUE(second.Train());
+  // Byte equality on every CPU and backend: the resume restores every state bit of the run, and
+  // the steps after it are the same computation in the same process (same backend; the thread
+  // count does not matter: graph/parallel.h). Every tensor and scratch buffer is 64-byte aligned
+  // (graph/aligned_buffer.h), so where the heap put the two runs' buffers does not matter either.
   EXPECT_EQ(ReadBytes(straight + "/checkpoint.bin"), ReadBytes(halves + "/checkpoint.bin"));
   EXPECT_EQ(ReadJsonFile(halves + "/config.json")["resumed"].size(), 1u);
   std::ifstream log(halves + "/log.jsonl");
@@ -123,6 +128,10 @@ TEST(TrainingRun, DiagnosticsAreLoggedOnTheirStepsAndChangeNoByte) {
     const auto [plain, plain_log] = RunTiny(config, "undiagnosed");
     config.diagnose_every = 2;
     const auto [diagnosed, log] = RunTiny(config, "diagnosed");
+    // Byte equality: the diagnostics only read (extra reverse passes into copies), so the
+    // training is the same computation in both runs; their extra allocations move the heap, which
+    // no kernel sees, as every tensor and scratch buffer is 64-byte aligned
+    // (graph/aligned_buffer.h).
     EXPECT_TRUE(plain == diagnosed) << "the diagnostics changed the training";
     ASSERT_EQ(log.size(), 4u);
     for (const nlohmann::json& line : log) {
