@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cstring>
+#include <fstream>
 #include <limits>
 #include <nlohmann/json.hpp>
 #include <sstream>
@@ -129,6 +130,19 @@ std::string ShapeText(const std::vector<int64_t>& s) {
   std::string out = "[";
   for (size_t i = 0; i < s.size(); ++i) out += (i ? ", " : "") + std::to_string(s[i]);
   return out + "]";
+}
+
+// The zip's local-header signature "PK\3\4", or PROTO 2-5, an optional FRAME, then LONG1 with the
+// ten bytes of torch's legacy magic number 0x1950a86a20f9469cfc6c, little-endian.
+TorchSaveLayout LayoutOf(const unsigned char* d, size_t n) {
+  if (n >= 4 && LoadLE<uint32_t>(d) == 0x04034b50u) return TorchSaveLayout::kZip;
+  static const unsigned char kMagic[] = {0x8a, 10,   0x6c, 0xfc, 0x9c, 0x46,
+                                         0xf9, 0x20, 0x6a, 0xa8, 0x50, 0x19};
+  if (n < 2 || d[0] != 0x80 || d[1] < 2 || d[1] > 5) return TorchSaveLayout::kNone;
+  const size_t at = n > 2 && d[2] == 0x95 ? 11 : 2;
+  return n >= at + sizeof(kMagic) && std::memcmp(d + at, kMagic, sizeof(kMagic)) == 0
+             ? TorchSaveLayout::kLegacy
+             : TorchSaveLayout::kNone;
 }
 
 std::vector<int64_t> RowMajorStrides(const std::vector<int64_t>& shape) {
@@ -823,6 +837,13 @@ int TensorDTypeSize(TensorDType t) {
   }
 }
 
+TorchSaveLayout TorchSaveLayoutOf(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  unsigned char head[32];
+  in.read(reinterpret_cast<char*>(head), sizeof(head));
+  return LayoutOf(head, static_cast<size_t>(in.gcount()));
+}
+
 std::string TensorInfo::ShapeString() const { return ShapeText(shape); }
 
 int64_t TensorInfo::numel() const {
@@ -835,11 +856,21 @@ TensorFile TensorFile::Open(const std::string& path, const TensorFileOptions& op
   TensorFile f;
   f.path_ = path;
   f.map_ = MapFile(path);
-  if (f.map_->size >= 4 && LoadLE<uint32_t>(f.map_->data) == 0x04034b50u) {
+  const unsigned char* d = f.map_->data;
+  const size_t n = f.map_->size;
+  const TorchSaveLayout layout = LayoutOf(d, n);
+  if (layout == TorchSaveLayout::kZip) {
     f.format_ = "pth";
     TensorFileParser::Pth(&f, options);
-  } else if (f.map_->size >= 2 && f.map_->data[0] == 0x80 && f.map_->data[1] <= 5) {
-    Fail(path, "a legacy (pre-zip) torch.save file; re-save it with a PyTorch >= 1.6");
+  } else if (layout == TorchSaveLayout::kLegacy) {
+    Fail(path,
+         "PyTorch's legacy (pre-1.6) serialization (torch.save with "
+         "_use_new_zipfile_serialization=False), which is not read; re-save it with a current "
+         "PyTorch, which writes the zip format: torch.save(torch.load(f), f2)");
+  } else if (n >= 2 && d[0] == 0x80 && d[1] <= 5) {
+    Fail(path,
+         "a pickle stream that is not a torch.save file (neither its zip format nor its "
+         "legacy one)");
   } else {
     if (!options.root.empty())
       Fail(path, "safetensors has no nested entries (root \"" + options.root + "\" asked for)");

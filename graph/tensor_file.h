@@ -21,6 +21,11 @@
 //          {name: {"dtype": "F32"|"F16"|"BF16"|..., "shape": [...], "data_offsets": [b, e]}},
 //          then the data; offsets are relative to the end of the header.
 //
+// torch.save's legacy serialization (PyTorch < 1.6, or _use_new_zipfile_serialization=False) is
+// not read: a pickle stream whose first object is the magic number 0x1950a86a20f9469cfc6c, then
+// the storages back to back. Open() refuses it naming the format and how to re-save the file in
+// the zip format. TorchSaveLayoutOf() tells the two layouts apart from a file's first bytes.
+//
 // The pickle is run by a restricted virtual machine that builds values and nothing else: it
 // knows the opcodes of protocols 2-4 that state dicts and Lightning checkpoints use, accepts the
 // globals collections.OrderedDict, torch._utils._rebuild_tensor_v2 / _rebuild_parameter /
@@ -59,6 +64,11 @@ class TensorFileError : public std::runtime_error {
 enum class TensorDType { kF32, kF16, kBF16, kF64, kI64, kI32, kI16, kI8, kU8, kBool };
 const char* TensorDTypeName(TensorDType t);  // "F32", "F16", ... (safetensors' spelling)
 int TensorDTypeSize(TensorDType t);          // bytes per element
+
+// torch.save's two layouts, told apart by a file's first bytes (kNone: any other file, or one
+// that cannot be read).
+enum class TorchSaveLayout { kNone, kZip, kLegacy };
+TorchSaveLayout TorchSaveLayoutOf(const std::string& path);
 
 // A tensor as it sits in the mapped file: `data` points at element [0, ..., 0] (the storage
 // offset already applied); element (i_0, ..., i_k) is at data + sum(i_j * strides[j]) elements.

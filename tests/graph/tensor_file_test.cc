@@ -108,6 +108,31 @@ TEST(TensorFile, ConvertsEveryDtypeAndStridedViews) {
   EXPECT_EQ(s[0], 2.5f);
 }
 
+// torch.save's legacy serialization: a pickle of the magic number 0x1950a86a20f9469cfc6c (here
+// as Python's pickle writes it with protocols 2 and 4), then more pickles and the storages. It is
+// refused naming the format, the file and how to re-save it; other pickles are named as such.
+TEST(TensorFile, NamesPyTorchsLegacySerialization) {
+  const std::string magic = "\x8a\x0a\x6c\xfc\x9c\x46\xf9\x20\x6a\xa8\x50\x19."s;  // LONG1, STOP
+  const std::string rest = "\x80\x02M\xe9\x03."s;  // the protocol version, 1001
+  for (const std::string& head : {"\x80\x02"s, "\x80\x04\x95\x0d\x00\x00\x00\x00\x00\x00\x00"s}) {
+    TempFile t(head + magic + rest);
+    EXPECT_EQ(TorchSaveLayoutOf(t.path()), TorchSaveLayout::kLegacy);
+    ExpectFileError([&] { TensorFile::Open(t.path()); },
+                    t.path() +
+                        ": PyTorch's legacy (pre-1.6) serialization (torch.save with "
+                        "_use_new_zipfile_serialization=False), which is not read; re-save "
+                        "it with a current PyTorch, which writes the zip format: "
+                        "torch.save(torch.load(f), f2)");
+  }
+  TempFile pickle("\x80\x02}q\x00."s);  // a dict, pickled: not torch.save's
+  EXPECT_EQ(TorchSaveLayoutOf(pickle.path()), TorchSaveLayout::kNone);
+  ExpectFileError([&] { TensorFile::Open(pickle.path()); },
+                  pickle.path() + ": a pickle stream that is not a torch.save file");
+  EXPECT_EQ(TorchSaveLayoutOf(Vit("vit_a.pth")), TorchSaveLayout::kZip);
+  EXPECT_EQ(TorchSaveLayoutOf(Vit("dtypes.safetensors")), TorchSaveLayout::kNone);
+  EXPECT_EQ(TorchSaveLayoutOf(Vit("no_such_file.pth")), TorchSaveLayout::kNone);
+}
+
 TEST(TensorFile, ReadsAnMmsegCheckpointUnderRootAndPrefix) {
   TensorFileOptions o;
   o.root = "state_dict";
