@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
-#include <fstream>
 #include <utility>
 #include <vector>
 
@@ -171,9 +170,7 @@ Archive MapStateDict(const TensorFile& file, const FlowClasModelOptions& o) {
 }  // namespace
 
 bool IsTorchCheckpoint(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  char magic[4] = {};
-  return in.read(magic, 4) && magic[0] == 'P' && magic[1] == 'K' && magic[2] == 3 && magic[3] == 4;
+  return TorchSaveLayoutOf(path) != TorchSaveLayout::kNone;
 }
 
 FlowClasModelOptions OfficialArchitecture(const TensorFile& file) {

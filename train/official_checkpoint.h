@@ -35,6 +35,8 @@
 // unexpected key; an uninitialised Actnorm, a permutation that is not one (or a perm_inv that is
 // not its inverse) and a wrong log_normalizer are errors naming the key. The encoder is not in
 // the file: scoring needs the encoder spec as well (dinov2:vitl14:...,rein=... for the paper's).
+//
+// A file in PyTorch's legacy serialization is refused naming it (graph/tensor_file.h).
 
 #include <memory>
 #include <string>
@@ -44,7 +46,8 @@
 
 namespace flowclas::train {
 
-// True when the file starts as a zip archive (torch.save), i.e. not one of our archives.
+// True when the file starts as a torch.save file, i.e. not one of our archives: the zip format,
+// or the legacy one, which ModelFromOfficialCheckpoint refuses naming it.
 bool IsTorchCheckpoint(const std::string& path);
 
 // The architecture the official state dict (a TensorFile opened at root "state_dict") describes.

@@ -12,6 +12,7 @@
 
 #include "data/synthetic_scene.h"
 #include "deploy/scoring.h"
+#include "tests/test_data.h"
 #include "tests/tiny_run.h"
 
 namespace flowclas {
@@ -73,6 +74,17 @@ TEST(Detector, ErrorsAreExceptionsWithTheBinariesMessages) {
     EXPECT_NE(std::string(e.what()).find("/nonexistent/run"), std::string::npos) << e.what();
   }
   EXPECT_THROW(Detector(testing::TinyTrainedRun(), {.formula = "nope"}), std::invalid_argument);
+  // A released model in PyTorch's legacy serialization is a torch file, named so, and not taken
+  // for one of our archives ("not a FlowCLAS archive").
+  const std::string legacy = testing::FixtureDir() + "/official/small_legacy.ckpt";
+  try {
+    Detector old(legacy, {.encoder = "builtin"});
+    FAIL() << "no exception";
+  } catch (const std::exception& e) {
+    EXPECT_NE(std::string(e.what()).find(legacy + ": PyTorch's legacy (pre-1.6) serialization"),
+              std::string::npos)
+        << e.what();
+  }
   const Detector detector(testing::TinyTrainedRun());
   EXPECT_THROW(detector.Score(cv::Mat(64, 128, CV_32FC3)), std::invalid_argument);
   EXPECT_THROW(detector.Score(cv::Mat()), std::invalid_argument);

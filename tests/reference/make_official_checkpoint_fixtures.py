@@ -26,10 +26,16 @@ module's own buffers (prev_loss, the thresholds' value) beside model.*.
                           loader's errors: small_ok, small_missing, small_unexpected,
                           small_shapes, small_bad_perm, small_uninitialised, small_simple_subnet,
                           small_huge_index, small_odd (C = 5)
+  small_legacy.ckpt       small_ok in PyTorch's legacy serialization
+                          (_use_new_zipfile_serialization=False), which the loader refuses naming it
 """
+import io
 import json
 import math
 import os
+import pickle
+import pickletools
+import struct
 import types
 from collections import OrderedDict
 
@@ -304,6 +310,55 @@ def small():
     odd = LightningFlowCLAS(FlowCLASModel(5, 1, 2, 0, g))  # C = 5: FrEIA splits 2 + 3, we 3 + 2
     randomise(odd, g)
     torch.save(lightning_file(odd, hyper), os.path.join(OUT, "small_odd.ckpt"))
+    save_legacy(lightning_file(module, hyper), os.path.join(OUT, "small_legacy.ckpt"))
+
+
+def save_legacy(obj, path):
+    """torch.save in the legacy serialization, made reproducible. That format names each storage
+    by its address (str(storage._cdata)), which changes from run to run, and writes the storages
+    after the object's pickle in the order of those names. Here the names become "0", "1", ... in
+    the order the storages are met in obj, and the storages follow in the order of the new names,
+    as torch.save would lay them out had it chosen those names."""
+    buf = io.BytesIO()
+    torch.save(obj, buf, _use_new_zipfile_serialization=False)
+    data = buf.getvalue()
+
+    def storages(o):
+        if torch.is_tensor(o):
+            yield o.storage()
+        elif isinstance(o, dict):
+            for v in o.values():
+                yield from storages(v)
+        elif isinstance(o, (list, tuple)):
+            for v in o:
+                yield from storages(v)
+
+    named = {}  # old name -> (new name, bytes per element)
+    for st in storages(obj):
+        named.setdefault(str(st._storage._cdata), (str(len(named)), st.element_size()))
+    stream = io.BytesIO(data)
+    for _ in range(3):  # the magic number, the protocol version, sys_info
+        pickle.load(stream)
+    out, copied = bytearray(), 0
+    for op, arg, pos in pickletools.genops(stream):  # the object's pickle, not built
+        if op.name == "BINUNICODE" and arg in named:
+            new = named[arg][0].encode()
+            out += data[copied:pos] + b"X" + struct.pack("<I", len(new)) + new
+            copied = pos + 5 + len(arg.encode())
+    out += data[copied:stream.tell()]
+    old_keys = pickle.load(stream)
+    assert sorted(old_keys) == sorted(named), "every storage of the file is one of obj's"
+    blocks = {}
+    for key in old_keys:  # each storage: its element count (int64), then its bytes
+        numel = struct.unpack("<q", stream.read(8))[0]
+        blocks[named[key][0]] = struct.pack("<q", numel) + stream.read(numel * named[key][1])
+    assert stream.read() == b""
+    new_keys = sorted(blocks)
+    out += pickle.dumps(new_keys, protocol=2) + b"".join(blocks[k] for k in new_keys)
+    with open(path, "wb") as f:
+        f.write(out)
+    again = torch.load(path)["state_dict"]
+    assert all(torch.equal(v, again[k]) for k, v in obj["state_dict"].items())
 
 
 if __name__ == "__main__":

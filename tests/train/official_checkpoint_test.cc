@@ -1,6 +1,7 @@
 // The released FlowCLAS checkpoints, loaded natively: a Lightning file holding the official module
 // structure with random weights (tests/reference/make_official_checkpoint_fixtures.py) scores its
-// features as the PyTorch model does, and every malformed file is refused naming the keys.
+// features as the PyTorch model does, and every malformed file is refused naming the keys (a legacy
+// torch.save file naming its format).
 #include "train/official_checkpoint.h"
 
 #include <gtest/gtest.h>
@@ -113,6 +114,19 @@ TEST(OfficialCheckpoint, StrictLoadingListsEveryKey) {
   m = ErrorOf<TensorFileError>(
       [] { ModelFromOfficialCheckpoint(FixtureDir() + "/vit/rein_a.pth"); });
   EXPECT_NE(m.find("not a FlowCLAS checkpoint: no \"model.norms.0.weight\""), std::string::npos)
+      << m;
+}
+
+// A Lightning file in PyTorch's legacy serialization is a torch file (not one of our archives),
+// refused with an error that names the format, the file and what to do.
+TEST(OfficialCheckpoint, ALegacyTorchFileIsNamedSo) {
+  const std::string path = Official("small_legacy.ckpt");
+  EXPECT_TRUE(IsTorchCheckpoint(path));
+  const std::string m = ErrorOf<TensorFileError>([&] { ModelFromOfficialCheckpoint(path); });
+  EXPECT_NE(m.find(path + ": PyTorch's legacy (pre-1.6) serialization"), std::string::npos) << m;
+  EXPECT_NE(m.find("re-save it with a current PyTorch, which writes the zip format: "
+                   "torch.save(torch.load(f), f2)"),
+            std::string::npos)
       << m;
 }
 
