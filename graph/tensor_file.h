@@ -37,6 +37,7 @@
 // The file is memory-mapped once; Info() describes a tensor in place, Get<S>() converts it into
 // a new Tensor<S> (F32, F16, BF16, F64 and the integer types, any strides) and then tells the
 // kernel it may drop those file pages, so loading a model costs the model plus one tensor.
+// Widening is exact: every F16 and BF16 value (subnormals, infinities, NaN included) is a float.
 // Every inconsistency — truncated file, bad header, a header length larger than the file,
 // overlapping or out-of-range data, an unknown dtype or opcode — is a TensorFileError naming
 // the file and what is wrong.

@@ -8,8 +8,11 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <random>
 #include <string>
+#include <tuple>
+#include <utility>
 #include <vector>
 
 #include "tests/graph/stored_zip.h"
@@ -106,6 +109,72 @@ TEST(TensorFile, ConvertsEveryDtypeAndStridedViews) {
   for (int64_t i = 0; i < v.numel(); ++i) EXPECT_EQ(v[i], view[i]);
   Tensor<float> s = f.Get<float>("scalar", Shape{});
   EXPECT_EQ(s[0], 2.5f);
+}
+
+uint32_t Bits(float f) {
+  uint32_t b;
+  std::memcpy(&b, &f, 4);
+  return b;
+}
+
+// Every F16 and BF16 value is a float, so widening is exact: subnormals, the largest finite values,
+// signed zeros and infinities keep their values bit for bit, NaN stays NaN with its sign.
+TEST(TensorFile, WidensHalfAndBFloat16Exactly) {
+  const float inf = std::numeric_limits<float>::infinity();
+  const std::vector<std::pair<uint16_t, float>> f16 = {
+      {0x0001, std::ldexp(1.0f, -24)},     // the smallest subnormal
+      {0x03ff, std::ldexp(1023.0f, -24)},  // the largest subnormal
+      {0x0400, std::ldexp(1.0f, -14)},     // the smallest normal
+      {0x7bff, 65504.0f},                  // the largest finite
+      {0x3c00, 1.0f},
+      {0x3555, 0.333251953125f},
+      {0xc000, -2.0f},
+      {0x8001, -std::ldexp(1.0f, -24)},
+      {0x8000, -0.0f},
+      {0x7c00, inf},
+      {0xfc00, -inf}};
+  const std::vector<std::pair<uint16_t, float>> bf16 = {
+      {0x0001, std::ldexp(1.0f, -133)},    // the smallest subnormal
+      {0x007f, std::ldexp(127.0f, -133)},  // the largest subnormal
+      {0x0080, std::ldexp(1.0f, -126)},    // the smallest normal
+      {0x7f7f, std::ldexp(255.0f, 120)},   // the largest finite
+      {0x3f80, 1.0f},
+      {0x4049, 3.140625f},
+      {0xc000, -2.0f},
+      {0x8001, -std::ldexp(1.0f, -133)},
+      {0x8000, -0.0f},
+      {0x7f80, inf},
+      {0xff80, -inf}};
+  // NaNs: quiet and signalling, of either sign.
+  const std::vector<uint16_t> f16_nan = {0x7e00, 0x7c01, 0xfe00},
+                              bf16_nan = {0x7fc0, 0x7f81, 0xffc0};
+  auto file_of = [](const char* dtype, std::vector<uint16_t> bits) {
+    const std::string data(reinterpret_cast<const char*>(bits.data()), 2 * bits.size());
+    return Safetensors(std::string("{\"x\":{\"dtype\":\"") + dtype + "\",\"shape\":[" +
+                           std::to_string(bits.size()) + "],\"data_offsets\":[0," +
+                           std::to_string(data.size()) + "]}}",
+                       data);
+  };
+  for (const auto& [dtype, values, nans] :
+       {std::tuple{"F16", f16, f16_nan}, std::tuple{"BF16", bf16, bf16_nan}}) {
+    std::vector<uint16_t> bits;
+    for (const auto& [b, v] : values) bits.push_back(b);
+    bits.insert(bits.end(), nans.begin(), nans.end());
+    TempFile t(file_of(dtype, bits));
+    TensorFile f = TensorFile::Open(t.path());
+    const Tensor<float> x = f.Get<float>("x");
+    const Tensor<double> xd = f.Get<double>("x");
+    for (size_t i = 0; i < values.size(); ++i) {
+      EXPECT_EQ(Bits(x[i]), Bits(values[i].second))
+          << dtype << " 0x" << std::hex << values[i].first << std::dec << ": " << x[i];
+      EXPECT_EQ(Bits(static_cast<float>(xd[i])), Bits(values[i].second)) << dtype << " " << i;
+    }
+    for (size_t k = 0; k < nans.size(); ++k) {
+      const size_t i = values.size() + k;
+      EXPECT_TRUE(std::isnan(x[i]) && std::isnan(xd[i])) << dtype << " " << i;
+      EXPECT_EQ(std::signbit(x[i]), (nans[k] & 0x8000) != 0) << dtype << " " << i;
+    }
+  }
 }
 
 // torch.save's legacy serialization: a pickle of the magic number 0x1950a86a20f9469cfc6c (here
