@@ -837,6 +837,21 @@ int TensorDTypeSize(TensorDType t) {
   }
 }
 
+int TensorDTypeSignificandBits(TensorDType t) {
+  switch (t) {
+    case TensorDType::kF64:
+      return 53;
+    case TensorDType::kF32:
+      return 24;
+    case TensorDType::kF16:
+      return 11;
+    case TensorDType::kBF16:
+      return 8;
+    default:
+      return 0;
+  }
+}
+
 TorchSaveLayout TorchSaveLayoutOf(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   unsigned char head[32];

@@ -65,6 +65,10 @@ class TensorFileError : public std::runtime_error {
 enum class TensorDType { kF32, kF16, kBF16, kF64, kI64, kI32, kI16, kI8, kU8, kBool };
 const char* TensorDTypeName(TensorDType t);  // "F32", "F16", ... (safetensors' spelling)
 int TensorDTypeSize(TensorDType t);          // bytes per element
+// p, the significand's bits with the implicit one: F64 53, F32 24, F16 11, BF16 8; 0 for the
+// integer and bool types. Rounding a real to nearest in t is off by a factor 1 + d, |d| <= 2^-p
+// (the unit roundoff), in t's normal range.
+int TensorDTypeSignificandBits(TensorDType t);
 
 // torch.save's two layouts, told apart by a file's first bytes (kNone: any other file, or one
 // that cannot be read).

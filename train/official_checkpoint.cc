@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <utility>
 #include <vector>
@@ -111,6 +112,53 @@ void MapPermutation(KeyMap* map, const std::string& at, int64_t c, const std::st
   archive->PutInts(ours, perm);
 }
 
+std::string Number(double v, int digits) {
+  char buf[32];
+  std::snprintf(buf, sizeof(buf), "%.*g", digits, v);
+  return buf;
+}
+
+// How far from e = -C/2 log 2 pi a stored log_normalizer may be, relative to |e|. The official
+// code evaluates -0.5 * C * torch.log(torch.tensor(2 pi)) in precision P: float32 (torch's
+// default) or, when the stored dtype is coarser, that dtype (a model built in bf16 computes it in
+// bf16; one built in float32 and cast to bf16 rounds once more, at most u_bf16, which the bf16
+// bound covers). With u = 2^-p, P's unit roundoff, each rounding a factor 1 + d with |d| <= u and
+// the log faithful (within one ulp, |d| <= 2u):
+//   log fl(2 pi) = log 2 pi + h,  |h| = |log(1 + d1)| <= u / (1 - u)
+//   w = -C/2 (log 2 pi + h)(1 + d2)(1 + d3),  |d2| <= 2u, |d3| <= u
+//   |w - e| / |e| <= g - 1 + g u / ((1 - u) log 2 pi),  g = (1 + 2u)(1 + u).
+// A value outside the bound was not computed for this C.
+double LogNormalizerTolerance(int significand_bits) {
+  const double u = std::ldexp(1.0, -significand_bits);
+  const double g = (1 + 2 * u) * (1 + u);
+  return g - 1 + g * u / ((1 - u) * std::log(2 * M_PI));
+}
+
+// The base's log_normalizer, checked at the precision of the dtype it is stored in.
+void CheckLogNormalizer(const TensorFile& file, KeyMap* map, int64_t c) {
+  const std::string key = kBase + "log_normalizer";
+  const double stored = map->Scalar(key);
+  if (!file.Has(key)) return;  // reported as missing
+  const TensorDType dtype = file.Info(key).dtype;
+  const int bits = TensorDTypeSignificandBits(dtype);
+  if (bits == 0) {
+    map->Problem(key + " is stored as " + TensorDTypeName(dtype) +
+                 ", not as a floating-point number");
+    return;
+  }
+  const TensorDType evaluated =
+      bits < TensorDTypeSignificandBits(TensorDType::kF32) ? dtype : TensorDType::kF32;
+  const double expected = -0.5 * static_cast<double>(c) * std::log(2 * M_PI);
+  const double tolerance =
+      LogNormalizerTolerance(TensorDTypeSignificandBits(evaluated)) * std::abs(expected);
+  if (!(std::abs(stored - expected) <= tolerance))  // NaN fails too
+    map->Problem(key + " is " + Number(stored, 17) + " (" + TensorDTypeName(dtype) +
+                 "), not -C/2 log 2 pi = " + Number(expected, 15) +
+                 " for C = " + std::to_string(c) + ": more than " + Number(tolerance, 3) +
+                 " away, the most a computation in " + TensorDTypeName(evaluated) +
+                 " can be off by");
+}
+
 Archive MapStateDict(const TensorFile& file, const FlowClasModelOptions& o) {
   Archive a;
   KeyMap map(file, &a);
@@ -142,11 +190,7 @@ Archive MapStateDict(const TensorFile& file, const FlowClasModelOptions& o) {
   }
   map.Put(kBase + "mu", Shape{c}, "base.mu", Shape{1, c, 1, 1});
   map.Put(kBase + "log_scale", Shape{c}, "base.log_sigma", Shape{1, c, 1, 1});
-  const double log_normalizer = map.Scalar(kBase + "log_normalizer");
-  const double expected = -0.5 * static_cast<double>(c) * std::log(2 * M_PI);
-  if (std::abs(log_normalizer - expected) > 1e-4 * std::abs(expected))
-    map.Problem(kBase + "log_normalizer is " + std::to_string(log_normalizer) +
-                ", not -C/2 log 2 pi = " + std::to_string(expected));
+  CheckLogNormalizer(file, &map, c);
   const int64_t p = o.projection_channels;
   map.Put(kProj + "weight", Shape{p, c, 1, 1}, "proj.conv.weight");
   map.Put(kProj + "bias", Shape{p}, "proj.conv.bias");

@@ -36,6 +36,13 @@
 // not its inverse) and a wrong log_normalizer are errors naming the key. The encoder is not in
 // the file: scoring needs the encoder spec as well (dinov2:vitl14:...,rein=... for the paper's).
 //
+// A state dict kept in bf16 or fp16 (a model trained or saved in half precision) loads as its
+// float32 twin would: widening is exact, so the two score bit for bit the same. log_normalizer,
+// the one value checked against a formula, is checked at the precision of the dtype it is stored
+// in: within the error bound of computing -C/2 log 2 pi in that dtype (in float32 when the dtype
+// is finer), so a bf16 file's -31.25 passes for C = 34 (-31.2439) while a float32 file holding
+// -31.25 does not.
+//
 // A file in PyTorch's legacy serialization is refused naming it (graph/tensor_file.h).
 
 #include <memory>

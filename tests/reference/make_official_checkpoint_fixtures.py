@@ -26,9 +26,17 @@ module's own buffers (prev_loss, the thresholds' value) beside model.*.
                           loader's errors: small_ok, small_missing, small_unexpected,
                           small_shapes, small_bad_perm, small_uninitialised, small_simple_subnet,
                           small_huge_index, small_odd (C = 5)
+  small_{bf16,f16}.ckpt   small_ok's model kept in bf16 / fp16 (module.to(dtype): every floating
+                          tensor rounded, log_normalizer included), as a half-precision model saves
+  small_{bf16,f16}_as_f32.ckpt   the same rounded weights in float32, log_normalizer the float32
+                          model's: loaded, the pair scores bit for bit the same
+  small_bf16_cast_back.ckpt   the bf16 model cast back with .float(): its log_normalizer keeps the
+                          bf16 rounding (-3.671875 for -3.6757541), refused at float32 precision
+  small_bf16_bad_normalizer.ckpt   bf16, log_normalizer that of C = 6
   small_legacy.ckpt       small_ok in PyTorch's legacy serialization
                           (_use_new_zipfile_serialization=False), which the loader refuses naming it
 """
+import copy
 import io
 import json
 import math
@@ -310,6 +318,7 @@ def small():
     odd = LightningFlowCLAS(FlowCLASModel(5, 1, 2, 0, g))  # C = 5: FrEIA splits 2 + 3, we 3 + 2
     randomise(odd, g)
     torch.save(lightning_file(odd, hyper), os.path.join(OUT, "small_odd.ckpt"))
+    half_precision(module, hyper)
     save_legacy(lightning_file(module, hyper), os.path.join(OUT, "small_legacy.ckpt"))
 
 
@@ -359,6 +368,28 @@ def save_legacy(obj, path):
         f.write(out)
     again = torch.load(path)["state_dict"]
     assert all(torch.equal(v, again[k]) for k, v in obj["state_dict"].items())
+
+
+def half_precision(module, hyper):
+    normalizer = "model.base_dists.0.log_normalizer"
+
+    def save(name, sd):
+        ckpt = lightning_file(module, hyper)
+        ckpt["state_dict"] = sd
+        torch.save(ckpt, os.path.join(OUT, f"small_{name}.ckpt"))
+
+    for dtype, tag in ((torch.bfloat16, "bf16"), (torch.float16, "f16")):
+        half = copy.deepcopy(module).to(dtype)
+        save(tag, half.state_dict())
+        widened = OrderedDict((k, v.float() if v.is_floating_point() else v)
+                              for k, v in half.state_dict().items())
+        widened[normalizer] = module.state_dict()[normalizer].clone()
+        save(f"{tag}_as_f32", widened)
+        if dtype == torch.bfloat16:
+            save("bf16_cast_back", copy.deepcopy(half).float().state_dict())
+            bad = half.state_dict()
+            bad[normalizer] = MultivariateNormal(6).log_normalizer.to(dtype)
+            save("bf16_bad_normalizer", bad)
 
 
 if __name__ == "__main__":

@@ -1,15 +1,17 @@
 // The released FlowCLAS checkpoints, loaded natively: a Lightning file holding the official module
 // structure with random weights (tests/reference/make_official_checkpoint_fixtures.py) scores its
-// features as the PyTorch model does, and every malformed file is refused naming the keys (a legacy
-// torch.save file naming its format).
+// features as the PyTorch model does, a bf16 or fp16 file scores as its float32 twin bit for bit,
+// and every malformed file is refused naming the keys (a legacy torch.save file naming its format).
 #include "train/official_checkpoint.h"
 
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <iostream>
 #include <string>
+#include <utility>
 
 #include "layers/permutation.h"
 #include "tests/error_of.h"
@@ -114,6 +116,67 @@ TEST(OfficialCheckpoint, StrictLoadingListsEveryKey) {
   m = ErrorOf<TensorFileError>(
       [] { ModelFromOfficialCheckpoint(FixtureDir() + "/vit/rein_a.pth"); });
   EXPECT_NE(m.find("not a FlowCLAS checkpoint: no \"model.norms.0.weight\""), std::string::npos)
+      << m;
+}
+
+// Features for the small (C = 4) fixtures: 1 x 4 x 3 x 5, spread over a few units.
+Tensor<float> SmallFeatures() {
+  Tensor<float> f(Shape{1, 4, 3, 5});
+  for (int64_t i = 0; i < f.numel(); ++i) f[i] = static_cast<float>(1.5 * std::sin(0.7 * i + 0.3));
+  return f;
+}
+
+bool BitForBit(const Tensor<float>& a, const Tensor<float>& b) {
+  return a.shape() == b.shape() && std::memcmp(a.data(), b.data(), a.numel() * sizeof(float)) == 0;
+}
+
+// A model kept in bf16 or fp16 saves every floating tensor rounded. Widening bf16 and fp16 to
+// float is exact (each of their values is a float), so the model loaded from such a file holds
+// exactly the weights of its float32 twin (the same rounded values saved as float32) and scores
+// bit for bit the same.
+TEST(OfficialCheckpoint, HalfPrecisionFilesScoreAsTheirFloat32Twins) {
+  const Tensor<float> features = SmallFeatures();
+  const auto original = ModelFromOfficialCheckpoint(Official("small_ok.ckpt"));
+  for (const auto& [tag, dtype] :
+       {std::pair{"bf16", TensorDType::kBF16}, std::pair{"f16", TensorDType::kF16}}) {
+    const std::string half = Official("small_" + std::string(tag) + ".ckpt");
+    const TensorFile file = TensorFile::Open(half, {"state_dict", "model.", true});
+    EXPECT_EQ(file.Info("norms.0.weight").dtype, dtype) << tag;
+    EXPECT_EQ(file.Info("base_dists.0.log_normalizer").dtype, dtype) << tag;
+    const auto model = ModelFromOfficialCheckpoint(half);
+    const auto twin =
+        ModelFromOfficialCheckpoint(Official("small_" + std::string(tag) + "_as_f32.ckpt"));
+    const Tensor<float> score = model->AnomalyScore(features, 6, 10);
+    EXPECT_TRUE(BitForBit(score, twin->AnomalyScore(features, 6, 10))) << tag;
+    EXPECT_TRUE(BitForBit(model->LogLikelihood(features), twin->LogLikelihood(features))) << tag;
+    // The rounding is real: the float32 model the file was made from scores otherwise.
+    EXPECT_FALSE(BitForBit(score, original->AnomalyScore(features, 6, 10))) << tag;
+  }
+}
+
+// log_normalizer = -C/2 log 2 pi (-3.6757541 for C = 4) is checked at the precision of its dtype:
+// a bf16 file holds it rounded to -3.671875, and a computation in bf16 may be off by 1.4 % (the
+// bound of train/official_checkpoint.cc: 0.0511 here); in float32 the bound is 2.1e-7 relative.
+TEST(OfficialCheckpoint, LogNormalizerIsCheckedAtItsDtypesPrecision) {
+  EXPECT_NO_THROW(ModelFromOfficialCheckpoint(Official("small_bf16.ckpt")));
+  EXPECT_NO_THROW(ModelFromOfficialCheckpoint(Official("small_f16.ckpt")));
+  auto error = [](const std::string& name) {
+    return ErrorOf<TensorFileError>([&] { ModelFromOfficialCheckpoint(Official(name)); });
+  };
+  // The bf16 model cast back to float32 keeps the bf16 rounding, which float32 does not excuse.
+  std::string m = error("small_bf16_cast_back.ckpt");
+  EXPECT_NE(m.find("small_bf16_cast_back.ckpt: "), std::string::npos) << m;
+  EXPECT_NE(m.find("model.base_dists.0.log_normalizer is -3.671875 (F32), not -C/2 log 2 pi = "
+                   "-3.67575413281869 for C = 4: more than 7.76e-07 away, the most a computation "
+                   "in F32 can be off by"),
+            std::string::npos)
+      << m;
+  // C = 6's -5.5136 in bf16: off by far more than bf16 explains.
+  m = error("small_bf16_bad_normalizer.ckpt");
+  EXPECT_NE(m.find("model.base_dists.0.log_normalizer is -5.5 (BF16), not -C/2 log 2 pi = "
+                   "-3.67575413281869 for C = 4: more than 0.0511 away, the most a computation in "
+                   "BF16 can be off by"),
+            std::string::npos)
       << m;
 }
 
