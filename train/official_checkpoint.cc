@@ -67,11 +67,12 @@ class KeyMap {
   }
   // A scalar entry's value (0 when missing or misshapen: already reported).
   double Scalar(const std::string& official) { return reader_.Take<double>(official, Shape{})[0]; }
-  // An index vector's entries; one outside [0, n) (or not a number) reads as -1.
+  // An index vector's entries; one outside [0, n), not whole (or not a number) reads as -1.
   std::vector<int64_t> Indices(const std::string& official, int64_t n) {
     const Tensor<double> t = reader_.Take<double>(official, Shape{n});
     std::vector<int64_t> v(n);
-    for (int64_t i = 0; i < n; ++i) v[i] = t[i] >= 0 && t[i] < n ? static_cast<int64_t>(t[i]) : -1;
+    for (int64_t i = 0; i < n; ++i)
+      v[i] = t[i] >= 0 && t[i] < n && t[i] == std::floor(t[i]) ? static_cast<int64_t>(t[i]) : -1;
     return v;
   }
   void Ignore(const std::string& key) { reader_.Ignore(key); }

@@ -24,8 +24,8 @@ module's own buffers (prev_loss, the thresholds' value) beside model.*.
                           log-density per cell (training-mode log_p)
   small_*.ckpt            C = 4, L = 1, no segmentation head (as the ALLO model), for the
                           loader's errors: small_ok, small_missing, small_unexpected,
-                          small_shapes, small_bad_perm, small_uninitialised, small_simple_subnet,
-                          small_huge_index, small_odd (C = 5)
+                          small_shapes, small_bad_perm, small_fractional_perm, small_uninitialised,
+                          small_simple_subnet, small_huge_index, small_odd (C = 5)
   small_{bf16,f16}.ckpt   small_ok's model kept in bf16 / fp16 (module.to(dtype): every floating
                           tensor rounded, log_normalizer included), as a half-precision model saves
   small_{bf16,f16}_as_f32.ckpt   the same rounded weights in float32, log_normalizer the float32
@@ -295,6 +295,9 @@ def small():
     def bad_perm(sd):
         sd[blk + "1.perm"] = torch.tensor([0, 1, 1, 3])
 
+    def fractional_perm(sd):  # indices held as floats, one of them not whole
+        sd[blk + "1.perm"] = torch.tensor([0.0, 1.5, 2.0, 3.0])
+
     def uninitialised(sd):
         sd[blk + "0.is_initialized"] = torch.tensor(False)
 
@@ -314,6 +317,7 @@ def small():
     save("unexpected", unexpected)
     save("shapes", shapes)
     save("bad_perm", bad_perm)
+    save("fractional_perm", fractional_perm)
     save("uninitialised", uninitialised)
     odd = LightningFlowCLAS(FlowCLASModel(5, 1, 2, 0, g))  # C = 5: FrEIA splits 2 + 3, we 3 + 2
     randomise(odd, g)

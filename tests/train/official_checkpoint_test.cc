@@ -100,6 +100,8 @@ TEST(OfficialCheckpoint, StrictLoadingListsEveryKey) {
       << m;
   m = error("small_bad_perm.ckpt");
   EXPECT_NE(m.find(blk + "1.perm is not a permutation of 4 channels"), std::string::npos) << m;
+  m = error("small_fractional_perm.ckpt");  // [0, 1.5, 2, 3]: 1.5 is no index (nor 1)
+  EXPECT_NE(m.find(blk + "1.perm is not a permutation of 4 channels"), std::string::npos) << m;
   m = error("small_uninitialised.ckpt");
   EXPECT_NE(m.find(blk + "0.is_initialized is false"), std::string::npos) << m;
   // What our model cannot represent, and sizes no model has.
