@@ -21,6 +21,11 @@
 //          {name: {"dtype": "F32"|"F16"|"BF16"|..., "shape": [...], "data_offsets": [b, e]}},
 //          then the data; offsets are relative to the end of the header.
 //
+// torch.save's legacy serialization (PyTorch < 1.6, or _use_new_zipfile_serialization=False) is
+// not read: a pickle stream whose first object is the magic number 0x1950a86a20f9469cfc6c, then
+// the storages back to back. Open() refuses it naming the format and how to re-save the file in
+// the zip format. TorchSaveLayoutOf() tells the two layouts apart from a file's first bytes.
+//
 // The pickle is run by a restricted virtual machine that builds values and nothing else: it
 // knows the opcodes of protocols 2-4 that state dicts and Lightning checkpoints use, accepts the
 // globals collections.OrderedDict, torch._utils._rebuild_tensor_v2 / _rebuild_parameter /
@@ -32,6 +37,7 @@
 // The file is memory-mapped once; Info() describes a tensor in place, Get<S>() converts it into
 // a new Tensor<S> (F32, F16, BF16, F64 and the integer types, any strides) and then tells the
 // kernel it may drop those file pages, so loading a model costs the model plus one tensor.
+// Widening is exact: every F16 and BF16 value (subnormals, infinities, NaN included) is a float.
 // Every inconsistency — truncated file, bad header, a header length larger than the file,
 // overlapping or out-of-range data, an unknown dtype or opcode — is a TensorFileError naming
 // the file and what is wrong.
@@ -59,6 +65,15 @@ class TensorFileError : public std::runtime_error {
 enum class TensorDType { kF32, kF16, kBF16, kF64, kI64, kI32, kI16, kI8, kU8, kBool };
 const char* TensorDTypeName(TensorDType t);  // "F32", "F16", ... (safetensors' spelling)
 int TensorDTypeSize(TensorDType t);          // bytes per element
+// p, the significand's bits with the implicit one: F64 53, F32 24, F16 11, BF16 8; 0 for the
+// integer and bool types. Rounding a real to nearest in t is off by a factor 1 + d, |d| <= 2^-p
+// (the unit roundoff), in t's normal range.
+int TensorDTypeSignificandBits(TensorDType t);
+
+// torch.save's two layouts, told apart by a file's first bytes (kNone: any other file, or one
+// that cannot be read).
+enum class TorchSaveLayout { kNone, kZip, kLegacy };
+TorchSaveLayout TorchSaveLayoutOf(const std::string& path);
 
 // A tensor as it sits in the mapped file: `data` points at element [0, ..., 0] (the storage
 // offset already applied); element (i_0, ..., i_k) is at data + sum(i_j * strides[j]) elements.

@@ -35,6 +35,15 @@
 // unexpected key; an uninitialised Actnorm, a permutation that is not one (or a perm_inv that is
 // not its inverse) and a wrong log_normalizer are errors naming the key. The encoder is not in
 // the file: scoring needs the encoder spec as well (dinov2:vitl14:...,rein=... for the paper's).
+//
+// A state dict kept in bf16 or fp16 (a model trained or saved in half precision) loads as its
+// float32 twin would: widening is exact, so the two score bit for bit the same. log_normalizer,
+// the one value checked against a formula, is checked at the precision of the dtype it is stored
+// in: within the error bound of computing -C/2 log 2 pi in that dtype (in float32 when the dtype
+// is finer), so a bf16 file's -31.25 passes for C = 34 (-31.2439) while a float32 file holding
+// -31.25 does not.
+//
+// A file in PyTorch's legacy serialization is refused naming it (graph/tensor_file.h).
 
 #include <memory>
 #include <string>
@@ -44,7 +53,8 @@
 
 namespace flowclas::train {
 
-// True when the file starts as a zip archive (torch.save), i.e. not one of our archives.
+// True when the file starts as a torch.save file, i.e. not one of our archives: the zip format,
+// or the legacy one, which ModelFromOfficialCheckpoint refuses naming it.
 bool IsTorchCheckpoint(const std::string& path);
 
 // The architecture the official state dict (a TensorFile opened at root "state_dict") describes.

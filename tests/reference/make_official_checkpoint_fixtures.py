@@ -24,12 +24,26 @@ module's own buffers (prev_loss, the thresholds' value) beside model.*.
                           log-density per cell (training-mode log_p)
   small_*.ckpt            C = 4, L = 1, no segmentation head (as the ALLO model), for the
                           loader's errors: small_ok, small_missing, small_unexpected,
-                          small_shapes, small_bad_perm, small_uninitialised, small_simple_subnet,
-                          small_huge_index, small_odd (C = 5)
+                          small_shapes, small_bad_perm, small_fractional_perm, small_uninitialised,
+                          small_simple_subnet, small_huge_index, small_odd (C = 5)
+  small_{bf16,f16}.ckpt   small_ok's model kept in bf16 / fp16 (module.to(dtype): every floating
+                          tensor rounded, log_normalizer included), as a half-precision model saves
+  small_{bf16,f16}_as_f32.ckpt   the same rounded weights in float32, log_normalizer the float32
+                          model's: loaded, the pair scores bit for bit the same
+  small_bf16_cast_back.ckpt   the bf16 model cast back with .float(): its log_normalizer keeps the
+                          bf16 rounding (-3.671875 for -3.6757541), refused at float32 precision
+  small_bf16_bad_normalizer.ckpt   bf16, log_normalizer that of C = 6
+  small_legacy.ckpt       small_ok in PyTorch's legacy serialization
+                          (_use_new_zipfile_serialization=False), which the loader refuses naming it
 """
+import copy
+import io
 import json
 import math
 import os
+import pickle
+import pickletools
+import struct
 import types
 from collections import OrderedDict
 
@@ -281,6 +295,9 @@ def small():
     def bad_perm(sd):
         sd[blk + "1.perm"] = torch.tensor([0, 1, 1, 3])
 
+    def fractional_perm(sd):  # indices held as floats, one of them not whole
+        sd[blk + "1.perm"] = torch.tensor([0.0, 1.5, 2.0, 3.0])
+
     def uninitialised(sd):
         sd[blk + "0.is_initialized"] = torch.tensor(False)
 
@@ -300,10 +317,83 @@ def small():
     save("unexpected", unexpected)
     save("shapes", shapes)
     save("bad_perm", bad_perm)
+    save("fractional_perm", fractional_perm)
     save("uninitialised", uninitialised)
     odd = LightningFlowCLAS(FlowCLASModel(5, 1, 2, 0, g))  # C = 5: FrEIA splits 2 + 3, we 3 + 2
     randomise(odd, g)
     torch.save(lightning_file(odd, hyper), os.path.join(OUT, "small_odd.ckpt"))
+    half_precision(module, hyper)
+    save_legacy(lightning_file(module, hyper), os.path.join(OUT, "small_legacy.ckpt"))
+
+
+def save_legacy(obj, path):
+    """torch.save in the legacy serialization, made reproducible. That format names each storage
+    by its address (str(storage._cdata)), which changes from run to run, and writes the storages
+    after the object's pickle in the order of those names. Here the names become "0", "1", ... in
+    the order the storages are met in obj, and the storages follow in the order of the new names,
+    as torch.save would lay them out had it chosen those names."""
+    buf = io.BytesIO()
+    torch.save(obj, buf, _use_new_zipfile_serialization=False)
+    data = buf.getvalue()
+
+    def storages(o):
+        if torch.is_tensor(o):
+            yield o.storage()
+        elif isinstance(o, dict):
+            for v in o.values():
+                yield from storages(v)
+        elif isinstance(o, (list, tuple)):
+            for v in o:
+                yield from storages(v)
+
+    named = {}  # old name -> (new name, bytes per element)
+    for st in storages(obj):
+        named.setdefault(str(st._storage._cdata), (str(len(named)), st.element_size()))
+    stream = io.BytesIO(data)
+    for _ in range(3):  # the magic number, the protocol version, sys_info
+        pickle.load(stream)
+    out, copied = bytearray(), 0
+    for op, arg, pos in pickletools.genops(stream):  # the object's pickle, not built
+        if op.name == "BINUNICODE" and arg in named:
+            new = named[arg][0].encode()
+            out += data[copied:pos] + b"X" + struct.pack("<I", len(new)) + new
+            copied = pos + 5 + len(arg.encode())
+    out += data[copied:stream.tell()]
+    old_keys = pickle.load(stream)
+    assert sorted(old_keys) == sorted(named), "every storage of the file is one of obj's"
+    blocks = {}
+    for key in old_keys:  # each storage: its element count (int64), then its bytes
+        numel = struct.unpack("<q", stream.read(8))[0]
+        blocks[named[key][0]] = struct.pack("<q", numel) + stream.read(numel * named[key][1])
+    assert stream.read() == b""
+    new_keys = sorted(blocks)
+    out += pickle.dumps(new_keys, protocol=2) + b"".join(blocks[k] for k in new_keys)
+    with open(path, "wb") as f:
+        f.write(out)
+    again = torch.load(path)["state_dict"]
+    assert all(torch.equal(v, again[k]) for k, v in obj["state_dict"].items())
+
+
+def half_precision(module, hyper):
+    normalizer = "model.base_dists.0.log_normalizer"
+
+    def save(name, sd):
+        ckpt = lightning_file(module, hyper)
+        ckpt["state_dict"] = sd
+        torch.save(ckpt, os.path.join(OUT, f"small_{name}.ckpt"))
+
+    for dtype, tag in ((torch.bfloat16, "bf16"), (torch.float16, "f16")):
+        half = copy.deepcopy(module).to(dtype)
+        save(tag, half.state_dict())
+        widened = OrderedDict((k, v.float() if v.is_floating_point() else v)
+                              for k, v in half.state_dict().items())
+        widened[normalizer] = module.state_dict()[normalizer].clone()
+        save(f"{tag}_as_f32", widened)
+        if dtype == torch.bfloat16:
+            save("bf16_cast_back", copy.deepcopy(half).float().state_dict())
+            bad = half.state_dict()
+            bad[normalizer] = MultivariateNormal(6).log_normalizer.to(dtype)
+            save("bf16_bad_normalizer", bad)
 
 
 if __name__ == "__main__":
