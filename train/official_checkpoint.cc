@@ -135,7 +135,18 @@ double LogNormalizerTolerance(int significand_bits) {
   return g - 1 + g * u / ((1 - u) * std::log(2 * M_PI));
 }
 
-// The base's log_normalizer, checked at the precision of the dtype it is stored in.
+// True when v has at most `bits` significant bits: it is a value of a type with a `bits`-bit
+// significand (8: bf16, 11: fp16), exactly.
+bool HoldsOnly(double v, int bits) {
+  int exponent = 0;
+  const double scaled = std::ldexp(std::frexp(v, &exponent), bits);
+  return scaled == std::nearbyint(scaled);
+}
+
+// The base's log_normalizer, checked at the precision it was computed in: its dtype's, or a
+// coarser one that the value itself shows. A float32 that holds exactly a bf16 (or fp16) value
+// was computed in that type and cast back (a model kept in bf16, then .float()); the chance that
+// a float32 computation lands on one is 2^-16 (2^-13).
 void CheckLogNormalizer(const TensorFile& file, KeyMap* map, int64_t c) {
   const std::string key = kBase + "log_normalizer";
   const double stored = map->Scalar(key);
@@ -147,8 +158,14 @@ void CheckLogNormalizer(const TensorFile& file, KeyMap* map, int64_t c) {
                  ", not as a floating-point number");
     return;
   }
-  const TensorDType evaluated =
+  TensorDType evaluated =
       bits < TensorDTypeSignificandBits(TensorDType::kF32) ? dtype : TensorDType::kF32;
+  for (const TensorDType half : {TensorDType::kBF16, TensorDType::kF16})
+    if (TensorDTypeSignificandBits(half) < TensorDTypeSignificandBits(evaluated) &&
+        HoldsOnly(stored, TensorDTypeSignificandBits(half))) {
+      evaluated = half;
+      break;
+    }
   const double expected = -0.5 * static_cast<double>(c) * std::log(2 * M_PI);
   const double tolerance =
       LogNormalizerTolerance(TensorDTypeSignificandBits(evaluated)) * std::abs(expected);

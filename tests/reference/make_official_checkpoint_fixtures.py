@@ -31,8 +31,11 @@ module's own buffers (prev_loss, the thresholds' value) beside model.*.
   small_{bf16,f16}_as_f32.ckpt   the same rounded weights in float32, log_normalizer the float32
                           model's: loaded, the pair scores bit for bit the same
   small_bf16_cast_back.ckpt   the bf16 model cast back with .float(): its log_normalizer keeps the
-                          bf16 rounding (-3.671875 for -3.6757541), refused at float32 precision
+                          bf16 rounding (-3.671875 for -3.6757541), which holds no more bits than
+                          a bf16: loaded, checked at bf16 precision
   small_bf16_bad_normalizer.ckpt   bf16, log_normalizer that of C = 6
+  small_f32_off_normalizer.ckpt   float32, log_normalizer 1e-5 relative off: refused at float32
+                          precision
   small_legacy.ckpt       small_ok in PyTorch's legacy serialization
                           (_use_new_zipfile_serialization=False), which the loader refuses naming it
 """
@@ -394,6 +397,11 @@ def half_precision(module, hyper):
             bad = half.state_dict()
             bad[normalizer] = MultivariateNormal(6).log_normalizer.to(dtype)
             save("bf16_bad_normalizer", bad)
+    # float32, off by 1e-5 relative: more than a float32 computation explains, and not a value
+    # a half type holds (its low significand bits are not zero).
+    off = OrderedDict(module.state_dict())
+    off[normalizer] = off[normalizer] * (1 + 1e-5)
+    save("f32_off_normalizer", off)
 
 
 if __name__ == "__main__":

@@ -158,19 +158,26 @@ TEST(OfficialCheckpoint, HalfPrecisionFilesScoreAsTheirFloat32Twins) {
 
 // log_normalizer = -C/2 log 2 pi (-3.6757541 for C = 4) is checked at the precision of its dtype:
 // a bf16 file holds it rounded to -3.671875, and a computation in bf16 may be off by 1.4 % (the
-// bound of train/official_checkpoint.cc: 0.0511 here); in float32 the bound is 2.1e-7 relative.
+// bound of train/official_checkpoint.cc: 0.0511 here); in float32 the bound is 2.1e-7 relative,
+// unless the float32 value holds no more bits than a bf16 or fp16 (cast back from one).
 TEST(OfficialCheckpoint, LogNormalizerIsCheckedAtItsDtypesPrecision) {
   EXPECT_NO_THROW(ModelFromOfficialCheckpoint(Official("small_bf16.ckpt")));
   EXPECT_NO_THROW(ModelFromOfficialCheckpoint(Official("small_f16.ckpt")));
   auto error = [](const std::string& name) {
     return ErrorOf<TensorFileError>([&] { ModelFromOfficialCheckpoint(Official(name)); });
   };
-  // The bf16 model cast back to float32 keeps the bf16 rounding, which float32 does not excuse.
-  std::string m = error("small_bf16_cast_back.ckpt");
-  EXPECT_NE(m.find("small_bf16_cast_back.ckpt: "), std::string::npos) << m;
-  EXPECT_NE(m.find("model.base_dists.0.log_normalizer is -3.671875 (F32), not -C/2 log 2 pi = "
-                   "-3.67575413281869 for C = 4: more than 7.76e-07 away, the most a computation "
-                   "in F32 can be off by"),
+  // The bf16 model cast back to float32 keeps the bf16 rounding: a float32 -3.671875 holds no
+  // more bits than a bf16, so it is checked at bf16's precision, and the model is the bf16 one.
+  const auto cast_back = ModelFromOfficialCheckpoint(Official("small_bf16_cast_back.ckpt"));
+  const Tensor<float> features = SmallFeatures();
+  EXPECT_TRUE(BitForBit(
+      cast_back->AnomalyScore(features, 6, 10),
+      ModelFromOfficialCheckpoint(Official("small_bf16.ckpt"))->AnomalyScore(features, 6, 10)));
+  // A float32 value 1e-5 relative off, which no half type holds: float32's bound.
+  std::string m = error("small_f32_off_normalizer.ckpt");
+  EXPECT_NE(m.find("small_f32_off_normalizer.ckpt: "), std::string::npos) << m;
+  EXPECT_NE(m.find(" (F32), not -C/2 log 2 pi = -3.67575413281869 for C = 4: more than 7.76e-07 "
+                   "away, the most a computation in F32 can be off by"),
             std::string::npos)
       << m;
   // C = 6's -5.5136 in bf16: off by far more than bf16 explains.
