@@ -1,5 +1,7 @@
 #include "train/data_parallel.h"
 
+#include <nlohmann/json.hpp>
+
 namespace flowclas::train {
 
 Tensor<float> GatherBatch(const dist::ProcessGroup& group, const Tensor<float>& local) {
@@ -8,6 +10,17 @@ Tensor<float> GatherBatch(const dist::ProcessGroup& group, const Tensor<float>& 
   shape[0] *= group.size();
   Tensor<float> all = Tensor<float>::Uninitialized(shape);
   group.Allgather(local.data(), local.numel(), all.data());
+  return all;
+}
+
+std::vector<std::string> GatherNames(const dist::ProcessGroup& group,
+                                     const std::vector<std::string>& local) {
+  if (group.size() == 1) return local;
+  // Each rank's list as a JSON array: the log line holds the names as JSON strings anyway.
+  std::vector<std::string> all;
+  for (const std::string& names : group.GatherToRoot(nlohmann::json(local).dump()))
+    for (const nlohmann::json& name : nlohmann::json::parse(names))
+      all.push_back(name.get<std::string>());
   return all;
 }
 

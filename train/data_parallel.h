@@ -50,6 +50,12 @@ struct DataParallelOptions {
 // Rank r's `local` (b x ...) stacked in rank order along the batch axis: N b x ..., on every rank.
 Tensor<float> GatherBatch(const dist::ProcessGroup& group, const Tensor<float>& local);
 
+// Rank r's `local` strings after those of ranks 0 .. r-1, on rank 0 (the other ranks get an empty
+// list). With the loader's shards (rank r holds slots r B/N .. (r+1) B/N - 1) the names of every
+// rank's samples come out in the global batch's order, as one process lists them.
+std::vector<std::string> GatherNames(const dist::ProcessGroup& group,
+                                     const std::vector<std::string>& local);
+
 class RanksDivergedError : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;

@@ -113,9 +113,11 @@ bool TrainingRun::Train(const RunHooks& hooks) {
         config_.diagnose_every > 0 && trainer_.step() % config_.diagnose_every == 0;
     data::TrainBatch batch = loader.Next();
     const StepReport r = trainer_.Step(batch, diagnose);
-    // Which frames and pasted objects the step saw ("inlier+outlier", this rank's share), so a
-    // loss spike can be traced to its batch; the features are freed before the checkpoint.
-    const std::vector<std::string> batch_names = std::move(batch.names);
+    // Which frames and pasted objects the step saw ("inlier+outlier", every rank's, in the global
+    // batch's order), so a loss spike can be traced to its batch; the features are freed before
+    // the checkpoint.
+    const std::vector<std::string> batch_names =
+        trainer_.ranks() > 1 ? GatherNames(*parallel_.group, batch.names) : std::move(batch.names);
     batch = data::TrainBatch();
     if (trainer_.ranks() > 1 && parallel_.check_sync_every > 0 &&
         trainer_.step() % parallel_.check_sync_every == 0)

@@ -26,7 +26,9 @@
 // another N with the same global batch. The ranks agree after every step whether to stop (one
 // rank's should_stop() stops them all at the same step) and compare their parameters' checksum
 // every check_sync_every steps (RanksDivergedError when they differ). The log's loss terms are
-// the ranks' means, and it records the gradient averaging (GradientSyncTiming,
+// the ranks' means, its "n" the sum of the ranks' contrastive set sizes, its "batch" the names
+// of every rank's samples in the global batch's order (gathered to rank 0 after the step, so the
+// training itself is untouched), and it records the gradient averaging (GradientSyncTiming,
 // train/gradient_reducer.h): "sync_s" the reducer's time in the step, "sync_wait_s" of it waiting
 // after the backward, "sync_comm_s" from the first bucket's start to the last sum's end,
 // "sync_buckets", "sync_early" (started during the backward) and "sync_redone".

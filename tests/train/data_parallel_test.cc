@@ -1,7 +1,7 @@
 // The ranks' consistency check (train/data_parallel.h) on two ranks (tests/train/on_two_ranks.h):
 // identical parameters pass; one float changed on rank 1 stops every rank with RanksDivergedError
 // naming the step (flowclas_train then reports it and aborts every rank: RunOrAbort,
-// tests/apps/distributed_test.cc).
+// tests/apps/distributed_test.cc). And the gathering of the ranks' sample names for the log.
 #include "train/data_parallel.h"
 
 #include <gtest/gtest.h>
@@ -40,6 +40,20 @@ TEST(RequireInSync, StopsEveryRankNamingTheStepWhenOneRankDiffers) {
               std::string::npos)
         << e.what();
   }
+}
+
+TEST(GatherNames, GivesRankZeroEveryRanksNamesInRankOrder) {
+  ON_TWO_RANKS();
+  const ProcessGroup& world = ProcessGroup::World();
+  // Rank 1 holds more names than rank 0, one of them with characters JSON escapes.
+  const std::vector<std::string> mine =
+      world.rank() == 0 ? std::vector<std::string>{"a+x"}
+                        : std::vector<std::string>{"b+y", "c \"d\"\n+z", ""};
+  const std::vector<std::string> all = GatherNames(world, mine);
+  if (world.is_root())
+    EXPECT_EQ(all, (std::vector<std::string>{"a+x", "b+y", "c \"d\"\n+z", ""}));
+  else
+    EXPECT_TRUE(all.empty());
 }
 
 TEST(ParameterChecksum, ChangesWithAnyBit) {
