@@ -111,8 +111,19 @@ StepDiagnostics DiagnoseTerms(const HybridResult<float>& result, const FlowClasM
               std::clamp((*m)[t][u] / (norm_t * std::sqrt((*m)[u][u])), -1.0, 1.0);
     }
   }
-  if (d.contrastive)
+  if (d.contrastive) {
     d.sets = ContrastiveSizesOf(result.contrastive_n, result.contrastive_background);
+    if (group) {  // the sums over the ranks' own sets; exact as doubles
+      double sizes[5] = {double(d.sets.n), double(d.sets.anchors), double(d.sets.contrast),
+                         double(d.sets.positives), double(d.sets.negatives)};
+      group->AllreduceSum(sizes, 5);
+      d.sets = {.n = int64_t(sizes[0]),
+                .anchors = int64_t(sizes[1]),
+                .contrast = int64_t(sizes[2]),
+                .positives = int64_t(sizes[3]),
+                .negatives = int64_t(sizes[4])};
+    }
+  }
   d.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return d;
 }

@@ -22,8 +22,10 @@
 // contrastive pairs) is left out of that group, and so are its cosines; a group no term reaches
 // (the heads of the baseline) is left out. On the heads, L_con (projection head) and the
 // segmentation terms share no parameter, so their cosine there is exactly 0. In a data-parallel run
-// the gradients are averaged over the ranks first (as the step's are); the contrastive sizes are
-// this rank's own sets.
+// the gradients are averaged over the ranks first (as the step's are), and the contrastive sizes
+// are the sums over the ranks' sets (each rank contrasts its own N_r-row sets, so "n" is the log
+// line's, sum_r N_r, and the pairs are those the ranks' losses hold together; not the sizes of one
+// set drawn from the whole batch).
 //
 //   StepDiagnostics d = DiagnoseTerms(result, model, group);   // before Backward(result.loss)
 //   log_line["diagnostics"] = ToJson(d);
@@ -55,7 +57,7 @@ struct StepDiagnostics {
   // group -> "t/u" -> cosine in [-1, 1]
   std::map<std::string, std::map<std::string, double>> cosine;
   bool contrastive = false;  // L_con is on: `sets` holds its sizes
-  ContrastiveSizes sets;
+  ContrastiveSizes sets;     // summed over the ranks
   double seconds = 0;  // the extra reverse passes and copies
 };
 

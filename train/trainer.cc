@@ -119,13 +119,15 @@ Trainer::Trainer(const TrainerOptions& options, const dist::ProcessGroup* group,
   }
 }
 
-void Trainer::AverageReportedTerms(HybridResult<float>* t) const {
+void Trainer::ReduceReportedTerms(HybridResult<float>* t) const {
   if (!group_) return;
-  double v[7] = {t->total, t->ml, t->nats_per_dim, t->outlier_nll, t->con, t->ce, t->lovasz};
-  group_->AllreduceSum(v, 7);
-  for (double& x : v) x /= group_->size();
+  // N below 2^53 is exact as a double, and so is its sum.
+  double v[8] = {t->total, t->ml, t->nats_per_dim, t->outlier_nll, t->con, t->ce, t->lovasz,
+                 static_cast<double>(t->contrastive_n)};
+  group_->AllreduceSum(v, 8);
+  for (int i = 0; i < 7; ++i) v[i] /= group_->size();
   t->total = v[0], t->ml = v[1], t->nats_per_dim = v[2], t->outlier_nll = v[3], t->con = v[4],
-  t->ce = v[5], t->lovasz = v[6];
+  t->ce = v[5], t->lovasz = v[6], t->contrastive_n = static_cast<int64_t>(v[7]);
 }
 
 StepReport Trainer::Step(const data::TrainBatch& batch, bool diagnose) {
@@ -177,7 +179,7 @@ StepReport Trainer::Step(const data::TrainBatch& batch, bool diagnose) {
     reducer_->BeginBackward(params);
     Backward(report.terms.loss, {.after_entry = [this] { reducer_->AfterEntry(); }});
     report.sync = reducer_->FinishBackward();
-    AverageReportedTerms(&report.terms);
+    ReduceReportedTerms(&report.terms);
   } else {
     Backward(report.terms.loss);
   }

@@ -32,7 +32,8 @@
 // before the norm, the clipping and AdamW, so every rank takes the same step; rank r > 0 draws
 // step s's contrastive sets from its own stream SampleSeed(seed, s, r + 1) and rank 0 from the
 // checkpointed generator, as one process does; the StepReport's loss terms are the ranks'
-// means. The checkpoint holds nothing per rank: any rank's is the run's, at any N.
+// means and its contrastive N the sum of the ranks' (each rank's sets hold N_r rows each). The
+// checkpoint holds nothing per rank: any rank's is the run's, at any N.
 
 #include <cstdint>
 #include <memory>
@@ -87,7 +88,7 @@ struct StepReport {
   double lr = 0;
   double segmentation_scale = 1;  // the factor on the CE and Lovasz weights at this step
   double grad_norm = 0;  // before clipping
-  HybridResult<float> terms;
+  HybridResult<float> terms;  // over N ranks: the ranks' means; contrastive_n their sum
   GradientSyncTiming sync;  // averaging the gradients over the ranks (zeros in one process)
   std::optional<StepDiagnostics> diagnostics;  // on a diagnosed step (train/diagnostics.h)
 };
@@ -113,8 +114,9 @@ class Trainer {
   void Restore(const Archive& checkpoint);
 
  private:
-  // The mean over the ranks of the terms reported (the loss each rank sees is its slots').
-  void AverageReportedTerms(HybridResult<float>* terms) const;
+  // The terms reported for the whole batch (the loss each rank sees is its slots'): the ranks'
+  // mean of each loss term, the sum of their contrastive set sizes N.
+  void ReduceReportedTerms(HybridResult<float>* terms) const;
 
   TrainerOptions options_;
   const dist::ProcessGroup* group_;

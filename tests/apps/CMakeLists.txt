@@ -14,9 +14,10 @@ add_dependencies(crash_safety_test app_flowclas_train)
 target_compile_definitions(crash_safety_test PRIVATE FLOWCLAS_APPS_DIR="${PROJECT_BINARY_DIR}/apps")
 
 # flowclas_train and flowclas_eval under mpirun on localhost: N = 2 against N = 1, resume across
-# N, ranks in sync, one rank's error ending all, evaluation split over the ranks (skipped when the
-# build has no MPI or mpirun is missing).
-add_project_test(distributed_test DEPS flowclas_dist flowclas_data nlohmann_json::nlohmann_json)
+# N, ranks in sync, one rank's error ending all, evaluation split over the ranks, the log's batch
+# and contrastive sizes against the loader's shards (skipped when the build has no MPI or mpirun is
+# missing).
+add_project_test(distributed_test DEPS flowclas_train nlohmann_json::nlohmann_json)
 add_dependencies(distributed_test app_flowclas_train app_flowclas_eval)
 target_compile_definitions(distributed_test PRIVATE FLOWCLAS_APPS_DIR="${PROJECT_BINARY_DIR}/apps")
 

@@ -2,8 +2,8 @@
 // against one process on the same global batch, resuming across N, all ranks identical after
 // every step, one rank's error ending both, a batch the ranks cannot share, and evaluation on
 // N = 2 writing the same files as on N = 1, the per-term gradient diagnostics of N = 2 those of
-// N = 1. Skipped, with the reason, when
-// the build has no MPI or mpirun is not on the PATH.
+// N = 1, the log of N = 2 naming the whole batch and summing the ranks' contrastive sets.
+// Skipped, with the reason, when the build has no MPI or mpirun is not on the PATH.
 //
 // Tolerance: the N = 2 and N = 1 parameters agree to |a - b| <= 1e-6 + 1e-5 |b| after 5 steps
 // (max measured: see docs/distributed.md). They differ by float rounding only: the gradients are
@@ -23,18 +23,25 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <random>
 #include <sstream>
 #include <thread>
+#include <vector>
 
 #include "data/dataset_spec.h"
 #include "data/encoder_factory.h"
 #include "data/train_loader.h"
 #include "dist/process_group.h"
 #include "graph/archive.h"
+#include "losses/info_nce.h"
+#include "losses/labels.h"
 #include "tests/apps/train_child.h"
+#include "train/diagnostics.h"
+#include "train/training_run.h"
 
 namespace {
 
@@ -96,6 +103,14 @@ double WorstDifference(const std::string& a_path, const std::string& b_path, std
   EXPECT_GT(compared, 10) << "no float tensors compared in " << b_path;
   *where = "rounding: " + where_of[0] + "; drifting bias: " + where_of[1];
   return worst;
+}
+
+// The records of a run's log.jsonl, one per step.
+std::vector<nlohmann::json> LogRecords(const std::string& run_dir) {
+  std::vector<nlohmann::json> records;
+  std::ifstream log(run_dir + "/log.jsonl");
+  for (std::string line; std::getline(log, line);) records.push_back(nlohmann::json::parse(line));
+  return records;
 }
 
 class Distributed : public ::testing::Test {
@@ -289,6 +304,63 @@ TEST_F(Distributed, EvaluationOnTwoRanksWritesWhatOneProcessWrites) {
   }
 }
 
+TEST_F(Distributed, TheLogOfTwoRanksNamesTheWholeBatchAndSumsTheirContrastiveSets) {
+  // Mode full, global batch 4: the log line of N = 2 lists the four samples as one process's
+  // does, and its "n" (and the diagnostics' contrastive sizes) are the sums over the ranks of the
+  // sets each rank draws from its own two images, recomputed here from the loader's shards (N
+  // depends on the labels only, not on the draw).
+  const std::string args = "--steps=3 --blocks=1 --batch=4 --crop_height=64 --crop_width=128 "
+                           "--loader_threads=0 --threads=1 --proj_dim=8 --diagnose_every=1 "
+                           "--run_dir=";
+  ASSERT_EQ(Train(1, args + Path("n1")).exit_code, 0);
+  const Result r = Train(2, args + Path("n2"));
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  const std::vector<nlohmann::json> one = LogRecords(Path("n1")), two = LogRecords(Path("n2"));
+  ASSERT_EQ(one.size(), 3u);
+  ASSERT_EQ(two.size(), 3u);
+
+  const flowclas::train::RunConfig config = flowclas::train::LoadRunConfig(Path("n2"));
+  const flowclas::train::RunInputs inputs = flowclas::train::OpenRunInputs(config.data);
+  const int64_t max_views = config.trainer.objective.contrastive.max_views;
+  auto loader = [&](int shard, int shards) {
+    flowclas::data::TrainLoaderOptions options = config.data.loader;
+    options.num_threads = 0;
+    options.shard = shard;
+    options.shards = shards;
+    return std::make_unique<flowclas::data::TrainLoader>(inputs.inliers, inputs.outliers,
+                                                         inputs.encoder, options);
+  };
+  const auto whole_batch = loader(0, 1), rank0 = loader(0, 2), rank1 = loader(1, 2);
+  auto sets_of = [&](flowclas::data::TrainLoader& loader) {
+    const flowclas::data::TrainBatch b = loader.Next();
+    const int64_t h = b.features_mix.dim(2), w = b.features_mix.dim(3);
+    std::mt19937_64 rng(0);
+    const flowclas::ContrastiveSets sets = flowclas::SampleContrastiveSets(
+        flowclas::DownsampleLabels(b.labels_mix, h, w, flowclas::NearestMode::kNearest),
+        flowclas::DownsampleLabels(b.labels_out, h, w, flowclas::NearestMode::kNearest),
+        max_views, &rng);
+    return flowclas::train::ContrastiveSizesOf(sets.n(), sets.uses_background());
+  };
+  bool rank1_counted = false;
+  for (size_t s = 0; s < 3; ++s) {
+    SCOPED_TRACE("step " + std::to_string(s));
+    EXPECT_EQ(two[s]["batch"].size(), 4u) << two[s].dump();
+    EXPECT_EQ(two[s]["batch"], one[s]["batch"]);
+    const flowclas::train::ContrastiveSizes whole = sets_of(*whole_batch), r0 = sets_of(*rank0),
+                                            r1 = sets_of(*rank1);
+    EXPECT_EQ(one[s]["n"], whole.n);  // the recomputation is the trainer's
+    EXPECT_EQ(two[s]["n"], r0.n + r1.n);
+    const nlohmann::json& sizes = two[s]["diagnostics"]["contrastive"];
+    EXPECT_EQ(sizes["n"], r0.n + r1.n) << sizes.dump();
+    EXPECT_EQ(sizes["anchors"], r0.anchors + r1.anchors);
+    EXPECT_EQ(sizes["contrast"], r0.contrast + r1.contrast);
+    EXPECT_EQ(sizes["positives"], r0.positives + r1.positives);
+    EXPECT_EQ(sizes["negatives"], r0.negatives + r1.negatives);
+    rank1_counted |= r1.n > 0;
+  }
+  EXPECT_TRUE(rank1_counted) << "rank 1 drew no set at any step: the test would not see it counted";
+}
+
 TEST_F(Distributed, TheGlobalBatchMustSplitEvenly) {
   const Result r = Train(2, "--steps=2 --blocks=1 --batch=3 --crop_height=64 --crop_width=128 "
                             "--loader_threads=0 --run_dir=" + Path("odd"));
@@ -309,11 +381,8 @@ TEST_F(Distributed, DiagnosticsOnTwoRanksAreTheWholeBatchsGradients) {
     const std::string dir = Path("n" + std::to_string(ranks));
     const Result r = Train(ranks, kSeg + " --diagnose_every=2 --run_dir=" + dir);
     ASSERT_EQ(r.exit_code, 0) << r.output;
-    std::ifstream log(dir + "/log.jsonl");
-    for (std::string line; std::getline(log, line);) {
-      const nlohmann::json record = nlohmann::json::parse(line);
+    for (const nlohmann::json& record : LogRecords(dir))
       if (record.contains("diagnostics")) logs[ranks - 1].push_back(record["diagnostics"]);
-    }
   }
   ASSERT_EQ(logs[0].size(), 3u);  // steps 0, 2, 4
   ASSERT_EQ(logs[1].size(), 3u);
