@@ -40,6 +40,7 @@
 #include "losses/info_nce.h"
 #include "losses/labels.h"
 #include "tests/apps/train_child.h"
+#include "tests/temp_path.h"
 #include "train/diagnostics.h"
 #include "train/training_run.h"
 
@@ -120,8 +121,8 @@ class Distributed : public ::testing::Test {
       GTEST_SKIP() << "built without MPI (install libopenmpi-dev and configure again)";
     if (std::system("command -v mpirun > /dev/null 2>&1") != 0)
       GTEST_SKIP() << "mpirun is not on the PATH (install openmpi-bin)";
-    dir_ = fs::path(::testing::TempDir()) /
-           ("dist_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+    dir_ = ::flowclas::testing::UniqueTempPath(
+        "dist_" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
     fs::remove_all(dir_);
     fs::create_directories(dir_);
   }

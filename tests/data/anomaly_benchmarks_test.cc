@@ -6,6 +6,7 @@
 #include <tuple>
 #include <opencv2/imgcodecs.hpp>
 
+#include "tests/temp_path.h"
 #include "tests/test_data.h"
 
 namespace flowclas::data {
@@ -62,7 +63,7 @@ TEST(AnomalyBenchmarks, SmiycTracks) {
 // 0, a 3 x 3 square of `anomaly`, and a void row.
 fs::path MakeFrame(const std::string& name, const std::string& image_dir,
                    const std::string& label_dir, const std::string& suffix, int anomaly) {
-  const fs::path root = fs::temp_directory_path() / ("flowclas_layout_" + name);
+  const fs::path root = fs::path(::flowclas::testing::UniqueTempPath("layout_" + name));
   fs::remove_all(root);
   fs::create_directories(root / image_dir);
   fs::create_directories(root / label_dir);
@@ -91,7 +92,7 @@ TEST(AnomalyBenchmarks, RoadAnomalyAsEvaluationRepositoriesShipIt) {
   }
   ExpectFrame(*OpenRoadAnomaly(MakeFrame("ra_orig", "original", "labels", ".png", 2).string()));
   try {
-    OpenRoadAnomaly((fs::temp_directory_path() / "flowclas_layout_none").string());
+    OpenRoadAnomaly(::flowclas::testing::UniqueTempPath("layout_none"));
     FAIL();
   } catch (const std::runtime_error& e) {
     EXPECT_NE(std::string(e.what()).find("labels_masks/<n>.png"), std::string::npos) << e.what();
@@ -114,7 +115,7 @@ TEST(AnomalyBenchmarks, FishyscapesAndSmiycAcceptEveryCommonLayout) {
 }
 
 TEST(AnomalyBenchmarks, RoadAnomalyMapsTwoToAnomaly) {
-  const fs::path root = fs::temp_directory_path() / "flowclas_road_anomaly";
+  const fs::path root = fs::path(::flowclas::testing::UniqueTempPath("road_anomaly"));
   fs::remove_all(root);
   fs::create_directories(root / "frames" / "x.labels");
   cv::imwrite((root / "frames" / "x.jpg").string(), cv::Mat(8, 8, CV_8UC3, cv::Scalar(9, 9, 9)));
@@ -139,7 +140,7 @@ TEST(AnomalyBenchmarks, RoadAnomalyMapsTwoToAnomaly) {
 TEST(AnomalyBenchmarks, WrongLayoutAndSizeMismatch) {
   EXPECT_THROW(OpenFishyscapes("/nonexistent", FishyscapesVariant::kLostAndFound),
                std::runtime_error);
-  const fs::path root = fs::temp_directory_path() / "flowclas_fishy_mismatch";
+  const fs::path root = fs::path(::flowclas::testing::UniqueTempPath("fishy_mismatch"));
   fs::remove_all(root);
   fs::create_directories(root / "images");
   fs::create_directories(root / "labels");  // the Lost&Found name of the label folder

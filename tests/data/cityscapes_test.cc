@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <set>
 
+#include "tests/temp_path.h"
 #include "tests/test_data.h"
 
 namespace flowclas::data {
@@ -40,7 +41,7 @@ TEST(Cityscapes, LabelIdsConvertToTheSameTrainIds) {
 }
 
 TEST(Cityscapes, WrongLayoutIsAClearError) {
-  const auto tmp = std::filesystem::temp_directory_path() / "flowclas_cityscapes_empty";
+  const auto tmp = std::filesystem::path(::flowclas::testing::UniqueTempPath("cityscapes_empty"));
   std::filesystem::create_directories(tmp);
   try {
     OpenCityscapes(tmp.string());

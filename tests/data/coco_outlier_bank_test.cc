@@ -7,6 +7,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "data/label_lut.h"
+#include "tests/temp_path.h"
 #include "tests/test_data.h"
 
 namespace flowclas::data {
@@ -17,7 +18,7 @@ namespace fs = std::filesystem;
 // A tiny COCO-format set: image 1 (a dog polygon + a crowd RLE + a tiny instance), image 2
 // (a car: excluded), image 3 (only a tiny instance: dropped).
 std::string MakeCoco(const std::string& name, const std::string& annotations) {
-  const fs::path d = fs::temp_directory_path() / ("flowclas_coco_" + name);
+  const fs::path d = fs::path(::flowclas::testing::UniqueTempPath("coco_" + name));
   fs::remove_all(d);
   fs::create_directories(d / "img");
   for (const char* f : {"1.jpg", "2.jpg", "3.jpg"})

@@ -6,13 +6,15 @@
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
 
+#include "tests/temp_path.h"
+
 namespace flowclas::data {
 namespace {
 
 namespace fs = std::filesystem;
 
 std::string MakeFolder(const std::string& name, const std::string& json, int label_value) {
-  const fs::path d = fs::temp_directory_path() / ("flowclas_folder_" + name);
+  const fs::path d = fs::path(::flowclas::testing::UniqueTempPath("folder_" + name));
   fs::remove_all(d);
   fs::create_directories(d / "images");
   fs::create_directories(d / "labels");

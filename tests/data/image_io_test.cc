@@ -7,6 +7,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "tests/temp_path.h"
 #include "tests/test_data.h"
 
 namespace flowclas::data {
@@ -15,7 +16,7 @@ namespace {
 namespace fs = std::filesystem;
 
 std::string TempDir(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / ("flowclas_image_io_" + name);
+  const fs::path d = fs::path(::flowclas::testing::UniqueTempPath("image_io_" + name));
   fs::create_directories(d);
   return d.string();
 }

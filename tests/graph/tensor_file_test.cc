@@ -17,6 +17,7 @@
 
 #include "tests/graph/stored_zip.h"
 #include "tests/json_fixtures.h"
+#include "tests/temp_path.h"
 #include "tests/test_data.h"
 
 namespace flowclas {
@@ -40,9 +41,7 @@ class TempFile {
  public:
   explicit TempFile(const std::string& bytes) {
     static int counter = 0;
-    path_ = (fs::temp_directory_path() /
-             ("flowclas_tensor_file_" + std::to_string(getpid()) + "_" + std::to_string(counter++)))
-                .string();
+    path_ = ::flowclas::testing::UniqueTempPath("tensor_file_" + std::to_string(counter++));
     std::ofstream(path_, std::ios::binary).write(bytes.data(), bytes.size());
   }
   ~TempFile() { fs::remove(path_); }

@@ -16,6 +16,7 @@
 #include "layers/permutation.h"
 #include "tests/error_of.h"
 #include "tests/json_fixtures.h"
+#include "tests/temp_path.h"
 #include "tests/test_data.h"
 
 namespace flowclas::train {
@@ -205,7 +206,7 @@ TEST(OfficialCheckpoint, ALegacyTorchFileIsNamedSo) {
 TEST(OfficialCheckpoint, OurArchivesAreNotTorchFiles) {
   Archive a;
   a.PutInts("step", {1});
-  const std::string path = ::testing::TempDir() + "/official_checkpoint_test.bin";
+  const std::string path = ::flowclas::testing::UniqueTempPath("official_checkpoint_test.bin");
   a.Save(path);
   EXPECT_FALSE(IsTorchCheckpoint(path));
   EXPECT_FALSE(IsTorchCheckpoint(path + ".absent"));
