@@ -3,8 +3,6 @@
 #include <algorithm>
 #include <stdexcept>
 
-#include "graph/ops/gemm.h"
-
 namespace flowclas::data {
 
 Tensor<float> TokensToGrid(const cv::Mat& blob, int prefix, int h, int w, const std::string& who) {
@@ -28,9 +26,6 @@ Tensor<float> TokensToGrid(const cv::Mat& blob, int prefix, int h, int w, const 
 
 OnnxEncoder::OnnxEncoder(const EncoderDescription& description, const OnnxEncoderOptions& options)
     : desc_(description) {
-  // OpenCV DNN's forward and oneDNN's sgemm in one process corrupt its heap (graph/ops/gemm.h):
-  // the flow's float products go to OpenBLAS in a process with an OpenCV DNN encoder.
-  AvoidOneDnnSgemm();
   tap_name_ = options.tap.empty() ? desc_.default_tap : options.tap;
   auto it = desc_.taps.find(tap_name_);
   if (it == desc_.taps.end()) {

@@ -18,9 +18,12 @@
 #if defined(FLOWCLAS_OPENBLAS_PATH) || defined(FLOWCLAS_DNNL_PATH)
 #define FLOWCLAS_LIBRARY_GEMM 1
 #include <dlfcn.h>
+#include <pthread.h>
+#include <signal.h>
 
 #include <cstdlib>
 #include <cstring>
+#include <initializer_list>
 #endif
 
 namespace flowclas {
@@ -89,13 +92,10 @@ void LoadOpenBlas(Blas* blas) {
 }
 #endif
 
-// Set by AvoidOneDnnSgemm(): float products go to OpenBLAS.
-std::atomic<bool> avoid_onednn{false};
-
 #ifdef FLOWCLAS_DNNL_PATH
 void LoadDnnl(Blas* blas) {
   const char* choice = std::getenv("FLOWCLAS_SGEMM");
-  if ((choice && std::strcmp(choice, "openblas") == 0) || avoid_onednn) return;
+  if (choice && std::strcmp(choice, "openblas") == 0) return;
   void* lib = dlopen(FLOWCLAS_DNNL_PATH, RTLD_NOW | RTLD_LOCAL);
   if (!lib) return;
   const auto sgemm = reinterpret_cast<DnnlSgemmFn>(dlsym(lib, "dnnl_sgemm"));
@@ -123,10 +123,39 @@ const Blas& GetBlas() {
   return blas;
 }
 
-bool UseOneDnn() { return GetBlas().dnnl_sgemm != nullptr && !avoid_onednn; }
+bool UseOneDnn() { return GetBlas().dnnl_sgemm != nullptr; }
 
 // -1 until first asked: the default depends on whether the library loads.
 std::atomic<int> active_backend{-1};
+
+#ifdef FLOWCLAS_DNNL_PATH
+// Holds back asynchronous signals on this thread for its lifetime; a signal that arrives meanwhile
+// stays pending and is handled, on the thread's own stack, when the destructor restores the mask.
+// Why: oneDNN's JIT sgemm kernels (Debian's 2.6.3: the "nocopy" xbyak_gemm of
+// jit_avx512_common_gemm_f32 and jit_avx_gemm_f32) point rsp at a malloc()ed workspace while they
+// run, whenever their block of K exceeds 84 (AVX-512) or 252 (AVX2): the forward products of the
+// flow's 3x3 convolutions, for one. Linux writes a signal's frame just below rsp, so a handler
+// that runs on this thread then (flowclas_train's SIGINT/SIGTERM, a profiler's SIGPROF) overwrites
+// the heap chunks before the workspace: glibc's "corrupted size vs. prev_size" a few frees later,
+// the interrupted runs of docs/robustness.md. Synchronous faults (SIGSEGV, ...) stay unblocked:
+// blocking them does not defer them, it only kills the process without its handler. Two
+// rt_sigprocmask calls per product: 3.5 us on this VM, about 0.5 ms of a training step's 140.
+class ScopedAsyncSignalsBlocked {
+ public:
+  ScopedAsyncSignalsBlocked() {
+    sigset_t all;
+    sigfillset(&all);
+    for (int s : {SIGSEGV, SIGBUS, SIGFPE, SIGILL, SIGTRAP, SIGSYS}) sigdelset(&all, s);
+    pthread_sigmask(SIG_BLOCK, &all, &saved_);
+  }
+  ~ScopedAsyncSignalsBlocked() { pthread_sigmask(SIG_SETMASK, &saved_, nullptr); }
+  ScopedAsyncSignalsBlocked(const ScopedAsyncSignalsBlocked&) = delete;
+  ScopedAsyncSignalsBlocked& operator=(const ScopedAsyncSignalsBlocked&) = delete;
+
+ private:
+  sigset_t saved_;
+};
+#endif
 
 #ifdef FLOWCLAS_LIBRARY_GEMM
 void BlasGemm(bool ta, bool tb, int64_t m, int64_t n, int64_t k, const float* a, int64_t lda,
@@ -137,6 +166,7 @@ void BlasGemm(bool ta, bool tb, int64_t m, int64_t n, int64_t k, const float* a,
     // One OpenMP thread per calling thread, once: ParallelFor already spreads the products.
     thread_local const bool single_threaded = (blas.omp_set_num_threads(1), true);
     (void)single_threaded;
+    const ScopedAsyncSignalsBlocked no_signal_frame_on_the_heap;
     blas.dnnl_sgemm(ta ? 'T' : 'N', tb ? 'T' : 'N', m, n, k, 1.f, a, lda, b, ldb,
                     accumulate ? 1.f : 0.f, c, ldc);
     return;
@@ -190,8 +220,6 @@ const char* GemmBackendName(GemmBackend backend) {
   if (backend == GemmBackend::kEigen) return "eigen";
   return UseOneDnn() ? "onednn" : GetBlas().sgemm ? "openblas" : "eigen";
 }
-
-void AvoidOneDnnSgemm() { avoid_onednn = true; }
 
 template <typename S>
 void Gemm(bool trans_a, bool trans_b, int64_t m, int64_t n, int64_t k, const S* a, int64_t lda,

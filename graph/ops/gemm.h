@@ -21,7 +21,10 @@
 //           kernels at run time, which a portable build of Eigen (SSE2 only) cannot: 2.8x (AVX2) to
 //           4.5x (AVX-512) faster. Why oneDNN first: docs/performance.md.
 // The libraries are kept single-threaded: parallelism comes from ParallelFor (graph/parallel.h),
-// which hands each thread whole blocks of C, so results do not depend on timing.
+// which hands each thread whole blocks of C, so results do not depend on timing. Asynchronous
+// signals are blocked on the calling thread for the length of each oneDNN product (its JIT kernels
+// run with the stack pointer in a heap buffer, where a signal frame would land: gemm.cc,
+// docs/robustness.md); one that arrives meanwhile is handled as the product returns.
 
 #include <cstdint>
 
@@ -38,13 +41,6 @@ GemmBackend ActiveGemmBackend();
 void SetGemmBackend(GemmBackend backend);
 // "eigen", or for kBlas the float library: "onednn" or "openblas".
 const char* GemmBackendName(GemmBackend backend);
-
-// From now on float products of kBlas go to OpenBLAS instead of oneDNN (and oneDNN is not loaded
-// if it was not yet). OpenCV DNN's encoders call it: a process that runs both OpenCV DNN's forward
-// and oneDNN's sgemm corrupts its heap (glibc aborts with "corrupted size vs. prev_size" or the
-// process dies of SIGSEGV, in 22 of 160 short real-data runs; 0 of 80 with OpenBLAS, 0 of 20
-// with the built-in encoder; docs/robustness.md). The cost is OpenBLAS's slower float GEMM.
-void AvoidOneDnnSgemm();
 
 template <typename S>
 void Gemm(bool trans_a, bool trans_b, int64_t m, int64_t n, int64_t k, const S* a, int64_t lda,
