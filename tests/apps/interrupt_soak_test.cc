@@ -10,6 +10,7 @@
 #include <gtest/gtest.h>
 #include <signal.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdlib>
@@ -70,7 +71,9 @@ TEST(InterruptSoak, RealDataRunsInterruptedAtRandomMomentsStopCleanlyAndResume) 
   REQUIRE_SHARED_DATA(encoders, "encoders");
   const char* env = std::getenv("FLOWCLAS_SOAK_INTERRUPTS");
   const int interrupts = env ? std::atoi(env) : 3;
-  const int steps = 1000;  // more than any number of interrupts reaches
+  // More than the interrupts reach: each runs at most ~12 s of steps (1.5 steps/s measured here on
+  // a loaded machine; 150 interrupts ran past 1000 steps, and a finished run cannot be interrupted).
+  const int steps = std::max(1000, 100 * interrupts);
   const fs::path dir = FreshRunDir("interrupt_soak");
   const std::string err = (dir.string() + ".stderr");
   const std::vector<std::string> run = {
