@@ -139,7 +139,7 @@ std::atomic<int> active_backend{-1};
 // the heap chunks before the workspace: glibc's "corrupted size vs. prev_size" a few frees later,
 // the interrupted runs of docs/robustness.md. Synchronous faults (SIGSEGV, ...) stay unblocked:
 // blocking them does not defer them, it only kills the process without its handler. Two
-// rt_sigprocmask calls per product: 3.5 us on this VM, about 0.5 ms of a training step's 140.
+// rt_sigprocmask calls per product: 2-3.5 us on this VM, 0.3 ms of a 220 ms training step.
 class ScopedAsyncSignalsBlocked {
  public:
   ScopedAsyncSignalsBlocked() {
