@@ -34,6 +34,7 @@
 #include <string>
 #include <vector>
 
+#include "tests/file_bytes.h"
 #include "tests/temp_path.h"
 
 extern char** environ;
@@ -49,7 +50,7 @@ std::string BytesOf(const T& tensor) {
 
 namespace placement {
 
-// Live allocations of 16 * shift bytes and a few sizes around it, freed on destruction.
+// `shift` live allocations, of 16 k + 8 shift bytes (k = 1 .. shift), freed on destruction.
 class HeapShift {
  public:
   explicit HeapShift(int shift) {
@@ -59,11 +60,6 @@ class HeapShift {
  private:
   std::vector<std::unique_ptr<char[]>> blocks_;
 };
-
-inline std::string ReadFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(in), {});
-}
 
 // Runs this test alone in a fresh copy of the binary with `extra` added to the environment and
 // its output written to `log`; returns its exit status (0 when the child test passed).
@@ -119,8 +115,8 @@ inline void ExpectPlacementIndependent(const std::function<std::string()>& compu
         log);
     ASSERT_EQ(code, 0) << "the re-executed test failed (environment " << pads[i]
                        << " bytes longer):\n"
-                       << placement::ReadFile(log);
-    EXPECT_TRUE(placement::ReadFile(out) == reference)
+                       << ReadBytes(log);
+    EXPECT_TRUE(ReadBytes(out) == reference)
         << "in a fresh process whose environment is " << pads[i]
         << " bytes longer, heap shifted by " << i % 4;
   }

@@ -38,10 +38,11 @@
 //
 // A state dict kept in bf16 or fp16 (a model trained or saved in half precision) loads as its
 // float32 twin would: widening is exact, so the two score bit for bit the same. log_normalizer,
-// the one value checked against a formula, is checked at the precision of the dtype it is stored
-// in: within the error bound of computing -C/2 log 2 pi in that dtype (in float32 when the dtype
-// is finer), so a bf16 file's -31.25 passes for C = 34 (-31.2439) while a float32 file holding
-// -31.25 does not.
+// the one value checked against a formula, is checked at the precision it was computed in: within
+// the error bound of computing -C/2 log 2 pi in its dtype (in float32 when the dtype is finer), or
+// in bf16 / fp16 when a float32 value holds no more bits than one (a half-type model cast back).
+// So -31.25 passes for C = 34 (-31.2439) stored as bf16 or as float32, while a float32 value
+// 1e-5 relative off does not.
 //
 // A file in PyTorch's legacy serialization is refused naming it (graph/tensor_file.h).
 

@@ -28,7 +28,6 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <random>
-#include <sstream>
 #include <thread>
 #include <vector>
 
@@ -292,16 +291,12 @@ TEST_F(Distributed, EvaluationOnTwoRanksWritesWhatOneProcessWrites) {
   ASSERT_EQ(r.exit_code, 0) << r.output;
   r = RunCommand(Mpirun(2) + " " + eval + Path("e2"));
   ASSERT_EQ(r.exit_code, 0) << r.output;
-  auto bytes = [](const std::string& path) {
-    std::ifstream in(path, std::ios::binary);
-    std::stringstream s;
-    s << in.rdbuf();
-    return s.str();
-  };
   for (const std::string file : {"metrics.json", "metrics.md", "threshold.json", "pr_curves.png",
                                  "synthetic_histogram.png"}) {
-    EXPECT_FALSE(bytes(Path("e1/" + file)).empty()) << file;
-    EXPECT_EQ(bytes(Path("e1/" + file)), bytes(Path("e2/" + file))) << file;
+    EXPECT_FALSE(flowclas::testing::ReadBytes(Path("e1/" + file)).empty()) << file;
+    EXPECT_EQ(flowclas::testing::ReadBytes(Path("e1/" + file)),
+              flowclas::testing::ReadBytes(Path("e2/" + file)))
+        << file;
   }
 }
 

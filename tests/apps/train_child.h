@@ -22,12 +22,12 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
-#include <fstream>
 #include <functional>
-#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
+
+#include "tests/file_bytes.h"
 
 namespace flowclas::testing {
 
@@ -106,13 +106,6 @@ inline CommandResult RunCommand(const std::string& cmd) {
   const int status = pclose(pipe);
   return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out,
           std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count()};
-}
-
-inline std::string ReadBytes(const std::filesystem::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
 }
 
 inline std::vector<std::string> With(std::vector<std::string> a,

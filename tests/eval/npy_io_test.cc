@@ -3,25 +3,22 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
-#include <iterator>
 #include <stdexcept>
 
 #include "tests/eval/eval_test_util.h"
+#include "tests/file_bytes.h"
 
 namespace flowclas::eval {
 namespace {
 
-std::string ReadAll(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-}
+using ::flowclas::testing::ReadBytes;
 
 TEST(NpyIo, RoundTripAndNumpyHeader) {
   const std::string dir = testing::FreshDir("npy");
   cv::Mat map(3, 5, CV_32FC1);
   for (int i = 0; i < 15; ++i) map.at<float>(i / 5, i % 5) = 0.1f * i - 0.7f;
   WriteNpy(dir + "/m.npy", map);
-  const std::string bytes = ReadAll(dir + "/m.npy");
+  const std::string bytes = ReadBytes(dir + "/m.npy");
   ASSERT_GE(bytes.size(), 10u);
   EXPECT_EQ(bytes.substr(0, 6), "\x93NUMPY");
   EXPECT_EQ(bytes[6], '\x01');
@@ -68,7 +65,7 @@ TEST(NpyIo, BadFilesNameThePath) {
   }
   // Truncated data.
   WriteNpy(dir + "/t.npy", cv::Mat(4, 4, CV_32FC1, cv::Scalar(1)));
-  const std::string bytes = ReadAll(dir + "/t.npy");
+  const std::string bytes = ReadBytes(dir + "/t.npy");
   std::ofstream(dir + "/t.npy", std::ios::binary | std::ios::trunc)
       << bytes.substr(0, bytes.size() - 4);
   try {

@@ -6,9 +6,9 @@
 
 #include <filesystem>
 #include <fstream>
-#include <sstream>
 
 #include "tests/error_of.h"
+#include "tests/file_bytes.h"
 #include "tests/temp_path.h"
 
 namespace flowclas {
@@ -16,12 +16,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string Read(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using testing::ReadBytes;
 
 fs::path FreshDir(const std::string& name) {
   const fs::path dir = ::flowclas::testing::UniqueTempPath("atomic_file_" + name);
@@ -34,9 +29,9 @@ TEST(AtomicFile, WritesAndReplacesWholeFilesCreatingFolders) {
   const fs::path dir = FreshDir("write");
   const std::string path = (dir / "a/b/out.bin").string();
   WriteFileAtomically(path, std::string("first\0version", 13));
-  EXPECT_EQ(Read(path), std::string("first\0version", 13));
+  EXPECT_EQ(ReadBytes(path), std::string("first\0version", 13));
   WriteFileAtomically(path, "2");
-  EXPECT_EQ(Read(path), "2");
+  EXPECT_EQ(ReadBytes(path), "2");
   EXPECT_FALSE(fs::exists(path + ".tmp"));
 }
 
@@ -55,7 +50,7 @@ TEST(AtomicFile, AFailedWriteKeepsTheOldFileAndLeavesNoTemporary) {
   EXPECT_EQ(testing::ErrorOf<std::runtime_error>([&] { WriteFileAtomically(nested, "x"); })
                 .rfind(nested + ": cannot create folder", 0),
             0u);
-  EXPECT_EQ(Read(dir / "file"), "keep");
+  EXPECT_EQ(ReadBytes(dir / "file"), "keep");
 }
 
 TEST(AtomicFile, TempFileCommitIsAtomicToo) {
@@ -65,10 +60,10 @@ TEST(AtomicFile, TempFileCommitIsAtomicToo) {
   const std::string tmp = TempPathFor(path);
   std::ofstream(tmp) << "new";
   CommitTempFile(tmp, path);
-  EXPECT_EQ(Read(path), "new");
+  EXPECT_EQ(ReadBytes(path), "new");
   EXPECT_FALSE(fs::exists(tmp));
   EXPECT_THROW(CommitTempFile(tmp, path), std::runtime_error);  // nothing to commit
-  EXPECT_EQ(Read(path), "new");
+  EXPECT_EQ(ReadBytes(path), "new");
 }
 
 }  // namespace

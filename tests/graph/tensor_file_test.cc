@@ -15,6 +15,7 @@
 #include <utility>
 #include <vector>
 
+#include "tests/file_bytes.h"
 #include "tests/graph/stored_zip.h"
 #include "tests/json_fixtures.h"
 #include "tests/temp_path.h"
@@ -31,10 +32,7 @@ using testing::StoredZip;
 
 std::string Vit(const std::string& name) { return FixtureDir() + "/vit/" + name; }
 
-std::string ReadAll(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(in), {});
-}
+using testing::ReadBytes;
 
 // A scratch file per test, removed at the end.
 class TempFile {
@@ -253,7 +251,7 @@ TEST(TensorFile, RefusesAZip64RecordInAFileTooShortToHoldOne) {
 }
 
 TEST(TensorFile, RefusesTruncatedAndInconsistentZips) {
-  const std::string good = ReadAll(Vit("vit_a.pth"));
+  const std::string good = ReadBytes(Vit("vit_a.pth"));
   for (size_t keep : {size_t{0}, size_t{10}, good.size() / 2, good.size() - 30, good.size() - 1}) {
     TempFile t(good.substr(0, keep));
     EXPECT_THROW(TensorFile::Open(t.path()), TensorFileError) << keep;
@@ -359,7 +357,7 @@ TEST(StateDictReader, ListsMissingMismatchedAndUnexpectedKeys) {
 // every tensor converts) or a TensorFileError, never a crash or another exception.
 TEST(TensorFile, SurvivesRandomCorruption) {
   std::mt19937 rng(7);
-  const std::string pth = ReadAll(Vit("rein_a.pth")), st = ReadAll(Vit("dtypes.safetensors"));
+  const std::string pth = ReadBytes(Vit("rein_a.pth")), st = ReadBytes(Vit("dtypes.safetensors"));
   // The pickle of rein_a.pth, to mutate and re-zip with valid CRCs.
   const size_t header = pth.rfind(std::string("PK\x03\x04", 4), pth.find("data.pkl"));
   uint32_t pkl_size;

@@ -9,21 +9,16 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
-#include <sstream>
 #include <string>
 
+#include "tests/file_bytes.h"
 #include "tests/temp_path.h"
 #include "tests/tiny_run.h"
 
 namespace flowclas::train {
 namespace {
 
-std::string ReadBytes(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using ::flowclas::testing::ReadBytes;
 
 int CountLines(const std::string& path) {
   std::ifstream in(path);
