@@ -1,9 +1,13 @@
 cmake_minimum_required(VERSION 3.16)
 project(flowclas_cpp VERSION 0.1.0 LANGUAGES CXX)
 
-# FlowCLAS in C++: a define-by-run graph (graph/), the flow and its heads (layers/), the hybrid
-# objective (losses/), AdamW (optim/), data and frozen encoders (data/), metrics (eval/), the
-# processes of a data-parallel run on MPI (dist/), the training loop, mode table and run configuration (train/), the gflags binaries (apps/), GoogleTest suites (tests/) and Google Benchmark programs (bench/).
+# FlowCLAS in C++: a define-by-run graph (graph/), the flow and its heads (layers/), a trained
+# model to and from files (model_io/), the frozen encoders (encoders/), the hybrid objective
+# (losses/), AdamW (optim/), datasets and the training loader (data/), metrics and the benchmark
+# run (eval/), the processes of a data-parallel run on MPI (dist/), the training loop, presets and
+# run configuration (train/), scoring and the public Detector (deploy/), the ONNX exporter
+# (export/), the gflags binaries (apps/), GoogleTest suites (tests/) and Google Benchmark programs
+# (bench/).
 # Every dependency comes from Debian 12 through find_package; nothing is downloaded.
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
@@ -98,7 +102,8 @@ include(cmake/project_helpers.cmake)
 # Libraries, in dependency order (each folder's CMakeLists.txt defines flowclas_<folder>). A tree
 # may build a subset with its tests, e.g. the sanitizer trees of .ci/run: -DFLOWCLAS_FOLDERS="graph;data;eval"
 # (a folder needs the ones it depends on; tests/fuzz comes with data, eval and graph).
-set(FLOWCLAS_FOLDERS "graph;layers;losses;optim;data;eval;dist;train;deploy;export;apps" CACHE STRING
+set(FLOWCLAS_FOLDERS "graph;layers;model_io;encoders;losses;optim;data;eval;dist;train;deploy;export;apps"
+    CACHE STRING
     "The library folders (and their tests) to build")
 foreach(dir ${FLOWCLAS_FOLDERS})
   if(EXISTS ${PROJECT_SOURCE_DIR}/${dir}/CMakeLists.txt)

@@ -6,7 +6,7 @@ if(NOT TARGET flowclas_deploy OR NOT TARGET flowclas_export)
 endif()
 add_project_library(flowclas_app_support
   SOURCES app_main.cc progress.cc image_inputs.cc
-  DEPS flowclas_deploy flowclas_eval gflags nlohmann_json::nlohmann_json)
+  DEPS flowclas_deploy flowclas_eval flowclas_dist gflags nlohmann_json::nlohmann_json)
 
 # Targets are app_<name> (flowclas_eval is also the eval library's target); the binaries keep
 # their names: build/apps/flowclas_train, ...
@@ -22,4 +22,5 @@ add_flowclas_app(flowclas_infer infer_main.cc)
 add_flowclas_app(flowclas_eval eval_main.cc)
 add_flowclas_app(flowclas_export export_main.cc)
 add_flowclas_app(flowclas_curves curves_main.cc)
+target_link_libraries(app_flowclas_train PRIVATE flowclas_train)
 target_link_libraries(app_flowclas_export PRIVATE flowclas_export)

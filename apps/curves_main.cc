@@ -17,6 +17,7 @@
 #include "apps/app_main.h"
 #include "eval/rgb_png.h"
 #include "eval/training_curves.h"
+#include "model_io/run_folder.h"
 
 DEFINE_string(run, "runs/latest", "run folder of flowclas_train, or its log.jsonl");
 DEFINE_string(out, "", "the PNG to write; empty: curves.png in the run folder");
@@ -35,13 +36,10 @@ int Run() {
   namespace fs = std::filesystem;
   if (FLAGS_width < 400 || FLAGS_height < 300)
     throw std::invalid_argument("--width and --height must be at least 400 x 300");
-  const bool is_dir = fs::is_directory(FLAGS_run);
-  const std::string log = is_dir ? (fs::path(FLAGS_run) / "log.jsonl").string() : FLAGS_run;
-  const std::string out =
-      !FLAGS_out.empty()
-          ? FLAGS_out
-          : ((is_dir ? fs::path(FLAGS_run) : fs::path(FLAGS_run).parent_path()) / "curves.png")
-                .string();
+  // --run names the folder or its log file: RunFolder::Of takes a file for the folder it sits in.
+  const model_io::RunFolder run = model_io::RunFolder::Of(FLAGS_run);
+  const std::string log = fs::is_directory(FLAGS_run) ? run.log() : FLAGS_run;
+  const std::string out = !FLAGS_out.empty() ? FLAGS_out : run.curves();
   const std::vector<eval::CurvePanel> panels = eval::ReadTrainingCurves(log);
   eval::WriteRgbPng(
       out, eval::RenderTrainingCurves(panels, {.width = FLAGS_width, .height = FLAGS_height}));

@@ -46,7 +46,7 @@
 #include "eval/rgb_png.h"
 #include "eval/score_histogram.h"
 #include "graph/parallel.h"
-#include "train/run_folder.h"
+#include "model_io/run_folder.h"
 
 DEFINE_string(checkpoint, "",
               "run folder or checkpoint.bin from flowclas_train, or a released FlowCLAS .ckpt "
@@ -181,8 +181,8 @@ int Run(const dist::ProcessGroup& world) {
     if (inputs.back()->Get(0).labels.empty())
       throw std::invalid_argument(b.spec + ": not a benchmark with pixel labels");
   }
-  const std::string out = FLAGS_out.empty()
-      ? (fs::path(checkpoint_path).parent_path() / "eval").string() : FLAGS_out;
+  const std::string out =
+      FLAGS_out.empty() ? model_io::RunFolder::Of(checkpoint_path).eval_dir() : FLAGS_out;
   if (writer) fs::create_directories(fs::path(out) / "examples");
   const int ranks = world.size();
 
@@ -278,7 +278,7 @@ int Run(const dist::ProcessGroup& world) {
   if (!writer) return 0;
   eval::WriteMetricsReport(out + "/metrics.md", out + "/metrics.json", rows);
   if (!curves.empty()) eval::WriteRgbPng(out + "/pr_curves.png", eval::RenderPrCurves(curves));
-  train::WriteJsonFile(out + "/threshold.json", thresholds);
+  model_io::WriteJsonFile(out + "/threshold.json", thresholds);
   std::cout << eval::MetricsMarkdown(rows);
   std::cerr << "flowclas_eval: metrics, PR curves, histograms and examples in " << out << "\n";
   return 0;

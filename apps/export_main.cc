@@ -4,7 +4,8 @@
 //
 // The graph (export/onnx_export.h) scores one image of --height x --width, padded up to the
 // encoder's input multiple as flowclas_infer pads: it gives the anomaly score at the padded size
-// and log p_Z per feature cell. With an ONNX encoder (the OpenCV DNN ones, data/encoders/) and
+// and log p_Z per feature cell. With an ONNX encoder (the OpenCV DNN ones, encoders/descriptions/)
+// and
 // --chain_encoder its graph is put in front and the input is the image's pixel values; otherwise
 // the input is the encoder's features. Prints the file's path; the shapes and size go to stderr.
 
@@ -15,9 +16,9 @@
 #include <iostream>
 
 #include "apps/app_main.h"
-#include "data/encoder.h"
-#include "data/onnx_encoder.h"
 #include "deploy/scoring.h"
+#include "encoders/encoder.h"
+#include "encoders/onnx_encoder.h"
 #include "export/onnx_export.h"
 #include "graph/enum_names.h"
 
@@ -47,9 +48,9 @@ int Run() {
   if (FLAGS_height <= 0 || FLAGS_width <= 0)
     throw std::invalid_argument("--height and --width must be positive");
   const deploy::TrainedScorer trained(FLAGS_checkpoint, FLAGS_encoder, FLAGS_formula);
-  const data::Encoder& encoder = trained.encoder();
+  const encoders::Encoder& encoder = trained.encoder();
   const cv::Size image(FLAGS_width, FLAGS_height);
-  const cv::Size padded = data::PaddedSize(image, encoder.input_multiple());
+  const cv::Size padded = encoders::PaddedSize(image, encoder.input_multiple());
   const cv::Size features = encoder.FeatureSize(image);
   onnx::ModelProto m = export_onnx::ScoringModel(
       trained.model(), {.feature_height = features.height,
@@ -57,7 +58,7 @@ int Run() {
                         .image_height = padded.height,
                         .image_width = padded.width,
                         .formula = ParseEnum<ScoreFormula>(FLAGS_formula)});
-  const auto* onnx_encoder = dynamic_cast<const data::OnnxEncoder*>(&encoder);
+  const auto* onnx_encoder = dynamic_cast<const encoders::OnnxEncoder*>(&encoder);
   const bool chained = FLAGS_chain_encoder && onnx_encoder;
   if (chained) {
     export_onnx::EncoderGraph e{.tap = onnx_encoder->tap_name(),

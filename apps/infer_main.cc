@@ -22,6 +22,7 @@
 #include "eval/npy_io.h"
 #include "eval/rgb_png.h"
 #include "graph/parallel.h"
+#include "model_io/run_folder.h"
 
 DEFINE_string(checkpoint, "",
               "run folder or checkpoint.bin from flowclas_train, or a released FlowCLAS .ckpt "
@@ -56,8 +57,8 @@ int Run() {
   const deploy::Scorer& scorer = trained.scorer();
   const std::string& checkpoint_path = trained.checkpoint_path();
   const ImageInputs inputs(FLAGS_images);
-  const std::string out = FLAGS_out.empty()
-      ? (std::filesystem::path(checkpoint_path).parent_path() / "infer").string() : FLAGS_out;
+  const std::string out =
+      FLAGS_out.empty() ? model_io::RunFolder::Of(checkpoint_path).infer_dir() : FLAGS_out;
   std::filesystem::create_directories(out);
 
   Progress progress(0, inputs.size(), 1);

@@ -43,8 +43,10 @@ DEFINE_string(preset, "",
 // Data
 DEFINE_string(data, "synthetic:train", "anomaly-free training set spec (e.g. cityscapes:DIR, camvid:DIR)");
 DEFINE_string(outliers, "synthetic", "outlier bank spec for Outlier Exposure (e.g. coco:DIR)");
-DEFINE_string(encoder, "builtin", "frozen encoder: builtin, a committed name, onnx:DESC.json, or "
-              "dinov2:MODEL:WEIGHTS[,rein=REIN.pth][,tap=...] (the paper's ViT, data/dinov2_encoder.h)");
+DEFINE_string(
+    encoder, "builtin",
+    "frozen encoder: builtin, a committed name, onnx:DESC.json, or "
+    "dinov2:MODEL:WEIGHTS[,rein=REIN.pth][,tap=...] (the paper's ViT, encoders/dinov2_encoder.h)");
 DEFINE_int32(crop_height, 512, "training crop height [official 512]");
 DEFINE_int32(crop_width, 1024, "training crop width [official 1024]");
 DEFINE_int32(batch, 16, "mix images per step (as many outlier images join them) [official 16]");
@@ -316,8 +318,8 @@ nlohmann::json FlagValues() {
 // --resume: the run's saved flags stand in for every flag not given now; a given flag outside
 // kResumeFlags must agree with the run.
 void AdoptSavedFlags(const std::string& run_dir) {
-  const std::string path = run_dir + "/config.json";
-  const nlohmann::json record = train::ReadJsonFile(path);
+  const std::string path = model_io::RunFolder(run_dir).config();
+  const nlohmann::json record = model_io::ReadJsonFile(path);
   if (!record.contains("command") || !record["command"].contains("flags"))
     throw std::invalid_argument(path + ": holds no flags of the command that started the run");
   const nlohmann::json& saved = record["command"]["flags"];
@@ -337,12 +339,6 @@ void AdoptSavedFlags(const std::string& run_dir) {
   }
 }
 
-// The run folder --resume names (the folder itself, or the one holding the checkpoint file).
-std::string ResumedFolder() {
-  namespace fs = std::filesystem;
-  return fs::is_directory(FLAGS_resume) ? FLAGS_resume : fs::path(FLAGS_resume).parent_path().string();
-}
-
 struct RunPaths {
   std::string run_dir;      // where this invocation writes
   std::string resume_from;  // the checkpoint to continue; empty for a new run
@@ -350,15 +346,15 @@ struct RunPaths {
 
 // Rank 0 makes (or finds) the run folder; every rank then uses that one.
 RunPaths ResolvePaths(const std::string& preset, const dist::ProcessGroup& world) {
-  namespace fs = std::filesystem;
   RunPaths p;
   p.run_dir = FLAGS_run_dir;
   if (!FLAGS_resume.empty()) {
-    const bool is_dir = fs::is_directory(FLAGS_resume);
-    p.resume_from = is_dir ? (fs::path(FLAGS_resume) / "checkpoint.bin").string() : FLAGS_resume;
-    if (p.run_dir.empty()) p.run_dir = ResumedFolder();
+    const model_io::RunFolder resumed = model_io::RunFolder::Of(FLAGS_resume);
+    p.resume_from = resumed.checkpoint();
+    if (p.run_dir.empty()) p.run_dir = resumed.dir();
   }
-  if (world.is_root()) p.run_dir = train::MakeRunFolder(p.run_dir, FLAGS_runs_root, preset);
+  if (world.is_root())
+    p.run_dir = model_io::RunFolder::Create(p.run_dir, FLAGS_runs_root, preset).dir();
   world.Broadcast(&p.run_dir);
   return p;
 }
@@ -392,8 +388,8 @@ int Run(const dist::ProcessGroup& world) {
   // (read once here, then compared with the resolved configuration below).
   std::optional<train::RunConfig> saved;
   if (!FLAGS_resume.empty()) {
-    AdoptSavedFlags(ResumedFolder());
-    saved = train::LoadRunConfig(ResumedFolder());
+    AdoptSavedFlags(model_io::RunFolder::Of(FLAGS_resume).dir());
+    saved = train::LoadRunConfig(model_io::RunFolder::Of(FLAGS_resume).dir());
   }
   const std::string preset = saved ? saved->preset : ApplyPreset();
   CheckPositive();
@@ -410,7 +406,7 @@ int Run(const dist::ProcessGroup& world) {
   }
   const nlohmann::json command = {{"flags", FlagValues()}};
   const RunPaths paths = ResolvePaths(config.preset, world);
-  if (saved) CheckResumable(*saved, config, ResumedFolder());
+  if (saved) CheckResumable(*saved, config, model_io::RunFolder::Of(FLAGS_resume).dir());
 
   train::TrainingRun run(config, inputs, paths.run_dir, paths.resume_from, command,
                          {.group = &world,

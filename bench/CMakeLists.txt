@@ -15,9 +15,9 @@ if(TARGET flowclas_train)
 endif()
 
 # The native DINOv2 ViT forward, timed (plain gflags main; see compare_vit.py).
-if(TARGET flowclas_data)
+if(TARGET flowclas_encoders)
   add_executable(vit_forward vit_forward.cc)
-  target_link_libraries(vit_forward PRIVATE flowclas_data gflags)
+  target_link_libraries(vit_forward PRIVATE flowclas_encoders gflags)
 endif()
 
 # Loads a COCO instances file and prints what it kept, the time and the peak RSS (the full-size
@@ -37,7 +37,7 @@ endif()
 # (and the synthetic scene .ci/install_check.sh scores with the installed example).
 if(TARGET flowclas_deploy)
   add_executable(onnx_vs_native onnx_vs_native.cc)
-  target_link_libraries(onnx_vs_native PRIVATE flowclas_deploy gflags)
+  target_link_libraries(onnx_vs_native PRIVATE flowclas_deploy flowclas_data gflags)
 endif()
 
 # An encoder's features per cell with majority labels, for bench/feature_ceiling.py (plain gflags

@@ -24,37 +24,40 @@
 #include <stdexcept>
 
 #include "data/dataset_spec.h"
-#include "data/encoder_factory.h"
+#include "encoders/encoder_factory.h"
 
 DEFINE_string(data, "synthetic:test", "dataset spec (data/dataset_spec.h)");
-DEFINE_string(encoder, "builtin", "encoder spec (data/encoder_factory.h)");
+DEFINE_string(encoder, "builtin", "encoder spec (encoders/encoder_factory.h)");
 DEFINE_string(out, "", "output file (float32 rows)");
 DEFINE_string(images_out, "", "also write each padded frame and its labels as PNGs here");
 
 int main(int argc, char** argv) {
   gflags::ParseCommandLineFlags(&argc, &argv, true);
   using namespace flowclas::data;
+  namespace encoders = flowclas::encoders;
   try {
     if (FLAGS_out.empty()) throw std::invalid_argument("--out is required");
     if (!FLAGS_images_out.empty()) std::filesystem::create_directories(FLAGS_images_out);
     const std::unique_ptr<Dataset> data = OpenDataset(FLAGS_data);
-    const std::unique_ptr<Encoder> encoder = OpenEncoder(FLAGS_encoder);
+    const std::unique_ptr<encoders::Encoder> encoder = encoders::OpenEncoder(FLAGS_encoder);
     std::ofstream out(FLAGS_out, std::ios::binary);
     if (!out) throw std::runtime_error(FLAGS_out + ": cannot write");
     const int s = encoder->stride();
     const bool anomaly = data->kind() == LabelKind::kAnomaly;  // else the fraction column is 0
     for (int64_t i = 0; i < data->size(); ++i) {
       const Sample sample = data->Get(i);
-      const cv::Mat image =
-          PadImage(sample.image, PaddingToMultiple(sample.image.size(), encoder->input_multiple()));
+      const cv::Mat image = encoders::PadImage(
+          sample.image,
+          encoders::PaddingToMultiple(sample.image.size(), encoder->input_multiple()));
       const flowclas::Tensor<float> f = encoder->Encode({image});
       if (!FLAGS_images_out.empty()) {
         const std::string stem = FLAGS_images_out + "/" + std::to_string(i);
         cv::Mat bgr;
         cv::cvtColor(image, bgr, cv::COLOR_RGB2BGR);
-        const Padding pad = PaddingToMultiple(sample.image.size(), encoder->input_multiple());
+        const encoders::Padding pad =
+            encoders::PaddingToMultiple(sample.image.size(), encoder->input_multiple());
         if (!cv::imwrite(stem + "_img.png", bgr) ||
-            !cv::imwrite(stem + "_lab.png", PadLabels(sample.labels, pad)))
+            !cv::imwrite(stem + "_lab.png", encoders::PadLabels(sample.labels, pad)))
           throw std::runtime_error(stem + "_*.png: cannot write");
       }
       const int64_t c = f.dim(1), h = f.dim(2), w = f.dim(3);

@@ -21,9 +21,9 @@
 #include <opencv2/imgproc.hpp>
 #include <vector>
 
-#include "data/onnx_encoder.h"
 #include "data/synthetic_scene.h"
 #include "deploy/scoring.h"
+#include "encoders/onnx_encoder.h"
 
 DEFINE_string(checkpoint, "", "run folder or checkpoint.bin (required)");
 DEFINE_string(onnx, "", "the graph flowclas_export wrote for --height x --width (required)");
@@ -55,7 +55,7 @@ int main(int argc, char** argv) {
   gflags::ParseCommandLineFlags(&argc, &argv, true);
   using namespace flowclas;
   const deploy::TrainedScorer trained(FLAGS_checkpoint, "", "official");
-  const data::Encoder& encoder = trained.encoder();
+  const encoders::Encoder& encoder = trained.encoder();
   data::SyntheticSceneOptions o;
   o.height = FLAGS_height;
   o.width = FLAGS_width;
@@ -66,14 +66,14 @@ int main(int argc, char** argv) {
     cv::imwrite(FLAGS_scene_out, bgr);
   }
   const cv::Mat padded =
-      data::PadImage(rgb, data::PaddingToMultiple(rgb.size(), encoder.input_multiple()));
+      encoders::PadImage(rgb, encoders::PaddingToMultiple(rgb.size(), encoder.input_multiple()));
   const Tensor<float> f = encoder.Encode({padded});
   const int dims[] = {1, static_cast<int>(f.dim(1)), static_cast<int>(f.dim(2)),
                       static_cast<int>(f.dim(3))};
   const cv::Mat blob(4, dims, CV_32F, const_cast<float*>(f.data()));
 
   const bool image_input = FLAGS_input == "image";
-  const auto* onnx_encoder = dynamic_cast<const data::OnnxEncoder*>(&encoder);
+  const auto* onnx_encoder = dynamic_cast<const encoders::OnnxEncoder*>(&encoder);
   if (image_input && !onnx_encoder) {
     std::fprintf(stderr, "--input=image needs an ONNX encoder (%s is not)\n",
                  encoder.name().c_str());

@@ -1,4 +1,4 @@
-// vit_forward: times the native DINOv2 ViT forward (data/dinov2_vit.h) on one input, for
+// vit_forward: times the native DINOv2 ViT forward (encoders/dinov2_vit.h) on one input, for
 // bench/compare_vit.py, which runs it alternately with bench/torch_vit.py on the same weights.
 //
 //   ./build/bench/vit_forward --model=vits14 --weights=/tmp/vits14.pth --height=518 --width=1036
@@ -15,7 +15,7 @@
 #include <cstdio>
 #include <vector>
 
-#include "data/dinov2_vit.h"
+#include "encoders/dinov2_vit.h"
 #include "graph/ops/gemm.h"
 #include "graph/parallel.h"
 
@@ -34,9 +34,9 @@ int main(int argc, char** argv) {
   gflags::ParseCommandLineFlags(&argc, &argv, true);
   using namespace flowclas;
   SetNumThreads(FLAGS_threads);
-  const data::VitConfig c = data::VitConfig::Preset(FLAGS_model);
+  const encoders::VitConfig c = encoders::VitConfig::Preset(FLAGS_model);
   const auto t_load = std::chrono::steady_clock::now();
-  data::Dinov2Vit<float> vit(c, TensorFile::Open(FLAGS_weights));
+  encoders::Dinov2Vit<float> vit(c, TensorFile::Open(FLAGS_weights));
   if (!FLAGS_rein.empty()) vit.LoadRein(TensorFile::Open(FLAGS_rein));
   const double load_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t_load).count();
@@ -48,7 +48,7 @@ int main(int argc, char** argv) {
         for (int64_t xx = 0; xx < FLAGS_width; ++xx)
           x.at(b, ch, y, xx) = static_cast<float>(
               std::sin(0.37 * double(y * FLAGS_width + xx) + 1.3 * ch + 0.7 * b) * 1.5);
-  const data::VitTap tap = data::VitTap::Parse(FLAGS_tap);
+  const encoders::VitTap tap = encoders::VitTap::Parse(FLAGS_tap);
   double check = 0;
   std::vector<double> times;
   for (int i = 0; i < FLAGS_warmup + FLAGS_iters; ++i) {

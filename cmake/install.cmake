@@ -10,10 +10,8 @@
 # no -fPIC rebuild of the whole tree. Their link dependencies (OpenCV, glog, Eigen, nlohmann_json,
 # Threads, dl for the dlopen()ed GEMM backends, MPI when built with it) are exported with the targets, and the config file
 # finds them with find_dependency. Private headers (every folder of the tree) are not installed.
-set(FLOWCLAS_INSTALLED_LIBRARIES flowclas_graph flowclas_layers flowclas_losses flowclas_optim
-    flowclas_data flowclas_dist flowclas_train flowclas_deploy)
-# flowclas_train links flowclas_dist, on MPI when the tree found it (FLOWCLAS_WITH_MPI, set by
-# dist/CMakeLists.txt): the config file then finds MPI too.
+set(FLOWCLAS_INSTALLED_LIBRARIES flowclas_graph flowclas_layers flowclas_model_io flowclas_encoders
+    flowclas_deploy)
 foreach(lib ${FLOWCLAS_INSTALLED_LIBRARIES})
   if(NOT TARGET ${lib})
     return()  # a partial tree (FLOWCLAS_FOLDERS) installs nothing
@@ -27,9 +25,9 @@ set(FLOWCLAS_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/FlowClas)
 install(TARGETS ${FLOWCLAS_INSTALLED_LIBRARIES} EXPORT FlowClasTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/include/flowclas DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-# Found by data::EncoderDescriptionDir() at the configured prefix, or through
+# Found by encoders::EncoderDescriptionDir() at the configured prefix, or through
 # $FLOWCLAS_ENCODER_DIR after an install to another one (cmake --install --prefix).
-install(DIRECTORY ${PROJECT_SOURCE_DIR}/data/encoders/ DESTINATION ${FLOWCLAS_ENCODER_INSTALL_DIR}
+install(DIRECTORY ${PROJECT_SOURCE_DIR}/encoders/descriptions/ DESTINATION ${FLOWCLAS_ENCODER_INSTALL_DIR}
         FILES_MATCHING PATTERN "*.json")
 install(EXPORT FlowClasTargets NAMESPACE FlowClas:: DESTINATION ${FLOWCLAS_CMAKE_DIR})
 configure_package_config_file(${PROJECT_SOURCE_DIR}/cmake/FlowClasConfig.cmake.in

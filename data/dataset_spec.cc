@@ -15,86 +15,15 @@ namespace flowclas::data {
 
 namespace fs = std::filesystem;
 
-ParsedSpec ParseSpec(const std::string& spec) {
-  ParsedSpec p;
-  const size_t colon = spec.find(':');
-  const std::string head = spec.substr(0, colon);
-  if (colon != std::string::npos) p.path = spec.substr(colon + 1);
-  size_t at = 0;
-  bool first = true;
-  while (at <= head.size()) {
-    const size_t comma = head.find(',', at);
-    const std::string part = head.substr(at, comma == std::string::npos ? std::string::npos : comma - at);
-    if (first) {
-      p.kind = part;
-      first = false;
-    } else {
-      const size_t eq = part.find('=');
-      if (eq == std::string::npos || eq == 0)
-        throw std::runtime_error("spec \"" + spec + "\": option \"" + part + "\" is not key=value");
-      p.options[part.substr(0, eq)] = part.substr(eq + 1);
-    }
-    if (comma == std::string::npos) break;
-    at = comma + 1;
-  }
-  if (p.kind.empty()) throw std::runtime_error("spec \"" + spec + "\": no kind before ':'");
-  return p;
-}
-
 namespace {
 
-// Reads options by name and complains about leftovers, so a typo is never silently ignored.
-class Options {
- public:
-  Options(const ParsedSpec& p, const std::string& spec) : left_(p.options), spec_(spec) {}
-  std::string Str(const std::string& key, const std::string& def) {
-    auto it = left_.find(key);
-    if (it == left_.end()) return def;
-    std::string v = it->second;
-    left_.erase(it);
-    return v;
-  }
-  int64_t Int(const std::string& key, int64_t def) {
-    const std::string v = Str(key, "");
-    if (v.empty()) return def;
-    try {
-      size_t used = 0;
-      const int64_t x = std::stoll(v, &used);
-      if (used == v.size()) return x;
-    } catch (const std::exception&) {
-    }
-    Fail("option " + key + "=" + v + " is not an integer");
-  }
-  double Real(const std::string& key, double def) {
-    const std::string v = Str(key, "");
-    if (v.empty()) return def;
-    try {
-      size_t used = 0;
-      const double x = std::stod(v, &used);
-      if (used == v.size()) return x;
-    } catch (const std::exception&) {
-    }
-    Fail("option " + key + "=" + v + " is not a number");
-  }
-  void Done() {
-    if (!left_.empty()) Fail("unknown option \"" + left_.begin()->first + "\"");
-  }
-  [[noreturn]] void Fail(const std::string& what) const {
-    throw std::runtime_error("spec \"" + spec_ + "\": " + what);
-  }
-
- private:
-  std::map<std::string, std::string> left_;
-  std::string spec_;
-};
-
-void NeedPath(const ParsedSpec& p, const Options& o) {
+void NeedPath(const ParsedSpec& p, const SpecOptions& o) {
   if (p.path.empty()) o.Fail("needs a path: " + p.kind + ":DIR");
 }
 
 std::unique_ptr<Dataset> OpenOneDataset(const std::string& spec) {
   const ParsedSpec p = ParseSpec(spec);
-  Options o(p, spec);
+  SpecOptions o(p, spec);
   std::unique_ptr<Dataset> ds;
   if (p.kind == "cityscapes") {
     NeedPath(p, o);
@@ -173,7 +102,7 @@ std::unique_ptr<Dataset> OpenDataset(const std::string& spec) {
 
 std::unique_ptr<OutlierBank> OpenOutlierBank(const std::string& spec) {
   const ParsedSpec p = ParseSpec(spec);
-  Options o(p, spec);
+  SpecOptions o(p, spec);
   if (p.kind == "coco") {
     NeedPath(p, o);
     const std::string split = o.Str("split", "train");

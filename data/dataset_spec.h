@@ -34,17 +34,9 @@
 
 #include "data/dataset.h"
 #include "data/outlier_bank.h"
+#include "graph/spec_text.h"
 
 namespace flowclas::data {
-
-struct ParsedSpec {
-  std::string kind;
-  std::map<std::string, std::string> options;
-  std::string path;  // may be empty
-};
-
-// Splits "kind,k=v,k2=v2:path". Throws on an empty kind or an option without '='.
-ParsedSpec ParseSpec(const std::string& spec);
 
 std::unique_ptr<Dataset> OpenDataset(const std::string& spec);
 std::unique_ptr<OutlierBank> OpenOutlierBank(const std::string& spec);

@@ -10,7 +10,8 @@ namespace flowclas::data {
 
 TrainLoader::TrainLoader(std::shared_ptr<const Dataset> inliers,
                          std::shared_ptr<const OutlierBank> outliers,
-                         std::shared_ptr<const Encoder> encoder, const TrainLoaderOptions& options)
+                         std::shared_ptr<const encoders::Encoder> encoder,
+                         const TrainLoaderOptions& options)
     : inliers_(std::move(inliers)),
       outliers_(std::move(outliers)),
       encoder_(std::move(encoder)),
@@ -89,8 +90,8 @@ TrainBatch TrainLoader::MakeBatch(int64_t step) const {
     b.names.push_back(r.name);
   }
   const cv::Size crop = images[0].size();
-  const Padding pad = PaddingToMultiple(crop, encoder_->input_multiple());
-  const cv::Size ps = PaddedSize(crop, encoder_->input_multiple());
+  const encoders::Padding pad = encoders::PaddingToMultiple(crop, encoder_->input_multiple());
+  const cv::Size ps = encoders::PaddedSize(crop, encoder_->input_multiple());
   b.content = pad.ContentRect(crop);
   const Tensor<float> f = encoder_->Encode(images);
   const int64_t per = f.numel() / (2 * B);
@@ -103,7 +104,8 @@ TrainBatch TrainLoader::MakeBatch(int64_t step) const {
   b.labels_out = Tensor<uint8_t>(Shape{B, ps.height, ps.width});
   const int64_t plane = int64_t(ps.height) * ps.width;
   for (int i = 0; i < B; ++i) {
-    const cv::Mat ym = PadLabels(labels_mix[i], pad), yo = PadLabels(labels_out[i], pad);
+    const cv::Mat ym = encoders::PadLabels(labels_mix[i], pad),
+                  yo = encoders::PadLabels(labels_out[i], pad);
     for (int r = 0; r < ps.height; ++r) {
       std::copy(ym.ptr<uint8_t>(r), ym.ptr<uint8_t>(r) + ps.width,
                 b.labels_mix.data() + i * plane + int64_t(r) * ps.width);

@@ -42,8 +42,8 @@
 
 #include "data/copy_paste_mixer.h"
 #include "data/dataset.h"
-#include "data/encoder.h"
 #include "data/outlier_bank.h"
+#include "encoders/encoder.h"
 #include "graph/tensor.h"
 
 namespace flowclas::data {
@@ -75,7 +75,7 @@ struct TrainBatch {
 class TrainLoader {
  public:
   TrainLoader(std::shared_ptr<const Dataset> inliers, std::shared_ptr<const OutlierBank> outliers,
-              std::shared_ptr<const Encoder> encoder, const TrainLoaderOptions& options);
+              std::shared_ptr<const encoders::Encoder> encoder, const TrainLoaderOptions& options);
   ~TrainLoader();
   TrainLoader(const TrainLoader&) = delete;
   TrainLoader& operator=(const TrainLoader&) = delete;
@@ -95,7 +95,7 @@ class TrainLoader {
 
   std::shared_ptr<const Dataset> inliers_;
   std::shared_ptr<const OutlierBank> outliers_;
-  std::shared_ptr<const Encoder> encoder_;
+  std::shared_ptr<const encoders::Encoder> encoder_;
   TrainLoaderOptions options_;
   CopyPasteMixer mixer_;
 

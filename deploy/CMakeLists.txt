@@ -1,7 +1,7 @@
 # flowclas_deploy: scoring an image at its native size (shared by the binaries) and the public
 # Detector of include/flowclas/detector.h. Installed as FlowClas::flowclas (cmake/install.cmake).
 add_project_library(flowclas_deploy SOURCES scoring.cc detector.cc
-                    DEPS flowclas_train flowclas_data)
+                    DEPS flowclas_model_io flowclas_encoders)
 # The public headers: include/flowclas/*.h, the only headers that are installed.
 target_include_directories(flowclas_deploy PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
                                                   $<INSTALL_INTERFACE:include>)

@@ -3,14 +3,15 @@
 #include <filesystem>
 #include <stdexcept>
 
-#include "data/encoder_factory.h"
+#include "encoders/encoder_factory.h"
 #include "graph/enum_names.h"
-#include "train/official_checkpoint.h"
-#include "train/trainer.h"
+#include "model_io/checkpoint.h"
+#include "model_io/run_folder.h"
 
 namespace flowclas::deploy {
 
-Scorer::Scorer(const FlowClasModel<float>& model, const data::Encoder& encoder, ScoreFormula formula)
+Scorer::Scorer(const FlowClasModel<float>& model, const encoders::Encoder& encoder,
+               ScoreFormula formula)
     : model_(model), encoder_(encoder), formula_(formula) {
   if (encoder.channels() != model.options().flow.channels)
     throw std::invalid_argument("encoder " + encoder.name() + " gives " +
@@ -20,8 +21,8 @@ Scorer::Scorer(const FlowClasModel<float>& model, const data::Encoder& encoder, 
 }
 
 ScoredImage Scorer::Score(const cv::Mat& rgb) const {
-  const data::Padding pad = data::PaddingToMultiple(rgb.size(), encoder_.input_multiple());
-  const cv::Mat padded = data::PadImage(rgb, pad);
+  const encoders::Padding pad = encoders::PaddingToMultiple(rgb.size(), encoder_.input_multiple());
+  const cv::Mat padded = encoders::PadImage(rgb, pad);
   const Tensor<float> features = encoder_.Encode({padded});
   const Tensor<float> score = model_.AnomalyScore(features, padded.rows, padded.cols, formula_);
   const Tensor<float> ll = model_.LogLikelihood(features);
@@ -43,20 +44,20 @@ TrainedScorer::TrainedScorer(const std::string& checkpoint, const std::string& e
   } catch (const std::invalid_argument& e) {
     throw std::invalid_argument(std::string("--formula: ") + e.what());
   }
-  checkpoint_path_ = CheckpointPath(checkpoint);
-  if (train::IsTorchCheckpoint(checkpoint_path_)) {  // a released FlowCLAS model (Lightning)
-    if (encoder_spec.empty())
-      throw std::invalid_argument(
-          checkpoint_path_ +
-          ": an official FlowCLAS checkpoint stores no encoder; pass --encoder (the paper's: "
-          "dinov2:vitl14:dinov2_vitl14_pretrain.pth,rein=rein_dinov2l_city.pth)");
-    model_ = train::ModelFromOfficialCheckpoint(checkpoint_path_);
-    encoder_ = data::OpenEncoder(encoder_spec);
-  } else {
-    const Archive archive = Archive::Load(checkpoint_path_);
-    model_ = train::ModelFromCheckpoint(archive);
-    encoder_ = data::OpenEncoder(CheckpointEncoder(archive, encoder_spec));
-  }
+  if (checkpoint.empty())
+    throw std::invalid_argument("--checkpoint is required (a run folder or checkpoint.bin)");
+  checkpoint_path_ = model_io::RunFolder::Of(checkpoint).checkpoint();
+  model_io::LoadedModel loaded = model_io::LoadModel(checkpoint_path_);
+  std::string spec = encoder_spec.empty() ? loaded.encoder : encoder_spec;
+  if (spec.empty())
+    throw std::invalid_argument(
+        checkpoint_path_ +
+        (loaded.official
+             ? ": an official FlowCLAS checkpoint stores no encoder; pass --encoder (the paper's: "
+               "dinov2:vitl14:dinov2_vitl14_pretrain.pth,rein=rein_dinov2l_city.pth)"
+             : ": names no encoder; pass --encoder"));
+  model_ = std::move(loaded.model);
+  encoder_ = encoders::OpenEncoder(spec);
   scorer_ = std::make_unique<Scorer>(*model_, *encoder_, score_formula);
 }
 
@@ -68,20 +69,6 @@ std::string MaskPathFor(const std::string& root, const std::string& name) {
   if (std::filesystem::is_regular_file(png)) return png;
   throw std::invalid_argument(root + ": no masks for image '" + name + "' (expected " +
                               dir.string() + "/ or " + png + ")");
-}
-
-std::string CheckpointPath(const std::string& run_or_file) {
-  if (run_or_file.empty()) throw std::invalid_argument("--checkpoint is required (a run folder or checkpoint.bin)");
-  return std::filesystem::is_directory(run_or_file)
-             ? (std::filesystem::path(run_or_file) / "checkpoint.bin").string()
-             : run_or_file;
-}
-
-std::string CheckpointEncoder(const Archive& checkpoint, const std::string& override_spec) {
-  if (!override_spec.empty()) return override_spec;
-  if (!checkpoint.Has("config.encoder"))
-    throw ArchiveError(checkpoint.source() + ": names no encoder; pass --encoder");
-  return checkpoint.GetString("config.encoder");
 }
 
 }  // namespace flowclas::deploy

@@ -13,8 +13,7 @@
 #include <opencv2/core.hpp>
 #include <string>
 
-#include "data/encoder.h"
-#include "graph/archive.h"
+#include "encoders/encoder.h"
 #include "layers/flowclas_model.h"
 
 namespace flowclas::deploy {
@@ -27,20 +26,20 @@ struct ScoredImage {
 class Scorer {
  public:
   // Checks that the encoder's channels are what the model was trained on.
-  Scorer(const FlowClasModel<float>& model, const data::Encoder& encoder,
+  Scorer(const FlowClasModel<float>& model, const encoders::Encoder& encoder,
          ScoreFormula formula = ScoreFormula::kOfficial);
   ScoredImage Score(const cv::Mat& rgb) const;
 
  private:
   const FlowClasModel<float>& model_;
-  const data::Encoder& encoder_;
+  const encoders::Encoder& encoder_;
   ScoreFormula formula_;
 };
 
 // A trained checkpoint ready to score: the model (in evaluation mode), the encoder it was trained
 // with (or `encoder_spec` when given) and a Scorer with the formula "official" or "paper".
 // `checkpoint` is one of ours (a run folder or checkpoint.bin) or a released FlowCLAS model (a
-// Lightning .ckpt, train/official_checkpoint.h), which names no encoder: `encoder_spec` is then
+// Lightning .ckpt, model_io/official_checkpoint.h), which names no encoder: `encoder_spec` is then
 // required.
 // Throws naming the checkpoint, the flag value or the encoder/model mismatch.
 class TrainedScorer {
@@ -49,24 +48,19 @@ class TrainedScorer {
                 const std::string& formula);
   const Scorer& scorer() const { return *scorer_; }
   const FlowClasModel<float>& model() const { return *model_; }
-  const data::Encoder& encoder() const { return *encoder_; }
+  const encoders::Encoder& encoder() const { return *encoder_; }
   const std::string& checkpoint_path() const { return checkpoint_path_; }
 
  private:
   std::string checkpoint_path_;
   std::unique_ptr<FlowClasModel<float>> model_;
-  std::unique_ptr<data::Encoder> encoder_;
+  std::unique_ptr<encoders::Encoder> encoder_;
   std::unique_ptr<Scorer> scorer_;
 };
 
 // The masks of image `name` under `root`: the folder <root>/<name> or the instance map
 // <root>/<name>.png; "" when root is empty (use the built-in segmenter). Throws when neither exists.
 std::string MaskPathFor(const std::string& root, const std::string& name);
-
-// A checkpoint path from a run folder or a file path.
-std::string CheckpointPath(const std::string& run_or_file);
-// The encoder spec stored in a checkpoint by flowclas_train (or `override_spec` when non-empty).
-std::string CheckpointEncoder(const Archive& checkpoint, const std::string& override_spec);
 
 }  // namespace flowclas::deploy
 

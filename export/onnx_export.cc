@@ -20,7 +20,8 @@ namespace {
 // The eps of the model's norms: ChannelLayerNormLayer's default (layers/flowclas_model.cc) and the
 // subnets' GroupNorm (layers/subnets.cc). A mismatch shows in tests/export/onnx_export_test.cc.
 constexpr double kNormEps = 1e-5;
-// 11: the opset of the OpenCV DNN encoders (data/encoders/*.json) the graph can be chained to.
+// 11: the opset of the OpenCV DNN encoders (encoders/descriptions/*.json) the graph can be chained
+// to.
 constexpr int kOpset = 11;
 
 using Params = std::map<std::string, const Tensor<float>*>;

@@ -45,9 +45,10 @@ struct ScoringModelOptions {
 onnx::ModelProto ScoringModel(const FlowClasModel<float>& model,
                               const ScoringModelOptions& options);
 
-// An ONNX encoder to chain in front (an OpenCV DNN encoder of data/encoders/, whose model files
-// are ONNX already): its output `tap` is the features, and its input is normalised per channel
-// as pixel * scale[c] + offset[c] (data/onnx_encoder.h), in the encoder's channel order.
+// An ONNX encoder to chain in front (an OpenCV DNN encoder of encoders/descriptions/, whose model
+// files are ONNX already): its output `tap` is the features, and its input is normalised per
+// channel as pixel * scale[c] + offset[c] (encoders/onnx_encoder.h), in the encoder's channel
+// order.
 struct EncoderGraph {
   onnx::ModelProto model;
   std::string tap;

@@ -6,147 +6,19 @@
 #include <utility>
 
 #include "graph/enum_names.h"
+#include "model_io/architecture.h"
+#include "model_io/json_fields.h"
 
 namespace flowclas::train {
 
+using model_io::ArchitectureFields;
+using model_io::ReadStruct;
+using model_io::WriteStruct;
+
 namespace {
 
-// Walks one struct's fields into a JSON object. V& because the reader below walks the same
-// field lists with non-const references.
-class Writer {
- public:
-  template <typename V>
-  void operator()(const char* key, V& value) {
-    if constexpr (std::is_enum_v<V>) {
-      json_[key] = NameOf(value);
-    } else {
-      json_[key] = value;
-    }
-  }
-  // A field added after configurations were first written: left out while it holds the value
-  // every older run had, so those records (and the checkpoints holding them) keep their bytes.
-  template <typename V>
-  void Added(const char* key, V& value, const V& before) {
-    if (value != before) (*this)(key, value);
-  }
-  template <typename Fields>
-  void Object(const char* key, Fields&& fields) {
-    Writer sub;
-    fields(sub);
-    json_[key] = std::move(sub.json_);
-  }
-  nlohmann::json json_ = nlohmann::json::object();
-};
-
-// Reads the same fields back, strictly: every key present, of its type, none left over.
-class Reader {
- public:
-  Reader(const nlohmann::json& json, const std::string& source, std::string path)
-      : json_(json), source_(source), path_(std::move(path)) {
-    if (!json_.is_object()) Fail("", "expected a JSON object, got " + std::string(json_.type_name()));
-  }
-
-  template <typename V>
-  void operator()(const char* key, V& value) {
-    const nlohmann::json& j = Get(key);
-    if constexpr (std::is_same_v<V, bool>) {
-      if (!j.is_boolean()) Fail(key, "expected true or false, got " + j.dump());
-      value = j.get<bool>();
-    } else if constexpr (std::is_enum_v<V>) {
-      if (!j.is_string()) Fail(key, "expected a name (" + EnumNameList<V>() + "), got " + j.dump());
-      try {
-        value = ParseEnum<V>(j.get<std::string>());
-      } catch (const std::invalid_argument& e) {
-        Fail(key, e.what());
-      }
-    } else if constexpr (std::is_integral_v<V>) {
-      if (!j.is_number_integer()) Fail(key, "expected an integer, got " + j.dump());
-      // nlohmann keeps a non-negative integer as unsigned, a negative one as signed.
-      bool fits;
-      if (j.is_number_unsigned()) {
-        fits = j.get<uint64_t>() <= static_cast<uint64_t>(std::numeric_limits<V>::max());
-      } else if constexpr (std::is_signed_v<V>) {
-        fits = j.get<int64_t>() >= static_cast<int64_t>(std::numeric_limits<V>::min()) &&
-               j.get<int64_t>() <= static_cast<int64_t>(std::numeric_limits<V>::max());
-      } else {
-        fits = false;  // a negative value for an unsigned field
-      }
-      if (!fits) Fail(key, "integer out of range: " + j.dump());
-      value = j.get<V>();
-    } else if constexpr (std::is_floating_point_v<V>) {
-      if (!j.is_number()) Fail(key, "expected a number, got " + j.dump());
-      value = j.get<V>();
-    } else if constexpr (std::is_same_v<V, std::string>) {
-      if (!j.is_string()) Fail(key, "expected a string, got " + j.dump());
-      value = j.get<std::string>();
-    } else {
-      static_assert(std::is_same_v<V, std::vector<double>>, "a field type the reader lacks");
-      if (!j.is_array() || !std::all_of(j.begin(), j.end(), [](const auto& x) { return x.is_number(); }))
-        Fail(key, "expected an array of numbers, got " + j.dump());
-      value = j.get<std::vector<double>>();
-    }
-  }
-
-  // A field added after configurations were first written: absent, it is the value every
-  // older run had, so old runs and checkpoints still load.
-  template <typename V>
-  void Added(const char* key, V& value, const V& before) {
-    if (json_.contains(key)) {
-      (*this)(key, value);
-    } else {
-      seen_.push_back(key);
-      value = before;
-    }
-  }
-
-  template <typename Fields>
-  void Object(const char* key, Fields&& fields) {
-    Reader sub(Get(key), source_, Path(key));
-    fields(sub);
-    sub.Finish();
-  }
-
-  void Finish() const {
-    for (const auto& [key, value] : json_.items())
-      if (std::find(seen_.begin(), seen_.end(), key) == seen_.end())
-        Fail(key, "unknown setting (a configuration from another version?)");
-  }
-
- private:
-  std::string Path(const std::string& key) const { return path_.empty() ? key : path_ + "." + key; }
-
-  const nlohmann::json& Get(const char* key) {
-    seen_.push_back(key);
-    const auto it = json_.find(key);
-    if (it == json_.end()) Fail(key, "missing");
-    return *it;
-  }
-
-  [[noreturn]] void Fail(const std::string& key, const std::string& what) const {
-    const std::string path = key.empty() ? path_ : Path(key);
-    throw ConfigError(source_ + ": " + (path.empty() ? "" : path + ": ") + what);
-  }
-
-  const nlohmann::json& json_;
-  const std::string& source_;
-  std::string path_;
-  std::vector<std::string> seen_;
-};
-
-// The fields of each struct, once. V is Writer or Reader.
-template <typename V>
-void ArchitectureFields(V& v, FlowClasModelOptions& m) {
-  v("channels", m.flow.channels);
-  v("blocks", m.flow.blocks);
-  v("subnet", m.flow.subnet);
-  v("clamp", m.flow.coupling.clamp);
-  v("clamp_kind", m.flow.coupling.clamp_kind);
-  v("projection_channels", m.projection_channels);
-  v("num_classes", m.num_classes);
-  v("seed", m.flow.seed);
-  v.Added("input_norm", m.input_norm, InputNorm::kLayerNorm);
-}
-
+// The fields of each struct, once (model_io/json_fields.h). V is JsonFieldWriter or
+// JsonFieldReader.
 template <typename V>
 void MixFields(V& v, data::CopyPasteOptions& o) {
   v("height", o.height);
@@ -228,24 +100,6 @@ void RunConfigFields(V& v, RunConfig& c) {
   });
 }
 
-// A struct to JSON and back through its field list.
-template <typename S, typename Fields>
-nlohmann::json WriteStruct(const S& value, Fields fields) {
-  S copy = value;
-  Writer w;
-  fields(w, copy);
-  return w.json_;
-}
-
-template <typename S, typename Fields>
-S ReadStruct(const nlohmann::json& json, const std::string& source, Fields fields) {
-  S value;
-  Reader r(json, source, "");
-  fields(r, value);
-  r.Finish();
-  return value;
-}
-
 void Differences(const nlohmann::json& a, const nlohmann::json& b, const std::string& path,
                  std::vector<std::string>* out) {
   if (a.is_object() && b.is_object()) {
@@ -289,26 +143,6 @@ std::vector<std::string> ChangedOnResume(const RunConfig& saved, const RunConfig
     if (std::find(mutable_paths.begin(), mutable_paths.end(), p) == mutable_paths.end())
       fixed.push_back(p);
   return fixed;
-}
-
-nlohmann::json ArchitectureJson(const FlowClasModelOptions& model) {
-  return WriteStruct(model, [](auto& v, FlowClasModelOptions& m) { ArchitectureFields(v, m); });
-}
-
-FlowClasModelOptions ArchitectureFromJson(const nlohmann::json& json, const std::string& source) {
-  return ReadStruct<FlowClasModelOptions>(
-      json, source, [](auto& v, FlowClasModelOptions& m) { ArchitectureFields(v, m); });
-}
-
-FlowClasModelOptions ArchitectureFromCheckpoint(const Archive& checkpoint) {
-  const std::string where = checkpoint.source() + ": config.model";
-  try {
-    return ArchitectureFromJson(nlohmann::json::parse(checkpoint.GetString("config.model")), where);
-  } catch (const nlohmann::json::exception& e) {
-    throw ArchiveError(where + ": unreadable model configuration: " + e.what());
-  } catch (const ConfigError& e) {
-    throw ArchiveError(e.what());
-  }
 }
 
 }  // namespace flowclas::train

@@ -28,19 +28,17 @@
 #include "data/train_loader.h"
 #include "graph/archive.h"
 #include "layers/flowclas_model.h"
+#include "model_io/json_fields.h"
 #include "train/trainer.h"
 
 namespace flowclas::train {
 
-class ConfigError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
+using model_io::ConfigError;  // a setting missing, unknown, mistyped or out of range
 
 struct DataConfig {
   std::string inliers = "synthetic:train";  // anomaly-free training set (data/dataset_spec.h)
   std::string outliers = "synthetic";       // outlier bank for Outlier Exposure
-  std::string encoder = "builtin";          // frozen encoder (data/encoder_factory.h)
+  std::string encoder = "builtin";          // frozen encoder (encoders/encoder_factory.h)
   // Batch size, seed, threads, prefetch, shuffle and the copy-paste options (crop size, scale
   // factors, flips, ALLO options). keep_images and start_step are not configuration.
   data::TrainLoaderOptions loader;
@@ -65,14 +63,6 @@ const std::vector<std::string>& MutableOnResume();
 // The key paths ("model.blocks", "data.loader.mix.height") whose values differ between `saved`
 // and `resumed`, leaving out MutableOnResume(); empty when the resumption may go on.
 std::vector<std::string> ChangedOnResume(const RunConfig& saved, const RunConfig& resumed);
-
-// The model's architecture as a checkpoint records it ("config.model"): channels, blocks, subnet,
-// clamp, clamp_kind, projection_channels, num_classes, seed.
-nlohmann::json ArchitectureJson(const FlowClasModelOptions& model);
-// Throws ConfigError naming `source`.
-FlowClasModelOptions ArchitectureFromJson(const nlohmann::json& json, const std::string& source);
-// The architecture of a checkpoint; throws ArchiveError naming the file.
-FlowClasModelOptions ArchitectureFromCheckpoint(const Archive& checkpoint);
 
 }  // namespace flowclas::train
 

@@ -8,9 +8,9 @@
 
 #include "data/rng.h"
 #include "graph/ops/channels.h"
+#include "model_io/architecture.h"
 #include "optim/clip.h"
 #include "train/data_parallel.h"
-#include "train/run_config.h"
 #include "train/training_step.h"
 
 namespace flowclas::train {
@@ -211,15 +211,15 @@ Archive Trainer::Checkpoint() const {
   std::ostringstream rng;
   rng << rng_;
   a.PutString("rng", rng.str());
-  a.PutString("config.model", ArchitectureJson(options_.model).dump());
+  a.PutString("config.model", model_io::ArchitectureJson(options_.model).dump());
   a.PutString("config.objective", NameOf(options_.mode));
   return a;
 }
 
 void Trainer::Restore(const Archive& checkpoint) {
   const nlohmann::json theirs =
-      ArchitectureJson(ArchitectureFromCheckpoint(checkpoint));
-  const nlohmann::json ours = ArchitectureJson(options_.model);
+      model_io::ArchitectureJson(model_io::ArchitectureFromCheckpoint(checkpoint));
+  const nlohmann::json ours = model_io::ArchitectureJson(options_.model);
   if (WithoutSeed(theirs) != WithoutSeed(ours))
     throw ArchiveError(checkpoint.source() + ": checkpoint from another configuration: model " +
                        WithoutSeed(theirs).dump() + ", this run " + WithoutSeed(ours).dump());
@@ -241,13 +241,6 @@ void Trainer::Restore(const Archive& checkpoint) {
   step_ = step[0];
   skipped_contrastive_steps_ = step[1];
   rng_ = rng;
-}
-
-std::unique_ptr<FlowClasModel<float>> ModelFromCheckpoint(const Archive& checkpoint) {
-  auto model = std::make_unique<FlowClasModel<float>>(ArchitectureFromCheckpoint(checkpoint));
-  model->Load(checkpoint.Sub("model"));
-  model->set_training(false);
-  return model;
 }
 
 }  // namespace flowclas::train

@@ -130,10 +130,6 @@ class Trainer {
   int64_t skipped_contrastive_steps_ = 0;
 };
 
-// Builds the model a checkpoint describes (for inference, in evaluation mode) and loads it.
-// Throws ArchiveError naming the file.
-std::unique_ptr<FlowClasModel<float>> ModelFromCheckpoint(const Archive& checkpoint);
-
 }  // namespace flowclas::train
 
 #endif  // FLOWCLAS_TRAIN_TRAINER_H_

@@ -10,9 +10,10 @@
 #include <stdexcept>
 
 #include "data/dataset_spec.h"
-#include "data/encoder_factory.h"
 #include "data/train_loader.h"
+#include "encoders/encoder_factory.h"
 #include "graph/atomic_file.h"
+#include "model_io/checkpoint.h"
 
 namespace flowclas::train {
 
@@ -45,7 +46,7 @@ double PeakRssMib() {
 
 RunInputs OpenRunInputs(const DataConfig& data) {
   return {data::OpenDataset(data.inliers), data::OpenOutlierBank(data.outliers),
-          data::OpenEncoder(data.encoder)};
+          encoders::OpenEncoder(data.encoder)};
 }
 
 void ResolveRunConfig(RunConfig* config, const RunInputs& inputs, const Resolution& resolution) {
@@ -66,7 +67,7 @@ TrainingRun::TrainingRun(const RunConfig& config, const RunInputs& inputs,
     : config_(config),
       inputs_(inputs),
       parallel_(parallel),
-      run_dir_(run_dir),
+      folder_(run_dir),
       trainer_(config.trainer, parallel.group, parallel.bucket_floats) {
   const int ranks = trainer_.ranks();
   if (config_.data.loader.batch_size % ranks != 0)
@@ -75,23 +76,23 @@ TrainingRun::TrainingRun(const RunConfig& config, const RunInputs& inputs,
                                 std::to_string(ranks) + " ranks");
   if (!resume_from.empty()) trainer_.Restore(Archive::Load(resume_from));
   if (!writer()) return;
-  const std::string path = run_dir_ + "/config.json";
+  const std::string path = folder_.config();
   nlohmann::json record = nlohmann::json::object();
   if (resume_from.empty()) {
     record["command"] = command;
   } else {
-    if (std::filesystem::exists(path)) record = ReadJsonFile(path);
+    if (std::filesystem::exists(path)) record = model_io::ReadJsonFile(path);
     record["resumed"].push_back(command);
   }
   record["config"] = ToJson(config_);
-  WriteJsonFile(path, record);
-  TrimLog(run_dir_ + "/log.jsonl", trainer_.step());
+  model_io::WriteJsonFile(path, record);
+  TrimLog(folder_.log(), trainer_.step());
 }
 
 void TrainingRun::SaveCheckpoint() const {
   if (!writer()) return;
   Archive checkpoint = trainer_.Checkpoint();
-  checkpoint.PutString("config.encoder", config_.data.encoder);
+  model_io::RecordEncoder(config_.data.encoder, &checkpoint);
   checkpoint.Save(checkpoint_path());
 }
 
@@ -105,8 +106,8 @@ bool TrainingRun::Train(const RunHooks& hooks) {
     loader_options.shards = parallel_.group->size();
   }
   data::TrainLoader loader(inputs_.inliers, inputs_.outliers, inputs_.encoder, loader_options);
-  std::optional<JsonlLog> log;
-  if (writer()) log.emplace(run_dir_ + "/log.jsonl");
+  std::optional<model_io::JsonlLog> log;
+  if (writer()) log.emplace(folder_.log());
   const auto start = std::chrono::steady_clock::now();
   while (trainer_.step() < total) {
     const bool diagnose =
@@ -152,8 +153,8 @@ bool TrainingRun::Train(const RunHooks& hooks) {
 }
 
 RunConfig LoadRunConfig(const std::string& run_dir) {
-  const std::string path = run_dir + "/config.json";
-  const nlohmann::json record = ReadJsonFile(path);
+  const std::string path = model_io::RunFolder(run_dir).config();
+  const nlohmann::json record = model_io::ReadJsonFile(path);
   if (!record.is_object() || !record.contains("config"))
     throw ConfigError(path + ": no \"config\" object (a run folder from an older version?)");
   return RunConfigFromJson(record.at("config"), path);

@@ -1,7 +1,7 @@
 #ifndef FLOWCLAS_TRAIN_TRAINING_RUN_H_
 #define FLOWCLAS_TRAIN_TRAINING_RUN_H_
 
-// A training run in its run folder (train/run_folder.h): the loader on the inputs a RunConfig
+// A training run in its run folder (model_io/run_folder.h): the loader on the inputs a RunConfig
 // names, the Trainer, the JSONL log and the checkpoints.
 //
 //   RunInputs inputs = OpenRunInputs(config.data);       // training set, outlier bank, encoder
@@ -40,11 +40,11 @@
 #include <string>
 
 #include "data/dataset.h"
-#include "data/encoder.h"
 #include "data/outlier_bank.h"
+#include "encoders/encoder.h"
+#include "model_io/run_folder.h"
 #include "train/data_parallel.h"
 #include "train/run_config.h"
-#include "train/run_folder.h"
 #include "train/trainer.h"
 
 namespace flowclas::train {
@@ -52,7 +52,7 @@ namespace flowclas::train {
 struct RunInputs {
   std::shared_ptr<const data::Dataset> inliers;
   std::shared_ptr<const data::OutlierBank> outliers;
-  std::shared_ptr<const data::Encoder> encoder;
+  std::shared_ptr<const encoders::Encoder> encoder;
 };
 
 // Opens the three specs of `data`; throws naming the spec and the problem.
@@ -89,8 +89,8 @@ class TrainingRun {
 
   const Trainer& trainer() const { return trainer_; }
   const RunConfig& config() const { return config_; }
-  const std::string& run_dir() const { return run_dir_; }
-  std::string checkpoint_path() const { return run_dir_ + "/checkpoint.bin"; }
+  const std::string& run_dir() const { return folder_.dir(); }
+  const std::string& checkpoint_path() const { return folder_.checkpoint(); }
   void SaveCheckpoint() const;
 
  private:
@@ -99,7 +99,7 @@ class TrainingRun {
   RunConfig config_;
   RunInputs inputs_;
   DataParallelOptions parallel_;
-  std::string run_dir_;
+  model_io::RunFolder folder_;
   Trainer trainer_;
 };
 

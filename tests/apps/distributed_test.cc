@@ -32,9 +32,9 @@
 #include <vector>
 
 #include "data/dataset_spec.h"
-#include "data/encoder_factory.h"
 #include "data/train_loader.h"
 #include "dist/process_group.h"
+#include "encoders/encoder_factory.h"
 #include "graph/archive.h"
 #include "losses/info_nce.h"
 #include "losses/labels.h"
@@ -216,7 +216,7 @@ TEST_F(Distributed, AnErrorOnOneRankEndsEveryRank) {
   order.num_threads = 0;
   const flowclas::data::TrainLoader loader(flowclas::data::OpenDataset("folder:" + set.string()),
                                            flowclas::data::OpenOutlierBank("synthetic"),
-                                           flowclas::data::OpenEncoder("builtin"), order);
+                                           flowclas::encoders::OpenEncoder("builtin"), order);
   const std::string corrupt =
       (set / "images" / ("img" + std::to_string(loader.InlierIndex(3)) + ".png")).string();
   std::ofstream(corrupt, std::ios::binary | std::ios::trunc) << "\x89PNG\r\n\x1a\n not a png";

@@ -2,9 +2,9 @@
 
 #include <gtest/gtest.h>
 
-#include "data/builtin_encoder.h"
 #include "data/label_lut.h"
 #include "data/synthetic_dataset.h"
+#include "encoders/builtin_encoder.h"
 
 namespace flowclas::data {
 namespace {
@@ -12,7 +12,7 @@ namespace {
 struct Parts {
   std::shared_ptr<Dataset> inliers;
   std::shared_ptr<OutlierBank> outliers;
-  std::shared_ptr<Encoder> encoder = std::make_shared<BuiltinEncoder>();
+  std::shared_ptr<encoders::Encoder> encoder = std::make_shared<encoders::BuiltinEncoder>();
 };
 
 Parts MakeParts() {
@@ -52,7 +52,7 @@ TEST(TrainLoader, BatchShapesAndPaddedLabels) {
   TrainLoader loader(p.inliers, p.outliers, p.encoder, Options(1, 1));
   const TrainBatch b = loader.Next();
   EXPECT_EQ(b.step, 0);
-  EXPECT_EQ(b.features_mix.shape(), (Shape{3, BuiltinEncoder::kChannels, 8, 13}));
+  EXPECT_EQ(b.features_mix.shape(), (Shape{3, encoders::BuiltinEncoder::kChannels, 8, 13}));
   EXPECT_EQ(b.features_out.shape(), b.features_mix.shape());
   EXPECT_EQ(b.labels_mix.shape(), (Shape{3, 64, 104}));
   EXPECT_EQ(b.content, cv::Rect(2, 2, 100, 60));

@@ -15,11 +15,11 @@
 #include <opencv2/imgproc.hpp>
 #include <random>
 
-#include "data/builtin_encoder.h"
-#include "data/encoder_factory.h"
-#include "data/onnx_encoder.h"
 #include "data/synthetic_scene.h"
 #include "deploy/scoring.h"
+#include "encoders/builtin_encoder.h"
+#include "encoders/encoder_factory.h"
+#include "encoders/onnx_encoder.h"
 #include "tests/gradcheck.h"
 #include "tests/temp_path.h"
 #include "tests/test_data.h"
@@ -45,10 +45,10 @@ double MaxAbsDiff(const cv::Mat& blob, const Tensor<float>& t) {
 // Exports `model` for images of `padded` size, scores `images` through OpenCV DNN and the C++
 // model, returns the largest score / log-likelihood differences.
 std::pair<double, double> MatchThroughOpenCvDnn(const FlowClasModel<float>& model,
-                                                const data::Encoder& encoder,
+                                                const encoders::Encoder& encoder,
                                                 const std::vector<cv::Mat>& images,
                                                 ScoreFormula formula, const std::string& name) {
-  const cv::Size padded = data::PaddedSize(images[0].size(), encoder.input_multiple());
+  const cv::Size padded = encoders::PaddedSize(images[0].size(), encoder.input_multiple());
   const cv::Size grid = encoder.FeatureSize(images[0].size());
   const std::string path = ::flowclas::testing::UniqueTempPath(name + ".onnx");
   WriteOnnx(ScoringModel(model, {.feature_height = grid.height,
@@ -60,8 +60,8 @@ std::pair<double, double> MatchThroughOpenCvDnn(const FlowClasModel<float>& mode
   cv::dnn::Net net = cv::dnn::readNetFromONNX(path);
   double score_diff = 0, ll_diff = 0;
   for (const cv::Mat& image : images) {
-    const Tensor<float> f = encoder.Encode(
-        {data::PadImage(image, data::PaddingToMultiple(image.size(), encoder.input_multiple()))});
+    const Tensor<float> f = encoder.Encode({encoders::PadImage(
+        image, encoders::PaddingToMultiple(image.size(), encoder.input_multiple()))});
     net.setInput(AsBlob(f), "features");
     std::vector<cv::Mat> out;
     net.forward(out, std::vector<std::string>{"score", "log_likelihood"});
@@ -101,11 +101,12 @@ TEST(OnnxExport, OpenCvDnnMatchesTheModelOnSyntheticScenes) {
 TEST(OnnxExport, OpenCvDnnMatchesAModelWithoutInputNorm) {
   // A built-in-encoder model with no LayerNorm, its parameters moved off their initial values
   // so that every coupling's log-det varies (the density formula sums them).
-  const data::BuiltinEncoder encoder;
-  FlowClasModel<float> model({.flow = {.channels = data::BuiltinEncoder::kChannels, .blocks = 2},
-                              .projection_channels = 0,
-                              .num_classes = 0,
-                              .input_norm = InputNorm::kNone});
+  const encoders::BuiltinEncoder encoder;
+  FlowClasModel<float> model(
+      {.flow = {.channels = encoders::BuiltinEncoder::kChannels, .blocks = 2},
+       .projection_channels = 0,
+       .num_classes = 0,
+       .input_norm = InputNorm::kNone});
   const std::vector<cv::Mat> images = SyntheticImages();
   const Tensor<float> first = encoder.Encode({images[0]});
   model.InitializeFromData(first);
@@ -176,7 +177,7 @@ TEST(OnnxExport, SimpleSubnetAndScaledClampMapToo) {
 // An untrained 2-block flow on `encoder`'s features of `frame` (its Actnorms initialised from
 // them, as training does), exported with the features as input and with the encoder chained in
 // front; both matched through OpenCV DNN and (when it is installed) the ONNX checker.
-void CheckWithRealEncoder(const data::OnnxEncoder& encoder, const cv::Mat& frame) {
+void CheckWithRealEncoder(const encoders::OnnxEncoder& encoder, const cv::Mat& frame) {
   const Tensor<float> f = encoder.Encode({frame});
   FlowClasModelOptions o;
   o.flow.channels = encoder.channels();
@@ -229,15 +230,15 @@ TEST(OnnxExport, OpenCvDnnMatchesOnARealFrameWithRealEncoders) {
   cv::cvtColor(frame, frame, cv::COLOR_BGR2RGB);
   cv::resize(frame, frame, cv::Size(512, 256), 0, 0, cv::INTER_AREA);
   for (const char* name : {"espnetv2_s2.0_cityscapes", "mobilenet_v1_0.75_imagenet"}) {
-    std::unique_ptr<data::Encoder> opened;
+    std::unique_ptr<encoders::Encoder> opened;
     try {
-      opened = data::OpenEncoder(name);
+      opened = encoders::OpenEncoder(name);
     } catch (const std::exception& e) {
       std::cout << "no encoder " << name << " (" << e.what() << "): not checked\n";
       continue;
     }
     SCOPED_TRACE(name);
-    CheckWithRealEncoder(dynamic_cast<const data::OnnxEncoder&>(*opened), frame);
+    CheckWithRealEncoder(dynamic_cast<const encoders::OnnxEncoder&>(*opened), frame);
   }
 }
 

@@ -83,7 +83,7 @@ write("coco_instances", "bad.json", json.dumps(
      "category_id": 18, "segmentation": []}], "categories": cats}))
 
 # --- encoder_description: the committed descriptions plus a tokens tap.
-for p in Path("data/encoders").glob("*.json"):
+for p in Path("encoders/descriptions").glob("*.json"):
     shutil.copy(p, OUT / "encoder_description" / p.name)
 write("encoder_description", "vit_tokens.json", json.dumps(
     {"name": "vit", "model": "vit.onnx", "input_multiple": 14, "channel_order": "bgr",

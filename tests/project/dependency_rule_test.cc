@@ -3,11 +3,14 @@
 //
 //   graph/    nothing of ours
 //   layers/   graph/                 losses/  graph/            optim/  graph/
-//   data/     graph/ (+ OpenCV)
+//   model_io/ graph/ layers/
+//   encoders/ graph/ (+ OpenCV DNN)
+//   data/     graph/ encoders/ (+ OpenCV)
 //   eval/     graph/'s thread helpers and its atomic file writer, nothing else of ours
 //   dist/     nothing of ours (MPI)
-//   train/    graph/ layers/ losses/ optim/ data/ eval/ dist/
-//   deploy/   graph/ layers/ data/ train/ (+ include/flowclas/, the public headers, which use
+//   train/    graph/ layers/ model_io/ encoders/ losses/ optim/ data/ eval/ dist/
+//   deploy/   graph/ layers/ model_io/ encoders/ (+ include/flowclas/, the public headers, which
+//   use
 //             nothing of ours: only the standard library and OpenCV's core)
 //   export/   graph/ layers/ (+ ONNX's protobuf schema)
 //   examples/ nothing of ours but the installed <flowclas/...> headers
@@ -46,20 +49,33 @@ const std::map<std::string, FolderRule> kRule = {
     {"layers", {{"graph", "layers"}, {}}},
     {"losses", {{"graph", "losses"}, {}}},
     {"optim", {{"graph", "optim"}, {}}},
-    {"data", {{"graph", "data"}, {}}},
+    {"model_io", {{"graph", "layers", "model_io"}, {}}},
+    {"encoders", {{"graph", "encoders"}, {}}},
+    {"data", {{"graph", "encoders", "data"}, {}}},
     {"eval", {{"eval"}, {"graph/parallel.h", "graph/atomic_file.h", "data/image_io.h"}}},
     {"dist", {{"dist"}, {}}},
-    {"train", {{"graph", "layers", "losses", "optim", "data", "eval", "dist", "train"}, {}}},
-    {"deploy", {{"graph", "layers", "data", "train", "deploy"}, {}}},
+    {"train",
+     {{"graph", "layers", "model_io", "encoders", "losses", "optim", "data", "eval", "dist",
+       "train"},
+      {}}},
+    {"deploy", {{"graph", "layers", "model_io", "encoders", "deploy"}, {}}},
     {"export", {{"graph", "layers", "export"}, {}}},
     {"include", {{}, {}}},
     {"examples", {{}, {}}},
-    {"apps", {{"graph", "layers", "losses", "optim", "data", "eval", "dist", "train", "deploy",
-               "export", "apps"}, {}, true}},
-    {"tests", {{"graph", "layers", "losses", "optim", "data", "eval", "dist", "train", "deploy",
-                "export", "tests"}, {}}},
-    {"bench", {{"graph", "layers", "losses", "optim", "data", "eval", "dist", "train", "deploy",
-                "export", "bench"}, {}, true}},
+    {"apps",
+     {{"graph", "layers", "model_io", "encoders", "losses", "optim", "data", "eval", "dist",
+       "train", "deploy", "export", "apps"},
+      {},
+      true}},
+    {"tests",
+     {{"graph", "layers", "model_io", "encoders", "losses", "optim", "data", "eval", "dist",
+       "train", "deploy", "export", "tests"},
+      {}}},
+    {"bench",
+     {{"graph", "layers", "model_io", "encoders", "losses", "optim", "data", "eval", "dist",
+       "train", "deploy", "export", "bench"},
+      {},
+      true}},
 };
 
 // "file:line: what" for every include of `root`'s sources that the rule forbids.

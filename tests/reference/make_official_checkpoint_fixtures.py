@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Golden fixtures for loading the released FlowCLAS checkpoints (train/official_checkpoint.h).
+"""Golden fixtures for loading the released FlowCLAS checkpoints (model_io/official_checkpoint.h).
 
 Writes tests/reference/fixtures/official/ (about 230 KB). Run with Debian's python3-torch:
     /usr/bin/python3 tests/reference/make_official_checkpoint_fixtures.py

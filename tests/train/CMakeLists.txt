@@ -1,9 +1,8 @@
 # Tests of flowclas_train: the mode table, the training step on a tiny model, the Trainer (an
 # end-to-end run on synthetic feature maps, bit-for-bit resume), the run configuration's strict
-# JSON, the training loop in a run folder, the released checkpoints read natively and the
-# per-term gradient diagnostics.
+# JSON, the training loop in a run folder and the per-term gradient diagnostics.
 foreach(t mode_spec_test training_step_test trainer_test run_config_test training_run_test
-          official_checkpoint_test diagnostics_test)
+          diagnostics_test)
   add_project_test(${t} DEPS flowclas_train flowclas_eval)
 endforeach()
 

@@ -3,6 +3,7 @@
 // the valid names); resuming may change only the mutable settings; checkpoints keep their
 // architecture record.
 #include "train/run_config.h"
+#include "model_io/architecture.h"
 
 #include <gtest/gtest.h>
 
@@ -149,15 +150,16 @@ TEST(RunConfig, ArchitectureRecordIsTheCheckpointsFormat) {
   m.flow.channels = 34;
   m.flow.blocks = 8;
   m.num_classes = 19;
-  const nlohmann::json j = ArchitectureJson(m);
+  const nlohmann::json j = model_io::ArchitectureJson(m);
   // The keys (and with them the bytes) every checkpoint so far has recorded.
   EXPECT_EQ(j.dump(),
             "{\"blocks\":8,\"channels\":34,\"clamp\":2.0,\"clamp_kind\":\"tanh\",\"num_classes\":19,"
             "\"projection_channels\":128,\"seed\":0,\"subnet\":\"residual\"}");
-  EXPECT_EQ(ArchitectureJson(ArchitectureFromJson(j, "c")), j);
+  EXPECT_EQ(model_io::ArchitectureJson(model_io::ArchitectureFromJson(j, "c")), j);
   nlohmann::json bad = j;
   bad["clamp_kind"] = "soft";
-  EXPECT_EQ(testing::ErrorOf<ConfigError>([&] { ArchitectureFromJson(bad, "ckpt: config.model"); }),
+  EXPECT_EQ(testing::ErrorOf<ConfigError>(
+                [&] { model_io::ArchitectureFromJson(bad, "ckpt: config.model"); }),
             "ckpt: config.model: clamp_kind: unknown value 'soft' (valid: tanh, tanh_scaled)");
 }
 

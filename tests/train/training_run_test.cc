@@ -65,7 +65,7 @@ TEST(TrainingRun, WritesConfigLogAndCheckpoints) {
   EXPECT_EQ(record["batch"].size(), static_cast<size_t>(config.data.loader.batch_size));
   EXPECT_NE(record["batch"][0].get<std::string>().find('+'), std::string::npos) << record["batch"];
   EXPECT_EQ(ToJson(LoadRunConfig(dir)), ToJson(config));
-  EXPECT_EQ(ReadJsonFile(dir + "/config.json")["command"]["flags"]["steps"], "4");
+  EXPECT_EQ(model_io::ReadJsonFile(dir + "/config.json")["command"]["flags"]["steps"], "4");
   const Archive checkpoint = Archive::Load(run.checkpoint_path());
   EXPECT_EQ(checkpoint.GetInts("step")[0], 4);
   EXPECT_EQ(checkpoint.GetString("config.encoder"), "builtin");
@@ -94,7 +94,7 @@ TEST(TrainingRun, StoppedAndResumedEndsWithTheStraightRunsCheckpoint) {
   // count does not matter: graph/parallel.h). Every tensor and scratch buffer is 64-byte aligned
   // (graph/aligned_buffer.h), so where the heap put the two runs' buffers does not matter either.
   EXPECT_EQ(ReadBytes(straight + "/checkpoint.bin"), ReadBytes(halves + "/checkpoint.bin"));
-  EXPECT_EQ(ReadJsonFile(halves + "/config.json")["resumed"].size(), 1u);
+  EXPECT_EQ(model_io::ReadJsonFile(halves + "/config.json")["resumed"].size(), 1u);
   std::ifstream log(halves + "/log.jsonl");
   int64_t expected = 0;
   for (std::string line; std::getline(log, line); ++expected)
