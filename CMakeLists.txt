@@ -90,6 +90,16 @@ if(FLOWCLAS_FUZZ)
   add_compile_options(-fsanitize=fuzzer-no-link)
 endif()
 
+# The scoring library as one shared libflowclas.so as well (cmake/install.cmake): every target is
+# then built position-independent with hidden visibility, and the library exports only the public
+# API of include/flowclas/ (FLOWCLAS_API). Off by default: the static libraries need neither.
+option(FLOWCLAS_SHARED "Also build libflowclas.so, the scoring library as one shared library" OFF)
+if(FLOWCLAS_SHARED)
+  set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+  set(CMAKE_CXX_VISIBILITY_PRESET hidden)
+  set(CMAKE_VISIBILITY_INLINES_HIDDEN ON)
+endif()
+
 find_package(Threads REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(gflags REQUIRED)

@@ -3,6 +3,10 @@
 add_project_library(flowclas_deploy SOURCES scoring.cc detector.cc
                     DEPS flowclas_model_io flowclas_encoders)
 # The public headers: include/flowclas/*.h, the only headers that are installed.
+# flowclas/version.h is generated from the project's version (include/flowclas/version.h.in).
+configure_file(${PROJECT_SOURCE_DIR}/include/flowclas/version.h.in
+               ${PROJECT_BINARY_DIR}/include/flowclas/version.h @ONLY)
 target_include_directories(flowclas_deploy PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+                                                  $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/include>
                                                   $<INSTALL_INTERFACE:include>)
 set_target_properties(flowclas_deploy PROPERTIES EXPORT_NAME flowclas)

@@ -1,12 +1,12 @@
 #include "layers/actnorm.h"
 
-#include <glog/logging.h>
-
 #include <cmath>
+#include <string>
 
 #include "graph/ops/channel_affine.h"
 #include "graph/ops/elementwise.h"
 #include "graph/ops/reduce.h"
+#include "graph/warning.h"
 
 namespace flowclas {
 
@@ -44,8 +44,9 @@ void Actnorm<T>::InitializeFromData(const Tensor<T>& x) {
   const double fallback = n_ok > 0 ? sum_ok / n_ok : 1.0;
   for (int64_t c = 0; c < C; ++c) {
     if (stddev[c] < 1e-12) {
-      LOG(WARNING) << "Actnorm: channel " << c << " is constant in the initialisation batch; "
-                   << "using the mean std of the other channels (" << fallback << ")";
+      Warn("Actnorm: channel " + std::to_string(c) +
+           " is constant in the initialisation batch; using the mean std of the other channels (" +
+           std::to_string(fallback) + ")");
       stddev[c] = fallback;
     }
     b_.mutable_value()[c] = static_cast<T>(mean[c]);

@@ -4,7 +4,10 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <string>
+#include <vector>
 
+#include "graph/warning.h"
 #include "tests/gradcheck.h"
 #include "tests/temp_path.h"
 
@@ -39,7 +42,12 @@ TEST(Actnorm, ConstantChannelGetsTheMeanStdOfTheOthers) {
   for (int64_t b = 0; b < 2; ++b)
     for (int64_t i = 0; i < 16; ++i) x[(b * 3 + 1) * 16 + i] = 7.0;  // channel 1 constant
   Actnorm<double> a(3);
+  std::vector<std::string> warnings;
+  SetWarningSink([&](const std::string& line) { warnings.push_back(line); });
   a.InitializeFromData(x);
+  SetWarningSink(nullptr);
+  ASSERT_EQ(warnings.size(), 1u);  // the fallback is reported, naming the channel
+  EXPECT_NE(warnings[0].find("Actnorm: channel 1 is constant"), std::string::npos) << warnings[0];
   const std::vector<Var<double>> p = a.Parameters();  // b, log_s
   const double s0 = std::exp(p[1].value()[0]), s2 = std::exp(p[1].value()[2]);
   EXPECT_NEAR(std::exp(p[1].value()[1]), (s0 + s2) / 2, 1e-12);

@@ -17,14 +17,19 @@
 //   apps/     everything;  nothing outside apps/ includes apps/ (tests and benchmarks use train/)
 //   gflags    in apps/ and bench/ only
 //
-// kRule below is that table, the one place the test reads it from. The test walks the source
-// tree, so a new file is checked the moment it exists; the second test shows that a forbidden
-// edge is caught, on a small tree of its own.
+// kRule below is that table, the one place the test reads it from. It is enforced twice: on the
+// `#include`s of every source, and on the link edges of every library's CMakeLists.txt (a
+// flowclas_<folder> library may link only the libraries of the folders it may include, and
+// gflags only where the rule allows it), so that what is installed (the scoring libraries graph,
+// layers, model_io, encoders, deploy) cannot pull training or MPI in through CMake either. The
+// test walks the source tree, so a new file is checked the moment it exists; the other tests
+// show that a forbidden edge of either kind is caught, on a small tree of their own.
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <map>
 #include <regex>
 #include <set>
@@ -110,11 +115,74 @@ std::vector<std::string> Violations(const fs::path& root) {
   return out;
 }
 
+// "folder/CMakeLists.txt: what" for every link edge of a flowclas_<folder> library that the rule
+// forbids: the DEPS of add_project_library(flowclas_<folder> ...) and every
+// target_link_libraries(flowclas_<folder> ...) in that folder's CMakeLists.txt.
+std::vector<std::string> LinkViolations(const fs::path& root) {
+  static const std::regex call(
+      R"((add_project_library|target_link_libraries)\s*\(\s*flowclas_(\w+)([^)]*)\))");
+  static const std::regex ours(R"(\bflowclas_(\w+))");
+  static const std::regex gflags(R"(\bgflags\b)");
+  std::vector<std::string> out;
+  for (const auto& [folder, rule] : kRule) {
+    const fs::path cmake = root / folder / "CMakeLists.txt";
+    if (!fs::is_regular_file(cmake)) continue;
+    std::ifstream in(cmake);
+    std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    text = std::regex_replace(text, std::regex("#[^\n]*"), "");  // comments name libraries too
+    const std::string where = folder + "/CMakeLists.txt: ";
+    for (std::sregex_iterator m(text.begin(), text.end(), call), end; m != end; ++m) {
+      if ((*m)[2].str() != folder) continue;  // another target of the folder (a bench, a test)
+      const std::string deps = (*m)[3].str();
+      for (std::sregex_iterator d(deps.begin(), deps.end(), ours); d != end; ++d) {
+        const std::string target = (*d)[1].str();
+        if (!kRule.count(target)) continue;  // a source list variable, not one of our libraries
+        bool allowed = rule.folders.count(target) > 0;
+        for (const std::string& header : rule.headers)
+          allowed = allowed || header.rfind(target + "/", 0) == 0;
+        if (!allowed)
+          out.push_back(where + "flowclas_" + folder + " may not link flowclas_" + target);
+      }
+      if (std::regex_search(deps, gflags) && !rule.gflags)
+        out.push_back(where + "flowclas_" + folder + " may not link gflags");
+    }
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
 TEST(DependencyRule, NoIncludeCrossesTheRule) {
   const std::vector<std::string> violations = Violations(FLOWCLAS_SOURCE_DIR);
   std::string list;
   for (const std::string& v : violations) list += "  " + v + "\n";
   EXPECT_TRUE(violations.empty()) << "forbidden includes:\n" << list;
+}
+
+TEST(DependencyRule, NoLinkEdgeCrossesTheRule) {
+  const std::vector<std::string> violations = LinkViolations(FLOWCLAS_SOURCE_DIR);
+  std::string list;
+  for (const std::string& v : violations) list += "  " + v + "\n";
+  EXPECT_TRUE(violations.empty()) << "forbidden link edges:\n" << list;
+}
+
+TEST(DependencyRule, AForbiddenLinkEdgeIsCaught) {
+  const fs::path root = ::flowclas::testing::UniqueTempPath("dependency_rule_links");
+  fs::remove_all(root);
+  for (const char* d : {"deploy", "layers", "eval"}) fs::create_directories(root / d);
+  std::ofstream(root / "deploy/CMakeLists.txt")
+      << "# flowclas_train is named in a comment only\n"
+         "add_project_library(flowclas_deploy SOURCES ${SRC} DEPS flowclas_model_io\n"
+         "                    flowclas_train)\n";
+  std::ofstream(root / "layers/CMakeLists.txt")
+      << "add_project_library(flowclas_layers SOURCES a.cc DEPS flowclas_graph)\n"
+         "target_link_libraries(flowclas_layers PRIVATE gflags)\n"
+         "target_link_libraries(layers_bench PRIVATE flowclas_train)\n";
+  std::ofstream(root / "eval/CMakeLists.txt")  // data/ through the one header eval may include
+      << "add_project_library(flowclas_eval SOURCES ${S} DEPS flowclas_graph flowclas_data)\n";
+  EXPECT_EQ(LinkViolations(root),
+            (std::vector<std::string>{
+                "deploy/CMakeLists.txt: flowclas_deploy may not link flowclas_train",
+                "layers/CMakeLists.txt: flowclas_layers may not link gflags"}));
 }
 
 TEST(DependencyRule, AForbiddenEdgeIsCaught) {
