@@ -46,8 +46,8 @@ check_package() {
   [ "$(cd "$prefix/lib" && ls ./*.a | xargs -n1 basename | sort | paste -sd' ')" = \
     "$(echo $scoring_libs | tr ' ' '\n' | sort | paste -sd' ')" ] || \
     fail "$prefix/lib: static libraries other than the scoring ones: $(ls "$prefix"/lib/*.a)"
-  if grep -nE 'flowclas_(train|losses|optim|data|eval|dist|export)\b|MPI' \
-      "$prefix"/lib/cmake/FlowClas/*.cmake; then
+  if cat "$prefix"/lib/cmake/FlowClas/*.cmake | grep -v '^ *#' | \
+      grep -nE 'flowclas_(train|losses|optim|data|eval|dist|export)\b|MPI'; then
     fail "the exported targets name a training library or MPI"
   fi
   test -s "$prefix/share/flowclas/encoders/espnetv2_s2.0_cityscapes.json" || \
@@ -84,9 +84,11 @@ cmake --install build-shared --prefix "$work/prefix-shared"
 check_package "$work/prefix-shared"
 so="$work/prefix-shared/lib/libflowclas.so"
 test -L "$so" || fail "$so: not installed"
-exported=$(nm -D --defined-only "$so" | c++filt | awk '{ $1 = ""; $2 = ""; print }' | sed 's/^ *//')
+# The global dynamic symbols it defines (the thread-local slots of the tape stay in the table as
+# local symbols, which nothing outside can bind to).
+exported=$(nm -D --defined-only --extern-only "$so" | c++filt | cut -d' ' -f3-)
 if echo "$exported" | grep -vE '^(flowclas::|typeinfo (name )?for flowclas::|vtable for flowclas::)' \
-    | grep -v '^FLOWCLAS_' | grep .; then
+    | grep .; then
   fail "$so exports symbols outside the flowclas:: API"
 fi
 echo "$exported" | grep -q '^flowclas::Detector::Score' || fail "$so does not export the Detector"

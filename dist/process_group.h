@@ -14,14 +14,14 @@
 // started this process (Open MPI's mpirun: OMPI_COMM_WORLD_SIZE; PMIx, e.g. srun --mpi=pmix:
 // PMIX_RANK; PMI/PMI2, e.g. MPICH or srun --mpi=pmi2: PMI_SIZE). Otherwise — and always when the
 // project was built without MPI (process_group_single.cc) — it is a group of one whose
-// collectives copy nothing and return at once, so a single-process run does exactly what it did
-// before this file existed. MPI is finalised at exit.
+// collectives copy nothing and return at once: a single-process run does no communication and
+// needs no launcher. MPI is finalised at exit.
 //
 // Failure: a collective blocks until every rank has entered it, so a rank that stops without
 // telling the others would hang them. RunOrAbort() catches the exception that ends a rank,
 // prints "<name>: error (rank r of N): <what>" and calls MPI_Abort, which makes the launcher kill
 // every rank (non-zero exit, within a second or two). In a group of one it rethrows instead, so
-// the binaries report errors exactly as before.
+// the binaries report the error themselves, as one line and exit code 1 (apps/app_main.h).
 //
 // Threads: MPI is initialised with MPI_THREAD_FUNNELED; call the collectives from the thread that
 // called World() (the training loop's), never from loader or pool threads.

@@ -11,9 +11,9 @@
 // them back to the kernel: blocks above its mmap threshold are unmapped on free, and a worker
 // thread's own arena (heaps of 64 MiB) unmaps a heap when it empties. The next step then faults
 // every page in afresh, and the kernel zeroes each one. On a virtual machine that is slow: a
-// fresh page costs about 11 us here (0.34 GB/s, against 18 GB/s for memory already mapped), and
-// in a real-data training step (ESPNetv2 features, batch 4, 2 threads) it was a quarter of the
-// time: 5.3-10 s a step before, 5.0 s after (docs/performance.md).
+// fresh page costs about 11 us here (0.34 GB/s, against 18 GB/s for memory already mapped): a
+// real-data training step (ESPNetv2 features, batch 4, 2 threads) takes 5.3-10 s with glibc's
+// defaults and 5.0 s with these settings (docs/performance.md).
 //
 // So: no mmap below 1 GiB, no trimming below 1 GiB free, and one arena for every thread (the
 // setting holds only if no second arena exists yet, hence "before any thread starts"). The cost

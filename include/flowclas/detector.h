@@ -45,6 +45,8 @@
 #include <string>
 #include <vector>
 
+#include <flowclas/version.h>
+
 namespace flowclas {
 
 enum class ColorOrder { kBgr, kRgb };  // channel order of a CV_8UC3 image (cv::imread gives BGR)
@@ -63,7 +65,7 @@ struct Detection {
   cv::Mat mask;            // CV_8UC1 at the image's size: 255 where anomaly >= threshold
 };
 
-class Detector {
+class FLOWCLAS_API Detector {
  public:
   // Loads a run folder (its checkpoint.bin) or a checkpoint file and its encoder.
   explicit Detector(const std::string& run_or_checkpoint, const DetectorOptions& options = {});
