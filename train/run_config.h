@@ -12,12 +12,22 @@
 //   "runs/a/config.json: model.clamp_kind: unknown value 'tanh2' (valid: tanh, tanh_scaled)"
 // Each struct's fields are listed once (run_config.cc) and walked by the writer and the reader.
 //
+// Validate checks every numeric setting's range and every rule between settings, with an error
+// naming the key path (InvalidSetting):
+//   "objective.tau: must be > 0, got 0"
+//   "optimisation.head_warmup_steps: must be below optimisation.total_steps (4), got 4"
+// RunConfigFromJson runs it on what it reads; flowclas_train on what its flags give (naming the
+// flag, train/run_flags.h); a TrainingRun on its configuration and the Trainer on its options
+// (ValidateTrainerOptions).
+//
 // On resume only the settings that cannot change a finished step may differ from the saved run
-// (MutableOnResume): the step count (to extend a run), compute and loader threads, the log and
-// checkpoint and diagnostics intervals. ChangedOnResume lists every other setting that differs.
+// (MutableOnResume, the settings of flowclas_train's kMayChange flags, train/run_flags.h): the
+// step count (to extend a run), compute and loader threads, the log and checkpoint and
+// diagnostics intervals. ChangedOnResume lists every other setting that differs.
 //
 //   RunConfig c = RunConfigFromJson(ReadJsonFile(dir + "/config.json"), dir + "/config.json");
 //   WriteJsonFile(dir + "/config.json", ToJson(c));
+//   SetSetting(&c, "model.blocks", 8, "my tool");  // one setting by key path
 
 #include <cstdint>
 #include <nlohmann/json.hpp>
@@ -55,8 +65,43 @@ struct RunConfig {
 };
 
 nlohmann::json ToJson(const RunConfig& config);
-// `source` names where the JSON came from in errors. Throws ConfigError.
+// `source` names where the JSON came from in errors. Validates what it read (Validate, with one
+// rank). Throws ConfigError.
 RunConfig RunConfigFromJson(const nlohmann::json& json, const std::string& source);
+
+// Every key path of a RunConfig ("preset", "data.inliers", ..., "run.diagnose_every"), the
+// settings ToJson leaves out at their old value included.
+std::vector<std::string> SettingPaths();
+// Sets the setting at `path` to `value`, read as RunConfigFromJson reads it (its type, an enum's
+// names); throws ConfigError naming `source` and the path, also for a path that names no setting.
+void SetSetting(RunConfig* config, const std::string& path, const nlohmann::json& value,
+                const std::string& source);
+
+// A setting out of its range or against another one; what() is "<path>: <problem>".
+class InvalidSetting : public ConfigError {
+ public:
+  InvalidSetting(const std::string& path, const std::string& problem)
+      : ConfigError(path + ": " + problem), path_(path), problem_(problem) {}
+  const std::string& path() const { return path_; }        // "objective.tau"
+  const std::string& problem() const { return problem_; }  // "must be > 0, got 0"
+
+ private:
+  std::string path_, problem_;
+};
+
+struct ValidateOptions {
+  int ranks = 1;  // the processes that split each batch (data.loader.batch_size must divide)
+  // false: a configuration before ResolveRunConfig, which sets model.channels, the heads the mode
+  // needs (model.projection_channels, model.num_classes) and the step count when it is 0; those
+  // rules wait for it, and optimisation.total_steps may be 0.
+  bool resolved = true;
+};
+
+// Throws InvalidSetting for the first setting out of range or against another one.
+void Validate(const RunConfig& config, const ValidateOptions& options = {});
+// The part of Validate on a Trainer's options (the model, objective and optimisation settings),
+// resolved; the Trainer checks its options with it.
+void ValidateTrainerOptions(const TrainerOptions& options);
 
 // The key paths that may differ between a saved run and its resumption.
 const std::vector<std::string>& MutableOnResume();

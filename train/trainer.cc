@@ -11,6 +11,7 @@
 #include "model_io/architecture.h"
 #include "optim/clip.h"
 #include "train/data_parallel.h"
+#include "train/run_config.h"
 #include "train/training_step.h"
 
 namespace flowclas::train {
@@ -47,44 +48,15 @@ class Frozen {
   std::vector<Var<float>> params_;
 };
 
-// The heads of options.model must be those the mode trains; a heads' warm-up needs heads and
-// a flow step after it.
-const TrainerOptions& CheckHeads(const TrainerOptions& options) {
-  const ModeSpec& spec = SpecOf(options.mode);
-  const FlowClasModelOptions& m = options.model;
-  if (options.head_warmup_steps < 0 ||
-      (options.head_warmup_steps > 0 && options.head_warmup_steps >= options.schedule.total_steps))
-    throw std::invalid_argument("Trainer: the heads' warm-up of " +
-                                std::to_string(options.head_warmup_steps) +
-                                " steps must be at least 0 and below the run's " +
-                                std::to_string(options.schedule.total_steps) + " steps");
-  if (options.head_warmup_steps > 0 && !spec.trains_heads())
-    throw std::invalid_argument(std::string("Trainer: mode ") + NameOf(options.mode) +
-                                " trains no head, so it has no heads' warm-up");
-  const int64_t fade = options.segmentation_fade_start;
-  if (fade < 0 || (fade > 0 && fade >= options.schedule.total_steps - 1))
-    throw std::invalid_argument("Trainer: the segmentation terms' fade from step " +
-                                std::to_string(fade) + " must start at 0 (none) or before step " +
-                                std::to_string(options.schedule.total_steps - 1) +
-                                ", the run's last");
-  if (fade > 0 && !spec.segmentation_head())
-    throw std::invalid_argument(std::string("Trainer: mode ") + NameOf(options.mode) +
-                                " has no segmentation terms to fade");
-  const bool projection = m.projection_channels > 0;
-  if (projection != spec.projection_head())
-    throw std::invalid_argument(std::string("Trainer: mode ") + NameOf(options.mode) +
-                                (spec.projection_head() ? " needs a projection head"
-                                                        : " trains no projection head") +
-                                ", the model has " + (projection ? "one" : "none") +
-                                " (build the model options with ModelForMode)");
-  const bool segmentation = m.num_classes > 0;
-  const bool wants_segmentation = spec.segmentation_head();
-  if (segmentation != wants_segmentation)
-    throw std::invalid_argument(std::string("Trainer: mode ") + NameOf(options.mode) +
-                                (wants_segmentation ? " needs a segmentation head"
-                                                    : " trains no segmentation head") +
-                                ", the model has " + (segmentation ? "one" : "none") +
-                                " (build the model options with ModelForMode)");
+// The options' ranges and rules (ValidateTrainerOptions: among them, the model's heads are the
+// mode's, a heads' warm-up needs heads and leaves flow steps), for callers that build
+// TrainerOptions themselves.
+const TrainerOptions& CheckOptions(const TrainerOptions& options) {
+  try {
+    ValidateTrainerOptions(options);
+  } catch (const InvalidSetting& e) {
+    throw std::invalid_argument(std::string("Trainer: ") + e.what());
+  }
   return options;
 }
 
@@ -106,7 +78,7 @@ FlowClasModelOptions ModelForMode(FlowClasModelOptions model, ObjectiveMode mode
 
 Trainer::Trainer(const TrainerOptions& options, const dist::ProcessGroup* group,
                  int64_t bucket_floats)
-    : options_(CheckHeads(options)),
+    : options_(CheckOptions(options)),
       group_(group && group->size() > 1 ? group : nullptr),
       model_(options.model),
       optimizer_(Groups(model_, options.weight_decay, options.head_lr_scale)),

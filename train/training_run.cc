@@ -42,6 +42,12 @@ double PeakRssMib() {
   return usage.ru_maxrss / 1024.0;
 }
 
+// `config`, checked (Validate) before anything is built from it, over the ranks of `parallel`.
+const RunConfig& Validated(const RunConfig& config, const DataParallelOptions& parallel) {
+  Validate(config, {.ranks = parallel.group ? parallel.group->size() : 1});
+  return config;
+}
+
 }  // namespace
 
 RunInputs OpenRunInputs(const DataConfig& data) {
@@ -64,16 +70,11 @@ void ResolveRunConfig(RunConfig* config, const RunInputs& inputs, const Resoluti
 TrainingRun::TrainingRun(const RunConfig& config, const RunInputs& inputs,
                          const std::string& run_dir, const std::string& resume_from,
                          const nlohmann::json& command, const DataParallelOptions& parallel)
-    : config_(config),
+    : config_(Validated(config, parallel)),
       inputs_(inputs),
       parallel_(parallel),
       folder_(run_dir),
       trainer_(config.trainer, parallel.group, parallel.bucket_floats) {
-  const int ranks = trainer_.ranks();
-  if (config_.data.loader.batch_size % ranks != 0)
-    throw std::invalid_argument("--batch=" + std::to_string(config_.data.loader.batch_size) +
-                                " (the global batch) is not divisible by the " +
-                                std::to_string(ranks) + " ranks");
   if (!resume_from.empty()) trainer_.Restore(Archive::Load(resume_from));
   if (!writer()) return;
   const std::string path = folder_.config();
