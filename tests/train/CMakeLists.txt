@@ -1,8 +1,9 @@
 # Tests of flowclas_train: the mode table, the training step on a tiny model, the Trainer (an
 # end-to-end run on synthetic feature maps, bit-for-bit resume), the run configuration's strict
-# JSON, the training loop in a run folder and the per-term gradient diagnostics.
-foreach(t mode_spec_test training_step_test trainer_test run_config_test training_run_test
-          diagnostics_test)
+# JSON and its validation, the presets' and the flags' tables, the training loop in a run folder
+# and the per-term gradient diagnostics.
+foreach(t mode_spec_test training_step_test trainer_test run_config_test presets_test
+          run_flags_test training_run_test diagnostics_test)
   add_project_test(${t} DEPS flowclas_train flowclas_eval)
 endforeach()
 
