@@ -279,23 +279,51 @@ TEST_F(Cli, HeadWarmupIsRecordedAndMustLeaveFlowSteps) {
   r = RunApp("flowclas_train --data=synthetic:train" + kTiny +
              " --head_warmup=4 --run_dir=" + Path("run2"));
   EXPECT_EQ(r.exit_code, 1);
-  EXPECT_NE(r.output.find("warm-up of 4 steps must be at least 0 and below the run's 4 steps"),
+  EXPECT_NE(r.output.find("error: --head_warmup (optimisation.head_warmup_steps): must be below "
+                          "optimisation.total_steps (4), got 4"),
             std::string::npos)
       << r.output;
+  EXPECT_FALSE(fs::exists(Path("run2"))) << "refused before the run folder is made";
 }
 
-TEST_F(Cli, NegativeStepCountsAreRefusedNamingTheFlag) {
-  // Each of these counts steps with 0 for off; a negative one (before: --stop_after=-1 ran to
-  // the end) is an error before anything is read or written.
-  for (const char* flag : {"head_warmup", "seg_fade_start", "diagnose_every", "stop_after"}) {
-    const Result r = RunApp("flowclas_train --data=synthetic:train" + kTiny + " --" + flag +
+TEST_F(Cli, SettingsOutOfRangeAreRefusedNamingTheFlag) {
+  // Each of these counts steps with 0 for off; a negative one is an error before anything is read
+  // or written, naming the flag and the setting it sets (--stop_after is this invocation's).
+  for (const std::string expected :
+       {"--head_warmup (optimisation.head_warmup_steps): must be >= 0, got -1",
+        "--seg_fade_start (optimisation.segmentation_fade_start): must be >= 0, got -1",
+        "--diagnose_every (run.diagnose_every): must be >= 0, got -1",
+        "--stop_after: must be >= 0, got -1"}) {
+    const std::string flag = expected.substr(0, expected.find_first_of(" :"));
+    const Result r = RunApp("flowclas_train --data=synthetic:train" + kTiny + " " + flag +
                             "=-1 --run_dir=" + Path("negative"));
     EXPECT_EQ(r.exit_code, 1) << flag;
-    EXPECT_NE(r.output.find(std::string("--") + flag + " must be 0 (off) or positive, got -1"),
-              std::string::npos)
-        << r.output;
+    EXPECT_NE(r.output.find("flowclas_train: error: " + expected), std::string::npos) << r.output;
     EXPECT_FALSE(fs::exists(Path("negative"))) << flag;
   }
+  for (const std::string expected : {"--tau (objective.tau): must be > 0, got 0",
+                                     "--warmup (optimisation.warmup_fraction): must be in (0, 1), "
+                                     "got 1"}) {
+    const std::string flag = expected.substr(0, expected.find(' '));
+    const std::string value = expected.substr(expected.rfind(' ') + 1);
+    const Result r =
+        RunApp("flowclas_train" + kTiny + " " + flag + "=" + value + " --run_dir=" + Path("bad"));
+    EXPECT_EQ(r.exit_code, 1) << flag;
+    EXPECT_NE(r.output.find("flowclas_train: error: " + expected), std::string::npos) << r.output;
+    EXPECT_FALSE(fs::exists(Path("bad"))) << flag;
+  }
+}
+
+TEST_F(Cli, TrainHelpListsThePresetsAndWhatResumeAllowsFromTheirTables) {
+  const Result r = RunApp("flowclas_train --helpshort");
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  for (const char* expected :
+       {"\n      synthetic: the built-in scenes", "--blocks=8", "--lr=0.0001 --head_lr_scale=10",
+        "--head_warmup=50 (at most a quarter of the steps", "--epochs=50",
+        "data.loader.mix.vflip_probability=0.5", "\n      custom: ",
+        "only --loader_threads, --steps, --epochs, --checkpoint_every, --log_every, "
+        "--diagnose_every and --threads may change"})
+    EXPECT_NE(r.output.find(expected), std::string::npos) << expected << "\n" << r.output;
 }
 
 TEST_F(Cli, SegmentationFadeIsRecordedAndLoggedAndNeedsSegmentationTerms) {
