@@ -17,7 +17,6 @@
 
 #include <atomic>
 #include <csignal>
-#include <cstdio>
 #include <cstdlib>
 #include <iostream>
 #include <optional>
@@ -267,15 +266,20 @@ void CheckInvocationFlags() {
                                 std::to_string(FLAGS_stop_after));
 }
 
+// The preset `name` names; `where` says where the name came from in an error.
+const train::Preset& PresetNamed(const std::string& name, const std::string& where) {
+  try {
+    return train::FindPreset(name);
+  } catch (const train::ConfigError& e) {
+    throw std::invalid_argument(where + ": " + e.what());
+  }
+}
+
 // A new run's preset: --preset, or synthetic for synthetic data and custom for any other.
 const train::Preset& ChosenPreset() {
   std::string name = FLAGS_preset;
   if (name.empty()) name = FLAGS_data.rfind("synthetic", 0) == 0 ? "synthetic" : "custom";
-  try {
-    return train::FindPreset(name);
-  } catch (const train::ConfigError& e) {
-    throw std::invalid_argument(std::string("--preset: ") + e.what());
-  }
+  return PresetNamed(name, "--preset");
 }
 
 // --resume: the run's saved flags stand in for every flag not given now, except this
@@ -423,8 +427,10 @@ int Run(const dist::ProcessGroup& world) {
     saved = train::LoadRunConfig(resumed_dir);
   }
   CheckInvocationFlags();
-  const Setup setup = Configure(saved ? train::FindPreset(saved->preset) : ChosenPreset(),
-                                saved.has_value(), world.size());
+  const train::Preset& preset =
+      saved ? PresetNamed(saved->preset, model_io::RunFolder(resumed_dir).config() + ": preset")
+            : ChosenPreset();
+  const Setup setup = Configure(preset, saved.has_value(), world.size());
   const RunPaths paths = ResolvePaths(setup.config.preset, world);
   if (saved) CheckResumable(*saved, setup.config, resumed_dir);
   train::TrainingRun run(

@@ -202,6 +202,8 @@ void ValidateData(const DataConfig& d, int ranks) {
   AtLeast("data.loader.threads", l.num_threads, 0);
   AtLeast("data.loader.prefetch", l.prefetch, 1);
   const data::CopyPasteOptions& m = l.mix;
+  // The crop need not be a multiple of the encoder's stride: an encoder pads its input up to its
+  // own multiple (encoders/encoder.h), as the official 512 x 1024 crops are for the ViT's 14.
   AtLeast("data.loader.mix.height", m.height, 1);
   AtLeast("data.loader.mix.width", m.width, 1);
   for (double f : m.scale_factors)

@@ -91,9 +91,9 @@ class InvalidSetting : public ConfigError {
 
 struct ValidateOptions {
   int ranks = 1;  // the processes that split each batch (data.loader.batch_size must divide)
-  // false: a configuration before ResolveRunConfig, which sets model.channels, the heads the mode
-  // needs (model.projection_channels, model.num_classes) and the step count when it is 0; those
-  // rules wait for it, and optimisation.total_steps may be 0.
+  // false: a configuration before ResolveRunConfig, which sets the heads the mode needs
+  // (model.projection_channels, model.num_classes) and a step count of 0 (from the epochs): the
+  // heads' rules wait for it, and optimisation.total_steps may be 0.
   bool resolved = true;
 };
 
