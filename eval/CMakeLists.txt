@@ -1,5 +1,6 @@
 # flowclas_eval: pixel-level anomaly metrics (exact and binned), mask-based score smoothing and its
-# built-in segmenter, heatmaps, PR-curve and histogram figures, metrics reports, .npy / HDF5 output.
+# built-in segmenter, heatmaps, PR-curve and histogram figures, metrics reports, .npy / HDF5 output,
+# and the benchmark run that scores a benchmark's frames (over ranks) into all of them.
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs ximgproc)
 find_package(nlohmann_json REQUIRED)
 # FindHDF5 probes its C wrapper compiler, so the C language must be on for that probe.

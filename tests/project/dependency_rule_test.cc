@@ -6,7 +6,7 @@
 //   model_io/ graph/ layers/
 //   encoders/ graph/ (+ OpenCV DNN)
 //   data/     graph/ encoders/ (+ OpenCV)
-//   eval/     graph/'s thread helpers and its atomic file writer, nothing else of ours
+//   eval/     graph/'s thread helpers, atomic file writer and name tables; data/'s image decoding
 //   dist/     nothing of ours (MPI)
 //   train/    graph/ layers/ model_io/ encoders/ losses/ optim/ data/ eval/ dist/
 //   deploy/   graph/ layers/ model_io/ encoders/ (+ include/flowclas/, the public headers, which
@@ -52,7 +52,12 @@ const std::map<std::string, FolderRule> kRule = {
     {"model_io", {{"graph", "layers", "model_io"}, {}}},
     {"encoders", {{"graph", "encoders"}, {}}},
     {"data", {{"graph", "encoders", "data"}, {}}},
-    {"eval", {{"eval"}, {"graph/parallel.h", "graph/atomic_file.h", "data/image_io.h"}}},
+    // eval/ works on score maps and labels: graph/'s thread helpers, its atomic file writer and
+    // its name tables (benchmark_run.h's metrics mode is chosen by name), and
+    // data/'s image decoding (masks read from files); frames come from its callers.
+    {"eval",
+     {{"eval"},
+      {"graph/parallel.h", "graph/atomic_file.h", "graph/enum_names.h", "data/image_io.h"}}},
     {"dist", {{"dist"}, {}}},
     {"train",
      {{"graph", "layers", "model_io", "encoders", "losses", "optim", "data", "eval", "dist",
