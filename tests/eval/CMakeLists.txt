@@ -4,6 +4,6 @@
 find_package(nlohmann_json REQUIRED)
 foreach(t pixel_labels pixel_metrics exact_metrics binned_metrics mask_smoothing mask_io
           graph_segmenter npy_io hdf5_io benchmark_export heatmap plot_canvas pr_curve_plot
-          score_histogram metrics_report training_curves)
+          score_histogram metrics_report training_curves benchmark_run)
   add_project_test(${t}_test DEPS flowclas_eval nlohmann_json::nlohmann_json)
 endforeach()
