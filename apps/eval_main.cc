@@ -23,6 +23,7 @@
 
 #include <gflags/gflags.h>
 
+#include <cmath>
 #include <filesystem>
 #include <iostream>
 #include <memory>
@@ -82,33 +83,30 @@ const AppInfo kInfo = {
 
 namespace fs = std::filesystem;
 
-// An enum flag through the enum's name table.
-template <typename E>
-E EnumFlag(const char* flag, const std::string& value) {
+// parse(), with the flag's name before the message of its std::invalid_argument.
+template <typename Parse>
+auto ParseFlag(const char* flag, const Parse& parse) {
   try {
-    return ParseEnum<E>(value);
+    return parse();
   } catch (const std::invalid_argument& e) {
     throw std::invalid_argument(std::string("--") + flag + ": " + e.what());
   }
 }
 
-// --threshold: "f1" (nothing: the F1-optimal one) or a number.
+// --threshold: "f1" (nothing: the F1-optimal one) or a finite number, any sign (the density
+// formula's scores are log-likelihoods).
 std::optional<double> ThresholdFlag() {
   if (FLAGS_threshold == "f1") return std::nullopt;
+  size_t used = 0;
+  double threshold = NAN;
   try {
-    return std::stod(FLAGS_threshold);
+    threshold = std::stod(FLAGS_threshold, &used);
   } catch (const std::exception&) {
+  }
+  if (used != FLAGS_threshold.size() || !std::isfinite(threshold))
     throw std::invalid_argument("--threshold: expected f1 or a number, got '" + FLAGS_threshold +
                                 "'");
-  }
-}
-
-std::vector<eval::BenchmarkName> BenchmarksFlag() {
-  try {
-    return eval::ParseBenchmarkList(FLAGS_benchmarks);
-  } catch (const std::invalid_argument& e) {
-    throw std::invalid_argument(std::string("--benchmarks: ") + e.what());
-  }
+  return threshold;
 }
 
 // The ranks of `world`, sharing the frames through its gather.
@@ -134,15 +132,17 @@ void ReportOnStderr(eval::BenchmarkRunOptions* options, std::optional<Progress>*
 
 int Run(const dist::ProcessGroup& world) {
   if (FLAGS_threads > 0) SetNumThreads(FLAGS_threads);
-  eval::BenchmarkRunOptions options{.mode = EnumFlag<eval::MetricsMode>("mode", FLAGS_mode),
-                                    .examples = FLAGS_examples,
-                                    .threshold = ThresholdFlag(),
-                                    .write_masks = FLAGS_write_masks,
-                                    .smiyc_root = FLAGS_export_smiyc,
-                                    .smiyc_method = FLAGS_export_method,
-                                    .fishyscapes_root = FLAGS_export_fishyscapes,
-                                    .ranks = RanksOf(world)};
-  const std::vector<eval::BenchmarkName> names = BenchmarksFlag();
+  eval::BenchmarkRunOptions options{
+      .mode = ParseFlag("mode", [] { return ParseEnum<eval::MetricsMode>(FLAGS_mode); }),
+      .examples = FLAGS_examples,
+      .threshold = ThresholdFlag(),
+      .write_masks = FLAGS_write_masks,
+      .smiyc_root = FLAGS_export_smiyc,
+      .smiyc_method = FLAGS_export_method,
+      .fishyscapes_root = FLAGS_export_fishyscapes,
+      .ranks = RanksOf(world)};
+  const std::vector<eval::BenchmarkName> names =
+      ParseFlag("benchmarks", [] { return eval::ParseBenchmarkList(FLAGS_benchmarks); });
   const deploy::TrainedScorer trained(FLAGS_checkpoint, FLAGS_encoder, FLAGS_formula);
   options.out =
       FLAGS_out.empty() ? model_io::RunFolder::Of(trained.checkpoint_path()).eval_dir() : FLAGS_out;
