@@ -95,7 +95,8 @@ struct StepReport {
 
 class Trainer {
  public:
-  // Throws std::invalid_argument when the model's heads are not the mode's. `group`: the ranks
+  // Throws std::invalid_argument when an option is out of range (ValidateTrainerOptions,
+  // train/run_config.h) or the model's heads are not the mode's. `group`: the ranks
   // of a data-parallel run (must outlive the Trainer); null: this process alone.
   // `bucket_floats`: the gradient reducer's bucket size (train/gradient_reducer.h).
   explicit Trainer(const TrainerOptions& options, const dist::ProcessGroup* group = nullptr,

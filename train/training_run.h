@@ -74,7 +74,9 @@ struct RunHooks {
 
 class TrainingRun {
  public:
-  // `config` resolved. A new run when `resume_from` is empty: writes <run_dir>/config.json as
+  // `config` resolved; it is validated first (Validate, train/run_config.h: ConfigError naming
+  // the key path), for the number of ranks of `parallel`. A new run when `resume_from` is empty:
+  // writes <run_dir>/config.json as
   // {"config": ToJson(config), "command": command} (`command` a record of how it was started, e.g.
   // the flags). Otherwise restores the Trainer from the checkpoint `resume_from`, then rewrites
   // config.json with `config` (the mutable settings may have changed) and appends `command` to

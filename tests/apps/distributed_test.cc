@@ -361,7 +361,8 @@ TEST_F(Distributed, TheGlobalBatchMustSplitEvenly) {
   const Result r = Train(2, "--steps=2 --blocks=1 --batch=3 --crop_height=64 --crop_width=128 "
                             "--loader_threads=0 --run_dir=" + Path("odd"));
   EXPECT_NE(r.exit_code, 0) << r.output;
-  EXPECT_NE(r.output.find("--batch=3 (the global batch) is not divisible by the 2 ranks"),
+  EXPECT_NE(r.output.find("--batch (data.loader.batch_size): must be divisible by the 2 ranks that "
+                          "share it, got 3"),
             std::string::npos)
       << r.output;
 }
