@@ -50,8 +50,10 @@ void WriteTo(const std::string& tmp, const std::string& path, const cv::Mat& hal
   const hsize_t rows_per_chunk =
       std::clamp<hsize_t>((1u << 19) / std::max<hsize_t>(1, dims[1]), 1, dims[0]);
   const hsize_t chunk[2] = {rows_per_chunk, dims[1]};
+  // No object timestamps: the same scores give the same bytes, whenever they are written.
   if (space.get() < 0 || props.get() < 0 || H5Pset_chunk(props.get(), 2, chunk) < 0 ||
-      H5Pset_deflate(props.get(), static_cast<unsigned>(options.gzip_level)) < 0) {
+      H5Pset_deflate(props.get(), static_cast<unsigned>(options.gzip_level)) < 0 ||
+      H5Pset_obj_track_times(props.get(), 0) < 0) {
     Fail(path, "cannot set up the HDF5 dataset layout");
   }
   Handle dataset(H5Dcreate2(file.get(), options.dataset.c_str(), type.get(), space.get(),

@@ -10,7 +10,8 @@
 // The float16 type is built as h5py builds it (a copy of IEEE F32LE with fields 15/10/5/0/10,
 // size 2, exponent bias 15), so h5py reads it back as numpy float16; values are rounded to
 // nearest-even (cv::Mat::convertTo to CV_16F); finite scores above 65504 become +inf. The dataset
-// is chunked by rows (about 1 MB per chunk) for gzip. Written to "<path>.tmp" and renamed.
+// is chunked by rows (about 1 MB per chunk) for gzip, and carries no timestamps, so a file is a
+// function of the scores alone. Written to "<path>.tmp" and renamed.
 // Errors are std::runtime_error starting with the path.
 
 #include <string>

@@ -137,11 +137,13 @@ TEST_F(Cli, HelpOpensWithTheBinarysOwnFlagsByTopic) {
     EXPECT_EQ(short_help.output.rfind(app.name + ": ", 0), 0u) << short_help.output;
     EXPECT_NE(short_help.output.find("\n" + app.first_topic + ":\n  --"), std::string::npos);
     EXPECT_NE(short_help.output.find("--" + app.own_flag + " ("), std::string::npos);
-    EXPECT_EQ(short_help.output.find("logtostderr"), std::string::npos) << "glog's flags stay out";
+    EXPECT_EQ(short_help.output.find("--flagfile"), std::string::npos) << "library flags stay out";
     const Result help = RunApp(app.name + " --help");
     EXPECT_EQ(help.exit_code, 0);
     EXPECT_EQ(help.output.rfind(short_help.output, 0), 0u) << "--help opens with --helpshort's text";
-    EXPECT_NE(help.output.find("logtostderr"), std::string::npos);
+    // Then the libraries' flags: gflags' own in every binary (glog's too where it is linked).
+    EXPECT_NE(help.output.find("\nlibrary flags (logging, flag parsing):\n"), std::string::npos);
+    EXPECT_NE(help.output.find("--flagfile ("), std::string::npos);
   }
   const Result train = RunApp("flowclas_train --helpshort");
   for (const char* topic : {"data", "model", "objective", "optimisation", "run"})

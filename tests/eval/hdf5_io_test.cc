@@ -4,9 +4,12 @@
 
 #include <hdf5.h>
 
+#include <chrono>
+#include <thread>
 #include <vector>
 
 #include "tests/eval/eval_test_util.h"
+#include "tests/file_bytes.h"
 
 namespace flowclas::eval {
 namespace {
@@ -66,6 +69,16 @@ TEST(Hdf5Io, WritesGzipFloat16ValueReadableByTheCApi) {
   H5Tclose(type);
   H5Dclose(dataset);
   H5Fclose(file);
+}
+
+TEST(Hdf5Io, TheSameScoresGiveTheSameBytesWheneverWritten) {
+  const std::string dir = testing::FreshDir("h5_same");
+  cv::Mat map(5, 6, CV_32FC1, cv::Scalar(0.25));
+  WriteHdf5Float16(dir + "/a.hdf5", map);
+  std::this_thread::sleep_for(std::chrono::milliseconds(1100));  // HDF5 timestamps are seconds
+  WriteHdf5Float16(dir + "/b.hdf5", map);
+  EXPECT_EQ(::flowclas::testing::ReadBytes(dir + "/a.hdf5"),
+            ::flowclas::testing::ReadBytes(dir + "/b.hdf5"));
 }
 
 TEST(Hdf5Io, RejectsNonFloatMaps) {
