@@ -32,6 +32,7 @@
 #include <sstream>
 
 #include "apps/app_main.h"
+#include "apps/enum_flag.h"
 #include "apps/image_inputs.h"
 #include "apps/progress.h"
 #include "deploy/scoring.h"
@@ -171,7 +172,8 @@ int Run(const dist::ProcessGroup& world) {
     }
   }
   const std::vector<Benchmark> benchmarks = ParseBenchmarks(FLAGS_benchmarks);
-  const deploy::TrainedScorer trained(FLAGS_checkpoint, FLAGS_encoder, FLAGS_formula);
+  const ScoreFormula formula = EnumFlag<ScoreFormula>("formula", FLAGS_formula);
+  const deploy::TrainedScorer trained(FLAGS_checkpoint, FLAGS_encoder, formula);
   const deploy::Scorer& scorer = trained.scorer();
   const std::string& checkpoint_path = trained.checkpoint_path();
   // Open every benchmark before the long work, so a bad spec fails at once.

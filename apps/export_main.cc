@@ -16,11 +16,11 @@
 #include <iostream>
 
 #include "apps/app_main.h"
+#include "apps/enum_flag.h"
 #include "deploy/scoring.h"
 #include "encoders/encoder.h"
 #include "encoders/onnx_encoder.h"
 #include "export/onnx_export.h"
-#include "graph/enum_names.h"
 
 DEFINE_string(checkpoint, "", "run folder or checkpoint.bin from flowclas_train (required)");
 DEFINE_string(out, "", "the ONNX file to write (required)");
@@ -44,20 +44,23 @@ const AppInfo kInfo = {"flowclas_export",
                         {"output", {"out", "height", "width"}}}};
 
 int Run() {
+  if (FLAGS_checkpoint.empty())
+    throw std::invalid_argument("--checkpoint is required (a run folder or checkpoint.bin)");
   if (FLAGS_out.empty()) throw std::invalid_argument("--out is required (the .onnx file to write)");
   if (FLAGS_height <= 0 || FLAGS_width <= 0)
     throw std::invalid_argument("--height and --width must be positive");
-  const deploy::TrainedScorer trained(FLAGS_checkpoint, FLAGS_encoder, FLAGS_formula);
+  const ScoreFormula formula = EnumFlag<ScoreFormula>("formula", FLAGS_formula);
+  const deploy::TrainedScorer trained(FLAGS_checkpoint, FLAGS_encoder, formula);
   const encoders::Encoder& encoder = trained.encoder();
   const cv::Size image(FLAGS_width, FLAGS_height);
   const cv::Size padded = encoders::PaddedSize(image, encoder.input_multiple());
   const cv::Size features = encoder.FeatureSize(image);
-  onnx::ModelProto m = export_onnx::ScoringModel(
-      trained.model(), {.feature_height = features.height,
-                        .feature_width = features.width,
-                        .image_height = padded.height,
-                        .image_width = padded.width,
-                        .formula = ParseEnum<ScoreFormula>(FLAGS_formula)});
+  onnx::ModelProto m =
+      export_onnx::ScoringModel(trained.model(), {.feature_height = features.height,
+                                                  .feature_width = features.width,
+                                                  .image_height = padded.height,
+                                                  .image_width = padded.width,
+                                                  .formula = formula});
   const auto* onnx_encoder = dynamic_cast<const encoders::OnnxEncoder*>(&encoder);
   const bool chained = FLAGS_chain_encoder && onnx_encoder;
   if (chained) {

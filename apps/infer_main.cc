@@ -14,6 +14,7 @@
 #include <iostream>
 
 #include "apps/app_main.h"
+#include "apps/enum_flag.h"
 #include "apps/image_inputs.h"
 #include "apps/progress.h"
 #include "deploy/scoring.h"
@@ -52,8 +53,11 @@ const AppInfo kInfo = {"flowclas_infer",
                         {"output", {"out", "heatmaps"}}}};
 
 int Run() {
+  if (FLAGS_checkpoint.empty())
+    throw std::invalid_argument("--checkpoint is required (a run folder or checkpoint.bin)");
+  const ScoreFormula formula = EnumFlag<ScoreFormula>("formula", FLAGS_formula);
   if (FLAGS_threads > 0) SetNumThreads(FLAGS_threads);
-  const deploy::TrainedScorer trained(FLAGS_checkpoint, FLAGS_encoder, FLAGS_formula);
+  const deploy::TrainedScorer trained(FLAGS_checkpoint, FLAGS_encoder, formula);
   const deploy::Scorer& scorer = trained.scorer();
   const std::string& checkpoint_path = trained.checkpoint_path();
   const ImageInputs inputs(FLAGS_images);

@@ -54,7 +54,7 @@ double MedianMs(F f) {
 int main(int argc, char** argv) {
   gflags::ParseCommandLineFlags(&argc, &argv, true);
   using namespace flowclas;
-  const deploy::TrainedScorer trained(FLAGS_checkpoint, "", "official");
+  const deploy::TrainedScorer trained(FLAGS_checkpoint, "", ScoreFormula::kOfficial);
   const encoders::Encoder& encoder = trained.encoder();
   data::SyntheticSceneOptions o;
   o.height = FLAGS_height;

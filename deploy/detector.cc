@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <functional>
+#include <opencv2/core/check.hpp>
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
 
@@ -21,11 +22,12 @@ struct Detector::Impl {
 
 namespace {
 
-cv::Mat ToRgb(const cv::Mat& image, ColorOrder order) {
+// `image` in RGB order; `what` names it in the error ("Detector::Score: the image").
+cv::Mat ToRgb(const cv::Mat& image, ColorOrder order, const std::string& what) {
   if (image.empty() || image.type() != CV_8UC3)
-    throw std::invalid_argument("Detector::Score: expects a non-empty CV_8UC3 image, got type " +
-                                std::to_string(image.type()) + " of " + std::to_string(image.cols) +
-                                " x " + std::to_string(image.rows));
+    throw std::invalid_argument(what + " is " + std::to_string(image.cols) + " x " +
+                                std::to_string(image.rows) + " " + cv::typeToString(image.type()) +
+                                ", expected a non-empty CV_8UC3 image");
   if (order == ColorOrder::kRgb) return image;
   cv::Mat rgb;
   cv::cvtColor(image, rgb, cv::COLOR_BGR2RGB);
@@ -34,17 +36,18 @@ cv::Mat ToRgb(const cv::Mat& image, ColorOrder order) {
 
 }  // namespace
 
-Detector::Detector(const std::string& run_or_checkpoint, const DetectorOptions& options) {
-  if (options.threads > 0) SetNumThreads(options.threads);
-  impl_ = std::make_unique<Impl>(run_or_checkpoint, options);
-}
+void SetComputeThreads(int threads) { SetNumThreads(threads); }
+
+Detector::Detector(const std::string& run_or_checkpoint, const DetectorOptions& options)
+    : impl_(std::make_unique<Impl>(run_or_checkpoint, options)) {}
 
 Detector::~Detector() = default;
 Detector::Detector(Detector&&) noexcept = default;
 Detector& Detector::operator=(Detector&&) noexcept = default;
 
 Detection Detector::Score(const cv::Mat& image, ColorOrder order) const {
-  deploy::ScoredImage scored = impl_->trained.scorer().Score(ToRgb(image, order));
+  deploy::ScoredImage scored =
+      impl_->trained.scorer().Score(ToRgb(image, order, "Detector::Score: the image"));
   Detection d;
   d.anomaly = std::move(scored.scores);
   d.log_likelihood = std::move(scored.log_likelihood);
@@ -54,12 +57,15 @@ Detection Detector::Score(const cv::Mat& image, ColorOrder order) const {
 
 float Detector::ThresholdAtFalsePositiveRate(const std::vector<cv::Mat>& inlier_images,
                                              double false_positive_rate, ColorOrder order) const {
-  if (inlier_images.empty() || !(false_positive_rate > 0 && false_positive_rate < 1))
-    throw std::invalid_argument(
-        "Detector::ThresholdAtFalsePositiveRate: needs inlier images and a rate in (0, 1)");
+  const std::string where = "Detector::ThresholdAtFalsePositiveRate: ";
+  if (inlier_images.empty()) throw std::invalid_argument(where + "no inlier images");
+  if (!(false_positive_rate > 0 && false_positive_rate < 1))
+    throw std::invalid_argument(where + "false_positive_rate " +
+                                std::to_string(false_positive_rate) + " is not in (0, 1)");
   std::vector<float> scores;
-  for (const cv::Mat& image : inlier_images) {
-    const cv::Mat s = impl_->trained.scorer().Score(ToRgb(image, order)).scores;
+  for (size_t i = 0; i < inlier_images.size(); ++i) {
+    const cv::Mat rgb = ToRgb(inlier_images[i], order, where + "inlier image " + std::to_string(i));
+    const cv::Mat s = impl_->trained.scorer().Score(rgb).scores;
     scores.insert(scores.end(), s.begin<float>(), s.end<float>());
   }
   // The k-th highest score: k pixels (a fraction false_positive_rate) reach it.

@@ -4,7 +4,6 @@
 #include <stdexcept>
 
 #include "encoders/encoder_factory.h"
-#include "graph/enum_names.h"
 #include "model_io/checkpoint.h"
 #include "model_io/run_folder.h"
 
@@ -24,10 +23,10 @@ ScoredImage Scorer::Score(const cv::Mat& rgb) const {
   const encoders::Padding pad = encoders::PaddingToMultiple(rgb.size(), encoder_.input_multiple());
   const cv::Mat padded = encoders::PadImage(rgb, pad);
   const Tensor<float> features = encoder_.Encode({padded});
-  const Tensor<float> score = model_.AnomalyScore(features, padded.rows, padded.cols, formula_);
-  const Tensor<float> ll = model_.LogLikelihood(features);
+  const Evaluation<float> e = model_.Evaluate(features, padded.rows, padded.cols, formula_);
+  const Tensor<float>& ll = e.log_likelihood;
   ScoredImage out;
-  const cv::Mat full(padded.rows, padded.cols, CV_32FC1, const_cast<float*>(score.data()));
+  const cv::Mat full(padded.rows, padded.cols, CV_32FC1, const_cast<float*>(e.score.data()));
   out.scores = full(pad.ContentRect(rgb.size())).clone();
   out.log_likelihood =
       cv::Mat(static_cast<int>(ll.dim(2)), static_cast<int>(ll.dim(3)), CV_32FC1,
@@ -37,28 +36,20 @@ ScoredImage Scorer::Score(const cv::Mat& rgb) const {
 }
 
 TrainedScorer::TrainedScorer(const std::string& checkpoint, const std::string& encoder_spec,
-                             const std::string& formula) {
-  ScoreFormula score_formula;
-  try {
-    score_formula = ParseEnum<ScoreFormula>(formula);
-  } catch (const std::invalid_argument& e) {
-    throw std::invalid_argument(std::string("--formula: ") + e.what());
-  }
-  if (checkpoint.empty())
-    throw std::invalid_argument("--checkpoint is required (a run folder or checkpoint.bin)");
-  checkpoint_path_ = model_io::RunFolder::Of(checkpoint).checkpoint();
+                             ScoreFormula formula)
+    : checkpoint_path_(model_io::RunFolder::Of(checkpoint).checkpoint()) {
   model_io::LoadedModel loaded = model_io::LoadModel(checkpoint_path_);
-  std::string spec = encoder_spec.empty() ? loaded.encoder : encoder_spec;
+  const std::string spec = encoder_spec.empty() ? loaded.encoder : encoder_spec;
   if (spec.empty())
     throw std::invalid_argument(
         checkpoint_path_ +
         (loaded.official
-             ? ": an official FlowCLAS checkpoint stores no encoder; pass --encoder (the paper's: "
-               "dinov2:vitl14:dinov2_vitl14_pretrain.pth,rein=rein_dinov2l_city.pth)"
-             : ": names no encoder; pass --encoder"));
+             ? ": an official FlowCLAS checkpoint stores no encoder; an encoder spec is required "
+               "(the paper's: dinov2:vitl14:dinov2_vitl14_pretrain.pth,rein=rein_dinov2l_city.pth)"
+             : ": names no encoder; an encoder spec is required"));
   model_ = std::move(loaded.model);
   encoder_ = encoders::OpenEncoder(spec);
-  scorer_ = std::make_unique<Scorer>(*model_, *encoder_, score_formula);
+  scorer_ = std::make_unique<Scorer>(*model_, *encoder_, formula);
 }
 
 std::string MaskPathFor(const std::string& root, const std::string& name) {

@@ -2,12 +2,14 @@
 #define FLOWCLAS_DEPLOY_SCORING_H_
 
 // Scoring one image at its native resolution (shared by flowclas_infer, flowclas_eval and the
-// public Detector of include/flowclas/detector.h), as evaluation does (section 6 of the method page):
-// pad the image to the encoder's input multiple, encode, compute the per-pixel anomaly score at the
-// padded size (bilinear upsampling of the per-token score), crop the padding away.
+// public Detector of include/flowclas/detector.h), as evaluation does (section 6 of the method
+// page): pad the image to the encoder's input multiple, encode, compute the per-pixel anomaly score
+// at the padded size (bilinear upsampling of the per-token score) and log p_Z per token from one
+// flow pass (FlowClasModel::Evaluate), crop the padding away.
 //
 //   Scorer scorer(model, encoder);
-//   ScoredImage s = scorer.Score(rgb);   // s.scores CV_32FC1, rgb's size; s.log_likelihood per token
+//   ScoredImage s = scorer.Score(rgb);  // s.scores CV_32FC1 at rgb's size; s.log_likelihood
+//                                        // per token
 
 #include <memory>
 #include <opencv2/core.hpp>
@@ -37,15 +39,17 @@ class Scorer {
 };
 
 // A trained checkpoint ready to score: the model (in evaluation mode), the encoder it was trained
-// with (or `encoder_spec` when given) and a Scorer with the formula "official" or "paper".
-// `checkpoint` is one of ours (a run folder or checkpoint.bin) or a released FlowCLAS model (a
-// Lightning .ckpt, model_io/official_checkpoint.h), which names no encoder: `encoder_spec` is then
-// required.
-// Throws naming the checkpoint, the flag value or the encoder/model mismatch.
+// with (or `encoder_spec` when given) and a Scorer with `formula`. `checkpoint` is one of ours (a
+// run folder or checkpoint.bin) or a released FlowCLAS model (a Lightning .ckpt,
+// model_io/official_checkpoint.h), which names no encoder: `encoder_spec` is then required.
+// Throws std::invalid_argument / std::runtime_error naming the checkpoint at fault (missing,
+// unreadable, storing no encoder when none is given), the encoder spec, or the encoder's
+// mismatch with the model; the messages are in the library's words, which the binaries prefix
+// with their flags' names where a flag is at fault.
 class TrainedScorer {
  public:
   TrainedScorer(const std::string& checkpoint, const std::string& encoder_spec,
-                const std::string& formula);
+                ScoreFormula formula);
   const Scorer& scorer() const { return *scorer_; }
   const FlowClasModel<float>& model() const { return *model_; }
   const encoders::Encoder& encoder() const { return *encoder_; }

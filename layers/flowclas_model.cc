@@ -71,10 +71,8 @@ void FlowClasModel<T>::set_batch_norm_sync(const CrossProcessSum* sum) {
 }
 
 template <typename T>
-Tensor<T> FlowClasModel<T>::AnomalyScore(const Tensor<T>& features, int64_t height, int64_t width,
-                                         ScoreFormula formula) const {
-  NoGradScope no_grad;
-  const FlowResult<Tensor<T>> r = flow_->Forward(Normalise(features));
+Tensor<T> FlowClasModel<T>::ScoreOf(const FlowResult<Tensor<T>>& r, int64_t height, int64_t width,
+                                    ScoreFormula formula) const {
   if (formula == ScoreFormula::kOfficial) {
     const Tensor<T> p = Exp(base_->MeanLogDensity(r.y, /*with_constant=*/false));
     return AddScalar(MulScalar(ResizeBilinear(p, height, width), -1.0), 1.0);
@@ -86,9 +84,24 @@ Tensor<T> FlowClasModel<T>::AnomalyScore(const Tensor<T>& features, int64_t heig
 }
 
 template <typename T>
+Tensor<T> FlowClasModel<T>::AnomalyScore(const Tensor<T>& features, int64_t height, int64_t width,
+                                         ScoreFormula formula) const {
+  NoGradScope no_grad;
+  return ScoreOf(flow_->Forward(Normalise(features)), height, width, formula);
+}
+
+template <typename T>
 Tensor<T> FlowClasModel<T>::LogLikelihood(const Tensor<T>& features) const {
   NoGradScope no_grad;
   return (*base_)(flow_->Forward(Normalise(features)).y);
+}
+
+template <typename T>
+Evaluation<T> FlowClasModel<T>::Evaluate(const Tensor<T>& features, int64_t height, int64_t width,
+                                         ScoreFormula formula) const {
+  NoGradScope no_grad;
+  const FlowResult<Tensor<T>> r = flow_->Forward(Normalise(features));
+  return {ScoreOf(r, height, width, formula), (*base_)(r.y)};
 }
 
 template <typename T>

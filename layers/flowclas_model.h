@@ -10,15 +10,9 @@
 //   e      = ProjectionHead(z)              C' = 128, L2-normalised (contrastive term)
 //   logits = SegmentationHead(z)            K classes (auxiliary segmentation)
 //
-// Anomaly score (section 6 of the method page), at the resolution asked for:
-//   kOfficial: p = exp(mean_c(-u^2/2 - log sigma)), bilinearly upsampled, score = 1 - p
-//   kPaper:    m = mean_c log N(z; mu, sigma) (with the 2 pi constant), upsampled in log space,
-//              score = 1 - exp(m)
-//   kDensity:  m = (log p_Z(z) + log|det dz/dh|) / C = log p(h) / C, the flow's exact
-//              log-likelihood of the normalised feature per dimension (the two above leave the
-//              log-det out, so they score z's distance from the base, not h's density);
-//              upsampled in log space, score = 1 - exp(m). Not the official score: measured on
-//              the synthetic demo it cuts FPR95 (docs/results.md).
+// Anomaly score: the formulas of flowclas/score_formula.h (the public header that defines
+// ScoreFormula for the library's users and for this code alike), at the resolution asked for.
+// Evaluate gives the score and log p_Z from one flow pass, as scoring an image needs both.
 //
 // Weight decay applies only to the heads' weights and the base's mu and log sigma
 // (DecayedParameters); every flow parameter, norm and bias is in UndecayedParameters.
@@ -27,6 +21,7 @@
 #include <random>
 #include <vector>
 
+#include "flowclas/score_formula.h"
 #include "graph/enum_names.h"
 #include "layers/flow.h"
 #include "layers/gaussian_base.h"
@@ -34,8 +29,7 @@
 
 namespace flowclas {
 
-enum class ScoreFormula { kOfficial, kPaper, kDensity };
-
+// The formulas' names, for flags and configuration files.
 template <>
 struct EnumNames<ScoreFormula> {
   static constexpr NamedValue<ScoreFormula> kTable[] = {{ScoreFormula::kOfficial, "official"},
@@ -73,6 +67,13 @@ struct ModelOutput {
   X log_pz;  // B x 1 x H x W
 };
 
+// The anomaly score and the log-likelihood of one flow pass (FlowClasModel::Evaluate).
+template <typename T>
+struct Evaluation {
+  Tensor<T> score;           // B x 1 x height x width, as AnomalyScore
+  Tensor<T> log_likelihood;  // B x 1 x H x W, log p_Z per feature cell, as LogLikelihood
+};
+
 template <typename T>
 class FlowClasModel : public Module<T> {
  public:
@@ -97,6 +98,11 @@ class FlowClasModel : public Module<T> {
                          ScoreFormula formula = ScoreFormula::kOfficial) const;
   // log p_Z(z) per feature cell, B x 1 x H x W (no tape).
   Tensor<T> LogLikelihood(const Tensor<T>& features) const;
+  // Both of the above from one pass of the input norm and the flow (no tape), bit for bit what
+  // the two calls give: each recomputes the same z and log-det from the same features, and the
+  // score and log p_Z are then the same functions of them.
+  Evaluation<T> Evaluate(const Tensor<T>& features, int64_t height, int64_t width,
+                         ScoreFormula formula = ScoreFormula::kOfficial) const;
 
   std::vector<Var<T>> DecayedParameters() const;
   std::vector<Var<T>> UndecayedParameters() const;
@@ -115,6 +121,9 @@ class FlowClasModel : public Module<T> {
   X Normalise(const X& features) const {
     return norm_ ? (*norm_)(features) : features;
   }
+  // The anomaly score of a flow pass r = Flow(h), at height x width.
+  Tensor<T> ScoreOf(const FlowResult<Tensor<T>>& r, int64_t height, int64_t width,
+                    ScoreFormula formula) const;
 
   FlowClasModelOptions options_;
   ChannelLayerNormLayer<T>* norm_ = nullptr;

@@ -328,7 +328,8 @@ TEST_F(Cli, EvalScoresAReleasedCheckpointWithTheGivenEncoder) {
   const std::string bench = " --benchmarks=synthetic,size=2,height=64,width=128:test";
   Result r = RunApp("flowclas_eval --checkpoint=" + ckpt + bench + " --out=" + Path("eval"));
   EXPECT_EQ(r.exit_code, 1);
-  EXPECT_NE(r.output.find("stores no encoder; pass --encoder"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("stores no encoder; an encoder spec is required"), std::string::npos)
+      << r.output;
   r = RunApp("flowclas_eval --checkpoint=" + ckpt + " --encoder=builtin" + bench +
              " --out=" + Path("eval"));
   ASSERT_EQ(r.exit_code, 0) << r.output;

@@ -1,7 +1,7 @@
 // The public Detector (include/flowclas/detector.h) on a tiny trained run: the scores are
-// flowclas_infer's (deploy::Scorer), BGR and RGB inputs agree, the mask is the threshold's, errors
-// are exceptions with the binaries' messages, and several threads scoring on one detector get
-// the serial results bit for bit.
+// flowclas_infer's (deploy::Scorer) for each formula, BGR and RGB inputs agree, the mask is the
+// threshold's, errors are exceptions naming the file, image or argument at fault and no flag, and
+// neither several threads scoring on one detector nor the compute pool's size changes a bit.
 #include "flowclas/detector.h"
 
 #include <gtest/gtest.h>
@@ -12,6 +12,7 @@
 
 #include "data/synthetic_scene.h"
 #include "deploy/scoring.h"
+#include "graph/parallel.h"
 #include "tests/test_data.h"
 #include "tests/tiny_run.h"
 
@@ -37,7 +38,7 @@ bool Same(const cv::Mat& a, const cv::Mat& b) {
 
 TEST(Detector, ScoresAsFlowclasInferAtTheImagesOwnSize) {
   const Detector detector(testing::TinyTrainedRun());
-  const deploy::TrainedScorer trained(testing::TinyTrainedRun(), "", "official");
+  const deploy::TrainedScorer trained(testing::TinyTrainedRun(), "", ScoreFormula::kOfficial);
   // 70 x 130 is not a multiple of the encoder's input multiple: padded, then cropped back.
   const cv::Mat rgb = data::GenerateAnomalyScene(3, SceneSize(70, 130)).image;
   const Detection d = detector.Score(Bgr(rgb));
@@ -70,28 +71,83 @@ TEST(Detector, MaskIsTheScoreAtTheThreshold) {
   EXPECT_NEAR(reached, 0.1, 0.01);
 }
 
-TEST(Detector, ErrorsAreExceptionsWithTheBinariesMessages) {
-  try {
-    Detector missing("/nonexistent/run");
-    FAIL() << "no exception";
-  } catch (const std::exception& e) {
-    EXPECT_NE(std::string(e.what()).find("/nonexistent/run"), std::string::npos) << e.what();
+TEST(Detector, EachFormulaScoresAsTheScorerWithIt) {
+  const cv::Mat rgb = data::GenerateAnomalyScene(4, SceneSize(64, 128)).image;
+  const Detection official = Detector(testing::TinyTrainedRun()).Score(rgb, ColorOrder::kRgb);
+  for (ScoreFormula formula :
+       {ScoreFormula::kOfficial, ScoreFormula::kPaper, ScoreFormula::kDensity}) {
+    const Detection d =
+        Detector(testing::TinyTrainedRun(), {.formula = formula}).Score(rgb, ColorOrder::kRgb);
+    const deploy::ScoredImage expected =
+        deploy::TrainedScorer(testing::TinyTrainedRun(), "", formula).scorer().Score(rgb);
+    const int f = static_cast<int>(formula);
+    // Bit equality as in the test above: the same code on the same checkpoint bits.
+    EXPECT_TRUE(Same(d.anomaly, expected.scores)) << f;
+    EXPECT_TRUE(Same(d.log_likelihood, expected.log_likelihood)) << f;
+    // The formula reaches the score (and only the score: log p_Z is the formula's input).
+    EXPECT_EQ(Same(d.anomaly, official.anomaly), formula == ScoreFormula::kOfficial) << f;
+    EXPECT_TRUE(Same(d.log_likelihood, official.log_likelihood)) << f;
   }
-  EXPECT_THROW(Detector(testing::TinyTrainedRun(), {.formula = "nope"}), std::invalid_argument);
+}
+
+// what() of the exception `f` throws (fails the test when it throws none).
+template <typename F>
+std::string ErrorOf(F f) {
+  try {
+    f();
+  } catch (const std::exception& e) {
+    return e.what();
+  }
+  ADD_FAILURE() << "no exception";
+  return "";
+}
+
+TEST(Detector, ErrorsNameTheFileImageOrArgumentAtFaultAndNoFlag) {
+  std::vector<std::string> messages;
+  auto expect_in = [&messages](const std::string& part, const std::string& message) {
+    EXPECT_NE(message.find(part), std::string::npos) << message;
+    messages.push_back(message);
+  };
+  expect_in("/nonexistent/run", ErrorOf([] { Detector("/nonexistent/run"); }));
+  expect_in("no run folder or checkpoint file given", ErrorOf([] { Detector(""); }));
+  // A released model names no encoder: DetectorOptions::encoder must give one.
+  const std::string released = testing::FixtureDir() + "/official/flowclas_tiny.ckpt";
+  expect_in(released + ": an official FlowCLAS checkpoint stores no encoder",
+            ErrorOf([&] { Detector{released}; }));
+  EXPECT_EQ(Detector(released, {.encoder = "builtin"}).encoder_name(), "builtin");
   // A released model in PyTorch's legacy serialization is a torch file, named so, and not taken
   // for one of our archives ("not a FlowCLAS archive").
   const std::string legacy = testing::FixtureDir() + "/official/small_legacy.ckpt";
-  try {
-    Detector old(legacy, {.encoder = "builtin"});
-    FAIL() << "no exception";
-  } catch (const std::exception& e) {
-    EXPECT_NE(std::string(e.what()).find(legacy + ": PyTorch's legacy (pre-1.6) serialization"),
-              std::string::npos)
-        << e.what();
-  }
+  expect_in(legacy + ": PyTorch's legacy (pre-1.6) serialization",
+            ErrorOf([&] { Detector(legacy, {.encoder = "builtin"}); }));
   const Detector detector(testing::TinyTrainedRun());
-  EXPECT_THROW(detector.Score(cv::Mat(64, 128, CV_32FC3)), std::invalid_argument);
-  EXPECT_THROW(detector.Score(cv::Mat()), std::invalid_argument);
+  expect_in("Detector::Score: the image is 128 x 64 CV_32FC3, expected a non-empty CV_8UC3",
+            ErrorOf([&] { detector.Score(cv::Mat(64, 128, CV_32FC3)); }));
+  expect_in("Detector::Score: the image is 0 x 0", ErrorOf([&] { detector.Score(cv::Mat()); }));
+  const std::vector<cv::Mat> inliers = {cv::Mat(64, 128, CV_8UC3, cv::Scalar::all(90)),
+                                        cv::Mat(64, 128, CV_8UC1)};
+  expect_in("inlier image 1 is 128 x 64 CV_8UC1",
+            ErrorOf([&] { detector.ThresholdAtFalsePositiveRate(inliers, 0.1); }));
+  expect_in("false_positive_rate 1.5",
+            ErrorOf([&] { detector.ThresholdAtFalsePositiveRate(inliers, 1.5); }));
+  expect_in("no inlier images", ErrorOf([&] { detector.ThresholdAtFalsePositiveRate({}, 0.1); }));
+  // Library words: a program embedding the detector has no command line to point at.
+  for (const std::string& m : messages) EXPECT_EQ(m.find("--"), std::string::npos) << m;
+}
+
+TEST(Detector, ComputeThreadsSizeTheProcessPoolAndChangeNoResult) {
+  const Detector detector(testing::TinyTrainedRun());
+  const cv::Mat bgr = Bgr(data::GenerateAnomalyScene(6, SceneSize(64, 128)).image);
+  SetComputeThreads(1);
+  EXPECT_EQ(NumThreads(), 1);
+  const Detection one = detector.Score(bgr);
+  SetComputeThreads(2);
+  EXPECT_EQ(NumThreads(), 2);
+  const Detection two = detector.Score(bgr);
+  SetComputeThreads(0);  // back to the default for the rest of the process
+  // Bit equality: the kernels give the same bits for any thread count (graph/parallel.h).
+  EXPECT_TRUE(Same(one.anomaly, two.anomaly));
+  EXPECT_TRUE(Same(one.log_likelihood, two.log_likelihood));
 }
 
 TEST(Detector, ConcurrentScoreCallsGetTheSerialResults) {

@@ -86,7 +86,7 @@ std::vector<cv::Mat> SyntheticImages() {
 }
 
 TEST(OnnxExport, OpenCvDnnMatchesTheModelOnSyntheticScenes) {
-  const deploy::TrainedScorer trained(testing::TinyTrainedRun(), "", "official");
+  const deploy::TrainedScorer trained(testing::TinyTrainedRun(), "", ScoreFormula::kOfficial);
   for (ScoreFormula formula :
        {ScoreFormula::kOfficial, ScoreFormula::kPaper, ScoreFormula::kDensity}) {
     const auto [score, ll] =
@@ -136,7 +136,7 @@ int RunOnnxChecker(const std::string& path) {
 TEST(OnnxExport, TheOnnxCheckerAcceptsTheExport) {
   if (!HaveOnnxChecker())
     GTEST_SKIP() << "no /usr/bin/python3 with onnx (Debian's python3-onnx): checker not run";
-  const deploy::TrainedScorer trained(testing::TinyTrainedRun(), "", "official");
+  const deploy::TrainedScorer trained(testing::TinyTrainedRun(), "", ScoreFormula::kOfficial);
   const std::string path = ::flowclas::testing::UniqueTempPath("checked.onnx");
   WriteOnnx(ScoringModel(
                 trained.model(),

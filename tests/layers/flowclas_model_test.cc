@@ -1,10 +1,12 @@
 // The composed model: the paper configuration's parameter count, weight-decay groups, the
-// identity start of the flow, anomaly scores and a save/load round trip.
+// identity start of the flow, anomaly scores (one pass for score and log-likelihood) and a
+// save/load round trip.
 #include "layers/flowclas_model.h"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 
 #include "tests/gradcheck.h"
 
@@ -12,6 +14,11 @@ namespace flowclas {
 namespace {
 
 using testing::RandomNormal;
+
+bool SameBits(const Tensor<float>& a, const Tensor<float>& b) {
+  return a.shape() == b.shape() &&
+         std::memcmp(a.data(), b.data(), static_cast<size_t>(a.numel()) * sizeof(float)) == 0;
+}
 
 TEST(FlowClasModel, PaperConfigurationParameterCount) {
   // C = 768, L = 16, residual subnet, C' = 128, K = 19: the PyTorch peer counts 49,606,656 for the
@@ -137,6 +144,32 @@ TEST(FlowClasModel, DensityScoreIsTheExactLogLikelihoodPerDimension) {
     EXPECT_NEAR(std::log(1 - density[i]) - std::log(1 - paper[i]), logdet[i] / 4, 1e-10);
   }
   EXPECT_GT(spread, 1e-3);  // the test would not see a constant log-det being dropped
+}
+
+TEST(FlowClasModel, EvaluateGivesTheTwoCallsResultsBitForBit) {
+  // Bit equality, not closeness: Evaluate runs the input norm and the flow once where
+  // AnomalyScore and LogLikelihood run them once each, on the same features with the same
+  // parameters. The kernels are deterministic (graph/parallel.h: the same bits however the work
+  // is chunked), so each pass gives the same z and log-det bits, and the score and log p_Z are
+  // then computed from them by the same code. Float, as scoring runs; upsampled, both norms, a
+  // batch of two, and parameters off their initial values so that every term varies per cell.
+  for (InputNorm norm : {InputNorm::kLayerNorm, InputNorm::kNone}) {
+    FlowClasModel<float> model({.flow = {.channels = 6, .blocks = 2},
+                                .projection_channels = 0,
+                                .num_classes = 0,
+                                .input_norm = norm});
+    const Tensor<float> f = Cast<float>(RandomNormal(Shape{2, 6, 5, 7}, 11, 0.3, 2.0));
+    model.InitializeFromData(f);
+    testing::PerturbParameters(model.Parameters(), 12, 0.2);
+    for (ScoreFormula formula :
+         {ScoreFormula::kOfficial, ScoreFormula::kPaper, ScoreFormula::kDensity}) {
+      const Evaluation<float> e = model.Evaluate(f, 40, 56, formula);
+      const std::string tag = std::string(NameOf(norm)) + ", " + NameOf(formula);
+      EXPECT_EQ(e.score.shape(), (Shape{2, 1, 40, 56})) << tag;
+      EXPECT_TRUE(SameBits(e.score, model.AnomalyScore(f, 40, 56, formula))) << tag;
+      EXPECT_TRUE(SameBits(e.log_likelihood, model.LogLikelihood(f))) << tag;
+    }
+  }
 }
 
 TEST(FlowClasModel, SaveLoadRoundTripAndWrongConfigurationRefused) {
