@@ -99,8 +99,8 @@ class FlowClasModel : public Module<T> {
   // log p_Z(z) per feature cell, B x 1 x H x W (no tape).
   Tensor<T> LogLikelihood(const Tensor<T>& features) const;
   // Both of the above from one pass of the input norm and the flow (no tape), bit for bit what
-  // the two calls give: each recomputes the same z and log-det from the same features, and the
-  // score and log p_Z are then the same functions of them.
+  // the two calls give: the flow's kernels are deterministic, so each pass over the same features
+  // gives the same z and log-det, and the score and log p_Z are the same functions of them.
   Evaluation<T> Evaluate(const Tensor<T>& features, int64_t height, int64_t width,
                          ScoreFormula formula = ScoreFormula::kOfficial) const;
 
