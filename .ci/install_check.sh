@@ -42,7 +42,7 @@ version=$(sed -n 's/^project(flowclas_cpp VERSION \([0-9.]*\) .*/\1/p' CMakeList
 check_package() {
   local prefix=$1
   [ "$(cd "$prefix/include" && find . -type f | sort | paste -sd' ')" = \
-    "./flowclas/detector.h ./flowclas/version.h" ] || fail "$prefix/include: not the public headers alone"
+    "./flowclas/detector.h ./flowclas/score_formula.h ./flowclas/version.h" ] || fail "$prefix/include: not the public headers alone"
   [ "$(cd "$prefix/lib" && ls ./*.a | xargs -n1 basename | sort | paste -sd' ')" = \
     "$(echo $scoring_libs | tr ' ' '\n' | sort | paste -sd' ')" ] || \
     fail "$prefix/lib: static libraries other than the scoring ones: $(ls "$prefix"/lib/*.a)"
@@ -92,6 +92,7 @@ if echo "$exported" | grep -vE '^(flowclas::|typeinfo (name )?for flowclas::|vta
   fail "$so exports symbols outside the flowclas:: API"
 fi
 echo "$exported" | grep -q '^flowclas::Detector::Score' || fail "$so does not export the Detector"
+echo "$exported" | grep -q '^flowclas::SetComputeThreads' || fail "$so does not export SetComputeThreads"
 cmake -S examples/score_image -B "$work/example-shared" -DCMAKE_PREFIX_PATH="$work/prefix-shared" \
   -DCMAKE_BUILD_TYPE=Release -DFLOWCLAS_EXAMPLE_SHARED=ON
 cmake --build "$work/example-shared" -j2

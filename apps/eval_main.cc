@@ -30,6 +30,7 @@
 #include <optional>
 
 #include "apps/app_main.h"
+#include "apps/enum_flag.h"
 #include "apps/image_inputs.h"
 #include "apps/progress.h"
 #include "deploy/scoring.h"
@@ -133,7 +134,7 @@ void ReportOnStderr(eval::BenchmarkRunOptions* options, std::optional<Progress>*
 int Run(const dist::ProcessGroup& world) {
   if (FLAGS_threads > 0) SetNumThreads(FLAGS_threads);
   eval::BenchmarkRunOptions options{
-      .mode = ParseFlag("mode", [] { return ParseEnum<eval::MetricsMode>(FLAGS_mode); }),
+      .mode = EnumFlag<eval::MetricsMode>("mode", FLAGS_mode),
       .examples = FLAGS_examples,
       .threshold = ThresholdFlag(),
       .write_masks = FLAGS_write_masks,
@@ -143,7 +144,10 @@ int Run(const dist::ProcessGroup& world) {
       .ranks = RanksOf(world)};
   const std::vector<eval::BenchmarkName> names =
       ParseFlag("benchmarks", [] { return eval::ParseBenchmarkList(FLAGS_benchmarks); });
-  const deploy::TrainedScorer trained(FLAGS_checkpoint, FLAGS_encoder, FLAGS_formula);
+  if (FLAGS_checkpoint.empty())
+    throw std::invalid_argument("--checkpoint is required (a run folder or checkpoint.bin)");
+  const ScoreFormula formula = EnumFlag<ScoreFormula>("formula", FLAGS_formula);
+  const deploy::TrainedScorer trained(FLAGS_checkpoint, FLAGS_encoder, formula);
   options.out =
       FLAGS_out.empty() ? model_io::RunFolder::Of(trained.checkpoint_path()).eval_dir() : FLAGS_out;
   std::vector<eval::Benchmark> benchmarks;

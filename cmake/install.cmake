@@ -1,7 +1,7 @@
 # cmake --install: the scoring library, for programs outside this tree that load a trained run and
 # score images. Nothing of training (losses, AdamW, the Trainer, datasets, MPI) is installed.
 #
-#   <prefix>/include/flowclas/detector.h, version.h   the public API (pimpl: std + OpenCV core)
+#   <prefix>/include/flowclas/{detector,score_formula,version}.h   the public API (std + OpenCV core)
 #   <prefix>/lib/libflowclas_{graph,layers,model_io,encoders,deploy}.a
 #                                                   the static scoring libraries
 #   <prefix>/lib/libflowclas.so.<version>            the same as one shared library (FLOWCLAS_SHARED)
@@ -58,6 +58,7 @@ endif()
 install(TARGETS ${FLOWCLAS_INSTALLED_TARGETS} EXPORT FlowClasTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR} LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(FILES ${PROJECT_SOURCE_DIR}/include/flowclas/detector.h
+              ${PROJECT_SOURCE_DIR}/include/flowclas/score_formula.h
               ${PROJECT_BINARY_DIR}/include/flowclas/version.h
         DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/flowclas)
 # Found by encoders::EncoderDescriptionDir() at the configured prefix, or through
