@@ -10,6 +10,7 @@
 #include "encoders/pos_embed_resample.h"
 #include "graph/aligned_buffer.h"
 #include "graph/ops/gemm.h"
+#include "graph/ops/norm_layers.h"
 #include "graph/parallel.h"
 
 namespace flowclas::encoders {
@@ -22,26 +23,6 @@ template <typename S>
 using ConstRowArray = Eigen::Map<const Eigen::Array<S, 1, Eigen::Dynamic>>;
 
 constexpr double kLayerNormEps = 1e-6;
-
-// y = LayerNorm(x) over rows of d entries.
-template <typename S>
-void LayerNormRows(const S* x, int64_t n, int64_t d, const Tensor<S>& w, const Tensor<S>& b, S* y) {
-  ConstRowArray<S> wa(w.data(), d), ba(b.data(), d);
-  ParallelFor(
-      n,
-      [&](int64_t r0, int64_t r1) {
-        for (int64_t r = r0; r < r1; ++r) {
-          ConstRowArray<S> xr(x + r * d, d);
-          RowArray<S> yr(y + r * d, d);
-          const S mean = xr.sum() / S(d);
-          yr = xr - mean;
-          const S var = yr.square().sum() / S(d);
-          const S inv = S(1) / std::sqrt(var + S(kLayerNormEps));
-          yr = yr * inv * wa + ba;
-        }
-      },
-      MinChunkRows(d));
-}
 
 // y = x W^T (x: n x in, W: out x in), then epilogue(r0, r1) on the rows each thread computed,
 // while they are still warm.
@@ -73,8 +54,10 @@ void AddScaledResidual(S* t, const S* y, int64_t r0, int64_t r1, int64_t d, cons
     RowArray<S>(t + r * d, d) += ga * (ConstRowArray<S>(y + r * d, d) + ba);
 }
 
-// Row r of x (n x d) softmax'd in place after scaling by `scale`; returns nothing, the rows sum 1
-// only when `normalise`; otherwise the sums are written to `sums`.
+// The unnormalised softmax of one row of d logits scaled by `scale`, in place:
+// row = exp(scale (row - max)), and *sum = its sum (attention divides its d_h outputs by the sum,
+// fewer divisions than the n scores). Eigen's exp takes a vector of entries at a time, which is
+// why this is not graph/ops' Softmax (dinov2_vit.h).
 template <typename S>
 void SoftmaxRow(S* row, int64_t d, S scale, S* sum) {
   RowArray<S> a(row, d);
@@ -258,7 +241,7 @@ void Dinov2Vit<S>::RunBlock(const Block& b, S* t, int64_t n, S* scratch) const {
   S* yb = ya + n * d;           // n x d
   S* qkv = yb + n * d;          // n x 3d
   S* hidden = qkv + 3 * n * d;  // n x hid
-  LayerNormRows(t, n, d, b.norm1_w, b.norm1_b, ya);
+  LayerNormRows(t, n, d, b.norm1_w.data(), b.norm1_b.data(), kLayerNormEps, ya);
   Linear(ya, n, d, b.qkv_w, 3 * d, qkv,
          [&](int64_t r0, int64_t r1) { AddBias(qkv, r0, r1, 3 * d, b.qkv_b); });
   // Attention: one (head, block of queries) per work item.
@@ -282,7 +265,7 @@ void Dinov2Vit<S>::RunBlock(const Block& b, S* t, int64_t n, S* scratch) const {
   });
   Linear(ya, n, d, b.proj_w, d, yb,
          [&](int64_t r0, int64_t r1) { AddScaledResidual(t, yb, r0, r1, d, b.proj_b, b.ls1); });
-  LayerNormRows(t, n, d, b.norm2_w, b.norm2_b, ya);
+  LayerNormRows(t, n, d, b.norm2_w.data(), b.norm2_b.data(), kLayerNormEps, ya);
   Linear(ya, n, d, b.fc1_w, hid, hidden, [&](int64_t r0, int64_t r1) {
     ConstRowArray<S> ba(b.fc1_b.data(), hid);
     const S inv_sqrt2 = S(M_SQRT1_2);
@@ -387,7 +370,7 @@ Tensor<S> Dinov2Vit<S>::Forward(const Tensor<S>& x, const VitTap& tap) const {
     }
     S* src = tp;
     if (tap.norm) {
-      LayerNormRows(tp, np, d, norm_w_, norm_b_, scratch.data());
+      LayerNormRows(tp, np, d, norm_w_.data(), norm_b_.data(), kLayerNormEps, scratch.data());
       src = scratch.data();
     }
     // Tokens (np x d) -> d x h x w.

@@ -33,7 +33,10 @@
 // Cost: the linear layers and both attention products are GEMMs on graph/ops/gemm.h's backend;
 // attention runs one (head, block of 256 queries) at a time on each thread, so the scores of one
 // head are never held for all queries at once: peak memory is the weights, a few n x 4D
-// activations and 256 x n scores per thread.
+// activations and 256 x n scores per thread. The LayerNorms are graph/ops' LayerNormRows
+// (graph/ops/norm_layers.h). The softmax is the ViT's own, with Eigen's vectorised exp: the n x n
+// scores of every head are the one place where exp's cost shows, and graph/ops' Softmax, which
+// takes exp one entry at a time and sums in double in order, makes the forward 1.7 times as long.
 
 #include <memory>
 #include <string>

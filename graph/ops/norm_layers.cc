@@ -359,6 +359,33 @@ Tensor<S> ChannelLayerNorm(const Tensor<S>& x, const Tensor<S>& weight, const Te
   return ApplyNorm<true>(x, L, mean, rstd, weight, bias);
 }
 
+// ChannelLayerNorm's two passes for one contiguous row, its sums in Accumulator<S> taken as
+// GroupNorm takes a contiguous plane's (LaneSum): vectorised, in an order fixed by d alone.
+template <typename S>
+void LayerNormRows(const S* x, int64_t rows, int64_t d, const S* weight, const S* bias, double eps,
+                   S* y) {
+  using std::sqrt;
+  using A = Accumulator<S>;
+  const A count(static_cast<double>(d));
+  ParallelFor(
+      rows,
+      [&](int64_t r0, int64_t r1) {
+        for (int64_t r = r0; r < r1; ++r) {
+          const S* px = x + r * d;
+          S* py = y + r * d;
+          const A mu = LaneSum<A>(d, [px](int64_t k) { return A(px[k]); }) / count;
+          const A sq = LaneSum<A>(d, [px, mu](int64_t k) {
+            const A dev = A(px[k]) - mu;
+            return dev * dev;
+          });
+          const S mean = static_cast<S>(mu);
+          const S rstd = static_cast<S>(A(1) / sqrt(sq / count + A(eps)));
+          for (int64_t k = 0; k < d; ++k) py[k] = (px[k] - mean) * (rstd * weight[k]) + bias[k];
+        }
+      },
+      MinChunkRows(d));
+}
+
 namespace {
 
 template <bool kRelu, typename S>
@@ -445,6 +472,7 @@ Var<T> BatchNorm(const Var<T>& x, const Var<T>& weight, const Var<T>& bias,
                                BatchNormState<RealScalar<S>>*, const BatchNormOptions&);
 FLOWCLAS_FOR_EACH_SCALAR(FLOWCLAS_INSTANTIATE_KERNELS)
 #define FLOWCLAS_INSTANTIATE_OPS(T)                                                        \
+  template void LayerNormRows(const T*, int64_t, int64_t, const T*, const T*, double, T*); \
   template Var<T> ChannelLayerNorm(const Var<T>&, const Var<T>&, const Var<T>&, double);   \
   template Var<T> GroupNorm(const Var<T>&, const Var<T>&, const Var<T>&, int, double);     \
   template Var<T> GroupNormRelu(const Var<T>&, const Var<T>&, const Var<T>&, int, double); \

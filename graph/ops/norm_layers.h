@@ -72,6 +72,14 @@ struct BatchNormOptions {
 template <typename S>
 Tensor<S> ChannelLayerNorm(const Tensor<S>& x, const Tensor<S>& weight, const Tensor<S>& bias,
                            double eps = 1e-5);
+// LayerNorm over each row of a rows x d matrix held in memory the caller owns (a transformer's
+// token rows, which live in scratch buffers rather than Tensors): ChannelLayerNorm of the matrix
+// as an [rows, d] tensor, by the same recipe (two passes, sums in double for float), equal to it
+// up to rounding: a row's sums are vectorised (LaneSum's order, fixed by d) rather than taken in
+// channel order. weight and bias hold d entries; y may be x.
+template <typename S>
+void LayerNormRows(const S* x, int64_t rows, int64_t d, const S* weight, const S* bias, double eps,
+                   S* y);
 template <typename S>
 Tensor<S> GroupNorm(const Tensor<S>& x, const Tensor<S>& weight, const Tensor<S>& bias,
                     int groups = 1, double eps = 1e-5);

@@ -5,10 +5,12 @@
 #include <algorithm>
 #include <cmath>
 #include <iostream>
+#include <limits>
 #include <map>
 #include <string>
 
 #include "encoders/pos_embed_resample.h"
+#include "graph/ops/norm_layers.h"
 #include "tests/json_fixtures.h"
 #include "tests/placement.h"
 #include "tests/test_data.h"
@@ -248,6 +250,30 @@ TEST(Dinov2Vit, AttentionOverSeveralQueryBlocksMatchesTheDirectComputation) {
   EXPECT_LE(e, 1e-10);
   EXPECT_LE(ef, 1e-4);
   std::cout << "601 tokens: max relative error " << e << " (double), " << ef << " (float)\n";
+}
+
+// The ViT's LayerNorm is graph/ops' LayerNormRows: ChannelLayerNorm of the token rows as an
+// [n, D] tensor, to rounding, in place too.
+template <typename S>
+void ExpectLayerNormRowsIsChannelLayerNorm() {
+  const int64_t n = 37, d = 48;
+  Tensor<S> x(Shape{n, d}), w(Shape{d}), b(Shape{d});
+  for (int64_t i = 0; i < x.numel(); ++i) x[i] = S(3 * std::sin(0.7 * i) + 0.5);
+  for (int64_t j = 0; j < d; ++j) w[j] = S(1 + 0.1 * std::cos(j)), b[j] = S(0.01 * j);
+  const Tensor<S> expected = ChannelLayerNorm(x, w, b, 1e-6);
+  Tensor<S> y(x.shape());
+  LayerNormRows(x.data(), n, d, w.data(), b.data(), 1e-6, y.data());
+  LayerNormRows(x.data(), n, d, w.data(), b.data(), 1e-6, x.data());
+  const double tol = 4 * std::numeric_limits<S>::epsilon();
+  for (int64_t i = 0; i < y.numel(); ++i) {
+    ASSERT_NEAR(y[i], expected[i], tol * std::max(1.0, std::abs(double(expected[i])))) << i;
+    ASSERT_EQ(x[i], y[i]) << i;
+  }
+}
+
+TEST(Dinov2Vit, LayerNormIsTheGraphsLayerNorm) {
+  ExpectLayerNormRowsIsChannelLayerNorm<float>();
+  ExpectLayerNormRowsIsChannelLayerNorm<double>();
 }
 
 // One computation, one result: the forward's bits do not depend on where the heap puts its
