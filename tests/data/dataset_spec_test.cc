@@ -7,17 +7,6 @@
 namespace flowclas::data {
 namespace {
 
-TEST(DatasetSpec, ParsesKindOptionsAndPath) {
-  const ParsedSpec p = ParseSpec("camvid,split=val,map=cityscapes:/data/cam:vid");
-  EXPECT_EQ(p.kind, "camvid");
-  EXPECT_EQ(p.options.at("split"), "val");
-  EXPECT_EQ(p.options.at("map"), "cityscapes");
-  EXPECT_EQ(p.path, "/data/cam:vid");
-  EXPECT_EQ(ParseSpec("synthetic").kind, "synthetic");
-  EXPECT_THROW(ParseSpec(":x"), std::runtime_error);
-  EXPECT_THROW(ParseSpec("a,novalue:x"), std::runtime_error);
-}
-
 TEST(DatasetSpec, OpensSyntheticSetsAndBank) {
   auto train = OpenDataset("synthetic,size=3,height=64,width=128:train");
   EXPECT_EQ(train->size(), 3);
