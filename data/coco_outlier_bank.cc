@@ -151,129 +151,150 @@ void FitToImage(Pending& p, const CocoOutlierBank::Image& image) {
   }
 }
 
-}  // namespace
+using Image = CocoOutlierBank::Image;
 
-CocoOutlierBank::CocoOutlierBank(const CocoOutlierOptions& options) : options_(options) {
-  std::ifstream in(options.annotation_file, std::ios::binary);
-  if (!in) throw std::runtime_error(options.annotation_file + ": cannot open COCO annotation file");
-  Load(in);
-}
+// One read of an instances file. The stream parse hands each image, annotation and category over
+// as it completes; an annotation whose image has not come yet waits until the end (COCO's files
+// list images first, but JSON does not promise it). A bad annotation is skipped and counted, or
+// fails the read under strict_annotations; its class still counts against its image.
+class InstancesReader {
+ public:
+  explicit InstancesReader(const CocoOutlierOptions& options) : options_(options) {}
 
-CocoOutlierBank::CocoOutlierBank(const CocoOutlierOptions& options, std::istream& annotations)
-    : options_(options) {
-  Load(annotations);
-}
+  // Reads the whole stream; throws for anything that is not a COCO instances file.
+  void Parse(std::istream& in);
+  // The category ids of the excluded class names; throws naming one that is not a category.
+  std::set<int64_t> ExcludedCategories() const;
+  // Attaches the annotations that came before their image (or skips them: unknown image id).
+  void ResolvePending();
+  // Per image: whether a skipped annotation of an `excluded` class belongs to it.
+  std::vector<bool> SkippedExcluded(const std::set<int64_t>& excluded) const;
 
-void CocoOutlierBank::Load(std::istream& in) {
-  const std::string& path = options_.annotation_file;
-  auto fail = [&](const std::string& what) { throw std::runtime_error(path + ": " + what); };
-  if (!fs::is_directory(options_.image_dir))
-    throw std::runtime_error(options_.image_dir + ": COCO image folder is not a directory");
+  std::vector<Image>& images() { return all_; }
+  int64_t skipped() const { return skipped_; }
+  // "<file>: skipped N bad annotations (ids a, b, ...; first: <why>)".
+  std::string SkippedSummary() const;
+  [[noreturn]] void Fail(const std::string& what) const {
+    throw std::runtime_error(options_.annotation_file + ": " + what);
+  }
 
-  std::vector<Image> all;
-  std::unordered_map<int64_t, size_t> index_of;
-  std::map<std::string, int64_t> category_id;
-  std::vector<Pending> pending;  // annotations whose image was not known yet
+ private:
+  void Skip(const Pending& p, const std::string& why);
+  void Resolve(Pending& p, size_t image_index);
+  void OnImage(const json& im);
+  void OnAnnotation(const json& a);
+  void OnCategory(const json& c);
+
+  const CocoOutlierOptions& options_;
+  std::vector<Image> all_;
+  std::unordered_map<int64_t, size_t> index_of_;
+  std::map<std::string, int64_t> category_id_;
+  std::vector<Pending> pending_;  // annotations whose image was not known yet
   // (image index, category) of the bad annotations: their class still excludes their image.
-  std::vector<std::pair<size_t, int64_t>> bad_classes;
-  int64_t skipped = 0;
-  std::vector<int64_t> skipped_ids;  // the first few
-  std::string first_reason;
+  std::vector<std::pair<size_t, int64_t>> bad_classes_;
+  int64_t skipped_ = 0;
+  std::vector<int64_t> skipped_ids_;  // the first few
+  std::string first_reason_;
+};
 
-  auto skip = [&](const Pending& p, const std::string& why) {
-    const std::string what = "annotation " + std::to_string(p.id) + ": " + why;
-    if (options_.strict_annotations) fail(what + " (strict annotations)");
-    if (skipped == 0) first_reason = what;
-    if (skipped_ids.size() < 5) skipped_ids.push_back(p.id);
-    ++skipped;
-  };
-  // Fits an annotation whose image is known; a bad one keeps only its class (has_shape false).
-  auto resolve = [&](Pending& p, size_t image_index) {
-    if (p.has_shape) {
-      try {
-        FitToImage(p, all[image_index]);
-      } catch (const BadAnnotation& b) {
-        p.has_shape = false;
-        p.why = b.why;
-      }
-    }
-    if (!p.has_shape) {
-      skip(p, p.why);
-      bad_classes.emplace_back(image_index, p.inst.category_id);
-      return;
-    }
-    all[image_index].instances.push_back(std::move(p.inst));
-  };
+void InstancesReader::Skip(const Pending& p, const std::string& why) {
+  const std::string what = "annotation " + std::to_string(p.id) + ": " + why;
+  if (options_.strict_annotations) Fail(what + " (strict annotations)");
+  if (skipped_ == 0) first_reason_ = what;
+  if (skipped_ids_.size() < 5) skipped_ids_.push_back(p.id);
+  ++skipped_;
+}
 
-  auto on_image = [&](const json& im) {
-    auto field = [&](const char* key) -> const json& {
-      auto it = im.find(key);
-      if (it == im.end()) fail(std::string("an image entry has no \"") + key + "\"");
-      return *it;
-    };
-    const json& id = field("id");
-    const json& file = field("file_name");
-    const json& h = field("height");
-    const json& w = field("width");
-    if (!id.is_number_integer() || !file.is_string() || !h.is_number_integer() ||
-        !w.is_number_integer())
-      fail("an image entry has a mistyped id, file_name, height or width");
-    Image image;
-    image.file = file.get<std::string>();
-    const int64_t height = h.get<int64_t>(), width = w.get<int64_t>();
-    if (height <= 0 || width <= 0) fail("image " + image.file + " has no size");
-    if (height > MaxImagePixels() / width)
-      fail("image " + image.file + " declares " + std::to_string(width) + "x" +
-           std::to_string(height) + " pixels, more than the limit of " +
-           std::to_string(MaxImagePixels()));
-    image.height = static_cast<int>(height);
-    image.width = static_cast<int>(width);
-    if (!index_of.emplace(id.get<int64_t>(), all.size()).second)
-      fail("image id " + std::to_string(id.get<int64_t>()) + " appears twice");
-    all.push_back(std::move(image));
-  };
-  auto on_annotation = [&](const json& a) {
-    Pending p;
+// Fits an annotation whose image is known; a bad one keeps only its class (has_shape false).
+void InstancesReader::Resolve(Pending& p, size_t image_index) {
+  if (p.has_shape) {
     try {
-      if (!a.is_object()) throw BadAnnotation{"not a JSON object"};
-      auto id = a.find("id");
-      if (id != a.end() && id->is_number_integer()) p.id = id->get<int64_t>();
-      p.image_id = IntField(a, "image_id");
-      p.inst.category_id = IntField(a, "category_id");
-      auto crowd = a.find("iscrowd");
-      p.inst.crowd = crowd != a.end() && crowd->is_number() && crowd->get<double>() != 0;
-      auto area = a.find("area");
-      // Clamped before the cast: a double beyond float's range cast to float is undefined.
-      const double area_value = area != a.end() && area->is_number() ? area->get<double>() : 0.0;
-      p.inst.area = static_cast<float>(std::clamp(area_value, -1e30, 1e30));
+      FitToImage(p, all_[image_index]);
     } catch (const BadAnnotation& b) {
-      skip(p, b.why);  // without image and class there is nothing left to use
-      return;
-    }
-    try {
-      auto seg = a.find("segmentation");
-      if (seg == a.end()) throw BadAnnotation{"no segmentation"};
-      ReadShape(*seg, p);
-      p.has_shape = true;
-    } catch (const BadAnnotation& b) {
+      p.has_shape = false;
       p.why = b.why;
     }
-    auto it = index_of.find(p.image_id);
-    if (it != index_of.end())
-      resolve(p, it->second);
-    else
-      pending.push_back(std::move(p));
-  };
-  auto on_category = [&](const json& c) {
-    auto name = c.find("name");
-    auto id = c.find("id");
-    if (name == c.end() || !name->is_string() || id == c.end() || !id->is_number_integer())
-      fail("a category entry needs a string name and an integer id");
-    category_id[name->get<std::string>()] = id->get<int64_t>();
-  };
+  }
+  if (!p.has_shape) {
+    Skip(p, p.why);
+    bad_classes_.emplace_back(image_index, p.inst.category_id);
+    return;
+  }
+  all_[image_index].instances.push_back(std::move(p.inst));
+}
 
-  // Stream parse: each element of the three arrays is handed over when complete and then
-  // discarded, so the document is never held whole (a DOM of train2017 costs several GB).
+void InstancesReader::OnImage(const json& im) {
+  auto field = [&](const char* key) -> const json& {
+    auto it = im.find(key);
+    if (it == im.end()) Fail(std::string("an image entry has no \"") + key + "\"");
+    return *it;
+  };
+  const json& id = field("id");
+  const json& file = field("file_name");
+  const json& h = field("height");
+  const json& w = field("width");
+  if (!id.is_number_integer() || !file.is_string() || !h.is_number_integer() ||
+      !w.is_number_integer())
+    Fail("an image entry has a mistyped id, file_name, height or width");
+  Image image;
+  image.file = file.get<std::string>();
+  const int64_t height = h.get<int64_t>(), width = w.get<int64_t>();
+  if (height <= 0 || width <= 0) Fail("image " + image.file + " has no size");
+  if (height > MaxImagePixels() / width)
+    Fail("image " + image.file + " declares " + std::to_string(width) + "x" +
+         std::to_string(height) + " pixels, more than the limit of " +
+         std::to_string(MaxImagePixels()));
+  image.height = static_cast<int>(height);
+  image.width = static_cast<int>(width);
+  if (!index_of_.emplace(id.get<int64_t>(), all_.size()).second)
+    Fail("image id " + std::to_string(id.get<int64_t>()) + " appears twice");
+  all_.push_back(std::move(image));
+}
+
+void InstancesReader::OnAnnotation(const json& a) {
+  Pending p;
+  try {
+    if (!a.is_object()) throw BadAnnotation{"not a JSON object"};
+    auto id = a.find("id");
+    if (id != a.end() && id->is_number_integer()) p.id = id->get<int64_t>();
+    p.image_id = IntField(a, "image_id");
+    p.inst.category_id = IntField(a, "category_id");
+    auto crowd = a.find("iscrowd");
+    p.inst.crowd = crowd != a.end() && crowd->is_number() && crowd->get<double>() != 0;
+    auto area = a.find("area");
+    // Clamped before the cast: a double beyond float's range cast to float is undefined.
+    const double area_value = area != a.end() && area->is_number() ? area->get<double>() : 0.0;
+    p.inst.area = static_cast<float>(std::clamp(area_value, -1e30, 1e30));
+  } catch (const BadAnnotation& b) {
+    Skip(p, b.why);  // without image and class there is nothing left to use
+    return;
+  }
+  try {
+    auto seg = a.find("segmentation");
+    if (seg == a.end()) throw BadAnnotation{"no segmentation"};
+    ReadShape(*seg, p);
+    p.has_shape = true;
+  } catch (const BadAnnotation& b) {
+    p.why = b.why;
+  }
+  auto it = index_of_.find(p.image_id);
+  if (it != index_of_.end())
+    Resolve(p, it->second);
+  else
+    pending_.push_back(std::move(p));
+}
+
+void InstancesReader::OnCategory(const json& c) {
+  auto name = c.find("name");
+  auto id = c.find("id");
+  if (name == c.end() || !name->is_string() || id == c.end() || !id->is_number_integer())
+    Fail("a category entry needs a string name and an integer id");
+  category_id_[name->get<std::string>()] = id->get<int64_t>();
+}
+
+// Stream parse: each element of the three arrays is handed over when complete and then
+// discarded, so the document is never held whole (a DOM of train2017 costs several GB).
+void InstancesReader::Parse(std::istream& in) {
   enum class Section { kOther, kImages, kAnnotations, kCategories };
   Section section = Section::kOther;
   bool section_is_array = false;
@@ -282,7 +303,7 @@ void CocoOutlierBank::Load(std::istream& in) {
     using E = json::parse_event_t;
     if (depth == 0 && event == E::object_start) return true;
     if (depth == 0 && (event == E::array_start || event == E::value))
-      fail("not a COCO instances file (the top level is not a JSON object)");
+      Fail("not a COCO instances file (the top level is not a JSON object)");
     if (depth == 1) {
       if (event == E::key) {
         const std::string& k = parsed.get_ref<const std::string&>();
@@ -299,23 +320,26 @@ void CocoOutlierBank::Load(std::istream& in) {
         return true;
       }
       if (section != Section::kOther && (event == E::object_start || event == E::value))
-        fail("not a COCO instances file (images, annotations and categories must be arrays)");
+        Fail("not a COCO instances file (images, annotations and categories must be arrays)");
       // Other top-level fields (info, licenses) are dropped as soon as they are complete.
       return event == E::object_start;
     }
     if (depth == 2 && section_is_array && section != Section::kOther) {
       if (event == E::object_end) {
-        if (section == Section::kImages) on_image(parsed);
-        else if (section == Section::kAnnotations) on_annotation(parsed);
-        else on_category(parsed);
+        if (section == Section::kImages)
+          OnImage(parsed);
+        else if (section == Section::kAnnotations)
+          OnAnnotation(parsed);
+        else
+          OnCategory(parsed);
         return false;
       }
       if (event == E::value || event == E::array_end) {
         if (section == Section::kAnnotations) {
-          on_annotation(parsed);
+          OnAnnotation(parsed);
           return false;
         }
-        fail(std::string("not a COCO instances file (an entry of ") +
+        Fail(std::string("not a COCO instances file (an entry of ") +
              (section == Section::kImages ? "images" : "categories") + " is not an object)");
       }
     }
@@ -325,31 +349,78 @@ void CocoOutlierBank::Load(std::istream& in) {
     const json rest = json::parse(in, callback);  // what is left: the emptied arrays
     (void)rest;
   } catch (const json::exception& e) {
-    fail(std::string("malformed JSON: ") + e.what());
+    Fail(std::string("malformed JSON: ") + e.what());
   }
   if (!seen[0] || !seen[1] || !seen[2])
-    fail("not a COCO instances file (needs images, annotations and categories arrays)");
+    Fail("not a COCO instances file (needs images, annotations and categories arrays)");
+}
 
+std::set<int64_t> InstancesReader::ExcludedCategories() const {
   std::set<int64_t> excluded;
   for (const std::string& name : options_.excluded_classes) {
-    auto it = category_id.find(name);
-    if (it == category_id.end()) fail("excluded class \"" + name + "\" is not a category");
+    auto it = category_id_.find(name);
+    if (it == category_id_.end()) Fail("excluded class \"" + name + "\" is not a category");
     excluded.insert(it->second);
   }
-  for (Pending& p : pending) {
-    auto it = index_of.find(p.image_id);
-    if (it == index_of.end()) {
-      skip(p, "refers to unknown image id " + std::to_string(p.image_id));
+  return excluded;
+}
+
+void InstancesReader::ResolvePending() {
+  for (Pending& p : pending_) {
+    auto it = index_of_.find(p.image_id);
+    if (it == index_of_.end()) {
+      Skip(p, "refers to unknown image id " + std::to_string(p.image_id));
       continue;
     }
-    resolve(p, it->second);
+    Resolve(p, it->second);
   }
-  pending.clear();
-  pending.shrink_to_fit();
+  pending_.clear();
+  pending_.shrink_to_fit();
+}
 
-  std::vector<bool> has_excluded(all.size(), false);
-  for (const auto& [i, category] : bad_classes)
+std::vector<bool> InstancesReader::SkippedExcluded(const std::set<int64_t>& excluded) const {
+  std::vector<bool> has_excluded(all_.size(), false);
+  for (const auto& [i, category] : bad_classes_)
     if (excluded.count(category)) has_excluded[i] = true;
+  return has_excluded;
+}
+
+std::string InstancesReader::SkippedSummary() const {
+  std::vector<int64_t> ids_shown = skipped_ids_;
+  std::sort(ids_shown.begin(), ids_shown.end());
+  std::string ids;
+  for (int64_t id : ids_shown) ids += (ids.empty() ? "" : ", ") + std::to_string(id);
+  if (skipped_ > static_cast<int64_t>(ids_shown.size())) ids += ", ...";
+  return options_.annotation_file + ": skipped " + std::to_string(skipped_) + " bad annotation" +
+         (skipped_ == 1 ? "" : "s") + " (ids " + ids + "; first: " + first_reason_ + ")";
+}
+
+}  // namespace
+
+CocoOutlierBank::CocoOutlierBank(const CocoOutlierOptions& options) : options_(options) {
+  std::ifstream in(options.annotation_file, std::ios::binary);
+  if (!in) throw std::runtime_error(options.annotation_file + ": cannot open COCO annotation file");
+  Load(in);
+}
+
+CocoOutlierBank::CocoOutlierBank(const CocoOutlierOptions& options, std::istream& annotations)
+    : options_(options) {
+  Load(annotations);
+}
+
+// Reads the file, then keeps each image with an instance left to paste: instances of excluded
+// classes, crowds and small ones are not kept, and an image showing an excluded class (under
+// Exclusion::kImage) or smaller than min_image_side is dropped.
+void CocoOutlierBank::Load(std::istream& in) {
+  if (!fs::is_directory(options_.image_dir))
+    throw std::runtime_error(options_.image_dir + ": COCO image folder is not a directory");
+  InstancesReader reader(options_);
+  reader.Parse(in);
+  const std::set<int64_t> excluded = reader.ExcludedCategories();
+  reader.ResolvePending();
+
+  std::vector<Image>& all = reader.images();
+  std::vector<bool> has_excluded = reader.SkippedExcluded(excluded);
   for (size_t i = 0; i < all.size(); ++i) {
     bool any = false;
     for (Instance& inst : all[i].instances) {
@@ -366,18 +437,12 @@ void CocoOutlierBank::Load(std::istream& in) {
     else
       ++dropped_images_;
   }
-  skipped_annotations_ = skipped;
-  if (skipped > 0) {
-    std::sort(skipped_ids.begin(), skipped_ids.end());
-    std::string ids;
-    for (int64_t id : skipped_ids) ids += (ids.empty() ? "" : ", ") + std::to_string(id);
-    if (skipped > static_cast<int64_t>(skipped_ids.size())) ids += ", ...";
-    skipped_summary_ = path + ": skipped " + std::to_string(skipped) + " bad annotation" +
-                       (skipped == 1 ? "" : "s") + " (ids " + ids + "; first: " + first_reason +
-                       ")";
+  skipped_annotations_ = reader.skipped();
+  if (skipped_annotations_ > 0) {
+    skipped_summary_ = reader.SkippedSummary();
     LOG(WARNING) << skipped_summary_;
   }
-  if (images_.empty()) fail("no image is left after filtering (every image was dropped)");
+  if (images_.empty()) reader.Fail("no image is left after filtering (every image was dropped)");
 }
 
 OutlierSample CocoOutlierBank::Get(int64_t index) const {
