@@ -21,8 +21,8 @@
 //   output: the patch tokens of the tapped block (optionally after the final LayerNorm),
 //           reshaped to B x D x h x w (token t -> row t / w, column t % w).
 //
-//   Dinov2Vit<float> vit(VitConfig::Preset("vitl14"),
-//   TensorFile::Open("dinov2_vitl14_pretrain.pth"));
+//   const TensorFile weights = TensorFile::Open("dinov2_vitl14_pretrain.pth");
+//   Dinov2Vit<float> vit(VitConfig::Preset("vitl14"), weights);
 //   vit.LoadRein(TensorFile::Open("rein_dinov2l_city.pth", {"state_dict", "backbone.reins."}));
 //   Tensor<float> f = vit.Forward(x, VitTap::LastBlock());   // FlowCLAS's tap
 //

@@ -30,7 +30,8 @@ cv::Mat PadImage(const cv::Mat& image, const Padding& p) {
   return out;
 }
 
-// 255: the void label (data/label_lut.h), ignored by every loss and metric.
+// 255: the void label (kVoidLabel of data/label_lut.h, which encoders/ may not include), ignored
+// by every loss and metric.
 cv::Mat PadLabels(const cv::Mat& labels, const Padding& p) {
   if (p.top == 0 && p.bottom == 0 && p.left == 0 && p.right == 0) return labels;
   cv::Mat out;

@@ -37,7 +37,7 @@ struct Padding {
 
 // Padding that brings `size` up to multiples of `multiple` (top/left get floor(pad / 2)).
 Padding PaddingToMultiple(cv::Size size, int multiple);
-cv::Size PaddedSize(cv::Size size, int multiple);
+cv::Size PaddedSize(cv::Size size, int multiple);            // `size` rounded up to the multiples
 cv::Mat PadImage(const cv::Mat& image, const Padding& p);    // fill 0
 cv::Mat PadLabels(const cv::Mat& labels, const Padding& p);  // fill 255
 

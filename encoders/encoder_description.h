@@ -27,9 +27,9 @@
 // The model file is looked for in order: an absolute "model"; model_dir when given; the JSON's
 // own folder; $FLOWCLAS_SHARED_DIR/data/encoders; <project>/../shared/data/encoders.
 //
-//   EncoderDescription d =
-//   LoadEncoderDescription("encoders/descriptions/espnetv2_s2.0_cityscapes.json"); std::string onnx
-//   = ResolveModelPath(d, "");   // throws listing the places it looked
+//   const std::string dir = EncoderDescriptionDir();
+//   EncoderDescription d = LoadEncoderDescription(dir + "/espnetv2_s2.0_cityscapes.json");
+//   std::string onnx = ResolveModelPath(d, "");   // throws listing the places it looked
 
 #include <map>
 #include <string>

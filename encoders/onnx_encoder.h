@@ -1,12 +1,15 @@
 #ifndef FLOWCLAS_ENCODERS_ONNX_ENCODER_H_
 #define FLOWCLAS_ENCODERS_ONNX_ENCODER_H_
 
-// A frozen pretrained backbone run with OpenCV DNN (cv::dnn::readNetFromONNX, OpenCV 4.6).
+// OnnxEncoder: a frozen pretrained backbone run with OpenCV DNN (cv::dnn::readNetFromONNX,
+// OpenCV 4.6): the CPU-sized CNN backbones (ESPNet, MobileNet) and any model exported to ONNX with
+// a description (encoder_description.h).
 //
 //   OnnxEncoderOptions opt;
 //   opt.tap = "feat_s8";     // "" = the description's default tap
-//   OnnxEncoder enc(LoadEncoderDescription("encoders/descriptions/espnetv2_s2.0_cityscapes.json"),
-//   opt); Tensor<float> f = enc.Encode({rgb});     // 1 x 256 x 32 x 64 for a 512 x 256 input
+//   const std::string dir = EncoderDescriptionDir();      // encoder_description.h
+//   OnnxEncoder enc(LoadEncoderDescription(dir + "/espnetv2_s2.0_cityscapes.json"), opt);
+//   Tensor<float> f = enc.Encode({rgb});     // 1 x 256 x 32 x 64 for a 512 x 256 input
 //
 // Each image is padded to the description's input_multiple (encoder.h), converted to float
 // planes in the model's channel order and normalised as (x * scale - mean) / std, batched into

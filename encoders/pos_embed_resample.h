@@ -3,7 +3,9 @@
 
 // Resampling DINOv2's position embedding from its pretraining grid (M x M, 37 x 37 for the
 // released models) to the h x w patch grid of the input, exactly as PyTorch's
-// F.interpolate(grid[1, D, M, M], mode="bicubic", align_corners=False, ...) does it. Two modes:
+// F.interpolate(grid[1, D, M, M], mode="bicubic", align_corners=False, ...) does it: any input
+// other than the pretraining size needs the position vectors of its own grid, and features that
+// match the PyTorch model's need its exact resampling. Two modes:
 //
 //   offset > 0, no antialias (the models FlowCLAS uses, interpolate_offset = 0.1):
 //     scale_factor s_y = (h + offset) / M; output row i samples source row
