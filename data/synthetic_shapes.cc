@@ -31,10 +31,13 @@ void Fill(cv::Mat* m, const std::vector<cv::Point>& pts, int v = 255) {
 
 }  // namespace
 
+// One draw per statement, last channel first: the order GCC gave the three draws as arguments of
+// one call (which C++ leaves open), so the scenes are the same with every compiler.
 cv::Scalar RandomColor(std::mt19937_64& rng, int lo, int hi) {
-  return cv::Scalar(static_cast<double>(UniformInt(rng, lo, hi)),
-                    static_cast<double>(UniformInt(rng, lo, hi)),
-                    static_cast<double>(UniformInt(rng, lo, hi)));
+  const double c2 = static_cast<double>(UniformInt(rng, lo, hi));
+  const double c1 = static_cast<double>(UniformInt(rng, lo, hi));
+  const double c0 = static_cast<double>(UniformInt(rng, lo, hi));
+  return cv::Scalar(c0, c1, c2);
 }
 
 void AddNoise(cv::Mat* image, double sigma, std::mt19937_64& rng) {
