@@ -22,23 +22,23 @@ cv::Size PaddedSize(cv::Size size, int multiple) {
                   (size.height + multiple - 1) / multiple * multiple);
 }
 
-cv::Mat PadImage(const cv::Mat& image, const Padding& p) {
-  if (p.top == 0 && p.bottom == 0 && p.left == 0 && p.right == 0) return image;
+namespace {
+
+cv::Mat PadWith(const cv::Mat& m, const Padding& p, double fill) {
+  if (p.top == 0 && p.bottom == 0 && p.left == 0 && p.right == 0) return m;
   cv::Mat out;
-  cv::copyMakeBorder(image, out, p.top, p.bottom, p.left, p.right, cv::BORDER_CONSTANT,
-                     cv::Scalar::all(0));
+  cv::copyMakeBorder(m, out, p.top, p.bottom, p.left, p.right, cv::BORDER_CONSTANT,
+                     cv::Scalar::all(fill));
   return out;
 }
 
+}  // namespace
+
+cv::Mat PadImage(const cv::Mat& image, const Padding& p) { return PadWith(image, p, 0); }
+
 // 255: the void label (kVoidLabel of data/label_lut.h, which encoders/ may not include), ignored
 // by every loss and metric.
-cv::Mat PadLabels(const cv::Mat& labels, const Padding& p) {
-  if (p.top == 0 && p.bottom == 0 && p.left == 0 && p.right == 0) return labels;
-  cv::Mat out;
-  cv::copyMakeBorder(labels, out, p.top, p.bottom, p.left, p.right, cv::BORDER_CONSTANT,
-                     cv::Scalar::all(255));
-  return out;
-}
+cv::Mat PadLabels(const cv::Mat& labels, const Padding& p) { return PadWith(labels, p, 255); }
 
 void CheckBatch(const std::vector<cv::Mat>& images, const std::string& who) {
   if (images.empty()) throw std::invalid_argument(who + ": empty batch");
