@@ -27,6 +27,7 @@
 #include "dist/process_group.h"
 #include "graph/enum_names.h"
 #include "graph/parallel.h"
+#include "model_io/run_folder.h"
 #include "train/mode_spec.h"
 #include "train/presets.h"
 #include "train/run_flags.h"
@@ -359,8 +360,8 @@ void CheckResumable(const train::RunConfig& saved, const train::RunConfig& confi
   if (changed.empty()) return;
   std::string list;
   for (const std::string& c : changed) list += (list.empty() ? "" : ", ") + c;
-  throw std::invalid_argument(run_dir + "/config.json: resuming would change " + list +
-                              " (the data, encoder or flags differ from the run's)");
+  throw std::invalid_argument(model_io::RunFolder(run_dir).config() + ": resuming would change " +
+                              list + " (the data, encoder or flags differ from the run's)");
 }
 
 void PrintStart(const train::TrainingRun& run, const train::RunInputs& in, int ranks) {
