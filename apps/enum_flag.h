@@ -1,7 +1,8 @@
 #ifndef FLOWCLAS_APPS_ENUM_FLAG_H_
 #define FLOWCLAS_APPS_ENUM_FLAG_H_
 
-// An enum flag read through the enum's name table (graph/enum_names.h), the error naming the flag:
+// A flag's value parsed by a library function, the error naming the flag; an enum flag read
+// through the enum's name table (graph/enum_names.h):
 //
 //   const ScoreFormula formula = EnumFlag<ScoreFormula>("formula", FLAGS_formula);
 //   // --formula=nope throws std::invalid_argument
@@ -16,13 +17,19 @@
 
 namespace flowclas::apps {
 
-template <typename E>
-E EnumFlag(const char* flag, const std::string& value) {
+// parse(), with "--<flag>: " before the message of the std::invalid_argument it throws.
+template <typename Parse>
+auto ParseFlag(const char* flag, const Parse& parse) {
   try {
-    return ParseEnum<E>(value);
+    return parse();
   } catch (const std::invalid_argument& e) {
     throw std::invalid_argument(std::string("--") + flag + ": " + e.what());
   }
+}
+
+template <typename E>
+E EnumFlag(const char* flag, const std::string& value) {
+  return ParseFlag(flag, [&] { return ParseEnum<E>(value); });
 }
 
 }  // namespace flowclas::apps

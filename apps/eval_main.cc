@@ -84,16 +84,6 @@ const AppInfo kInfo = {
 
 namespace fs = std::filesystem;
 
-// parse(), with the flag's name before the message of its std::invalid_argument.
-template <typename Parse>
-auto ParseFlag(const char* flag, const Parse& parse) {
-  try {
-    return parse();
-  } catch (const std::invalid_argument& e) {
-    throw std::invalid_argument(std::string("--") + flag + ": " + e.what());
-  }
-}
-
 // --threshold: "f1" (nothing: the F1-optimal one) or a finite number, any sign (the density
 // formula's scores are log-likelihoods).
 std::optional<double> ThresholdFlag() {
