@@ -21,7 +21,8 @@ bool IsImageFile(const fs::path& p) {
 }  // namespace
 
 ImageInputs::ImageInputs(const std::string& spec) {
-  if (spec.empty()) throw std::invalid_argument("--images is required (files, a folder or a dataset spec)");
+  if (spec.empty())
+    throw std::invalid_argument("no images given (files, a folder or a dataset spec)");
   std::error_code ec;
   if (fs::is_directory(spec, ec)) {
     for (const auto& e : fs::directory_iterator(spec))

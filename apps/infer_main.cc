@@ -60,6 +60,8 @@ int Run() {
   const deploy::TrainedScorer trained(FLAGS_checkpoint, FLAGS_encoder, formula);
   const deploy::Scorer& scorer = trained.scorer();
   const std::string& checkpoint_path = trained.checkpoint_path();
+  if (FLAGS_images.empty())
+    throw std::invalid_argument("--images is required (files, a folder or a dataset spec)");
   const ImageInputs inputs(FLAGS_images);
   const std::string out =
       FLAGS_out.empty() ? model_io::RunFolder::Of(checkpoint_path).infer_dir() : FLAGS_out;

@@ -207,6 +207,7 @@ std::vector<BenchmarkName> ParseBenchmarkList(const std::string& list) {
     size_t eq = item.find('=');
     if (eq != std::string::npos && eq > item.find_first_of(",:")) eq = std::string::npos;
     const std::string spec = eq == std::string::npos ? item : item.substr(eq + 1);
+    if (spec.empty()) throw std::invalid_argument("benchmark '" + item + "' names no dataset spec");
     std::string name = eq == std::string::npos ? SpecKind(spec) : item.substr(0, eq);
     for (const BenchmarkName& b : out)
       if (b.name == name) name += "_" + std::to_string(out.size());

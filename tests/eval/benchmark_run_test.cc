@@ -292,6 +292,7 @@ TEST(BenchmarkRun, BenchmarkListNames) {
   EXPECT_EQ(list[2].name, "smiyc_anomaly");
   EXPECT_EQ(list[3].name, "synthetic_3");  // a name taken already
   EXPECT_THROW(ParseBenchmarkList(";"), std::invalid_argument);
+  EXPECT_THROW(ParseBenchmarkList("a=synthetic:test;nope="), std::invalid_argument);  // no spec
 }
 
 TEST(BenchmarkRun, MetricsModeNames) {
