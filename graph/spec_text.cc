@@ -1,5 +1,6 @@
 #include "graph/spec_text.h"
 
+#include <optional>
 #include <stdexcept>
 
 namespace flowclas {
@@ -54,28 +55,39 @@ std::string SpecOptions::Str(const std::string& key, const std::string& def) {
   return v;
 }
 
-int64_t SpecOptions::Int(const std::string& key, int64_t def) {
-  const std::string v = Str(key, "");
-  if (v.empty()) return def;
+namespace {
+
+// The whole of `v` as a number by `parse` (std::stoll or std::stod); nullopt when it is not one
+// or has anything after it.
+template <typename T, typename Parse>
+std::optional<T> WholeNumber(const std::string& v, const Parse& parse) {
   try {
     size_t used = 0;
-    const int64_t x = std::stoll(v, &used);
+    const T x = parse(v, &used);
     if (used == v.size()) return x;
   } catch (const std::exception&) {
   }
-  Fail("option " + key + "=" + v + " is not an integer");
+  return std::nullopt;
+}
+
+}  // namespace
+
+int64_t SpecOptions::Int(const std::string& key, int64_t def) {
+  const std::string v = Str(key, "");
+  if (v.empty()) return def;
+  const auto x = WholeNumber<int64_t>(
+      v, [](const std::string& s, size_t* used) { return std::stoll(s, used); });
+  if (!x) Fail("option " + key + "=" + v + " is not an integer");
+  return *x;
 }
 
 double SpecOptions::Real(const std::string& key, double def) {
   const std::string v = Str(key, "");
   if (v.empty()) return def;
-  try {
-    size_t used = 0;
-    const double x = std::stod(v, &used);
-    if (used == v.size()) return x;
-  } catch (const std::exception&) {
-  }
-  Fail("option " + key + "=" + v + " is not a number");
+  const auto x =
+      WholeNumber<double>(v, [](const std::string& s, size_t* used) { return std::stod(s, used); });
+  if (!x) Fail("option " + key + "=" + v + " is not a number");
+  return *x;
 }
 
 void SpecOptions::Done() const {
