@@ -7,11 +7,13 @@
 #include <gtest/gtest.h>
 
 #include <opencv2/imgproc.hpp>
+#include <string>
 #include <thread>
 #include <vector>
 
 #include "data/synthetic_scene.h"
 #include "deploy/scoring.h"
+#include "graph/ops/gemm.h"
 #include "graph/parallel.h"
 #include "tests/test_data.h"
 #include "tests/tiny_run.h"
@@ -145,7 +147,18 @@ TEST(Detector, ComputeThreadsSizeTheProcessPoolAndChangeNoResult) {
   EXPECT_EQ(NumThreads(), 2);
   const Detection two = detector.Score(bgr);
   SetComputeThreads(0);  // back to the default for the rest of the process
-  // Bit equality: the kernels give the same bits for any thread count (graph/parallel.h).
+  if (std::string(GemmBackendName(ActiveGemmBackend())) == "openblas") {
+    // OpenBLAS as the float GEMM ($FLOWCLAS_SGEMM=openblas, the sanitizer trees): Conv2d splits
+    // an image into row bands by the thread count (graph/ops/conv2d.cc), and OpenBLAS's products
+    // over a band of another width round differently in the last bits. So here the promise is
+    // float rounding, not bits.
+    EXPECT_LT(cv::norm(one.anomaly, two.anomaly, cv::NORM_INF), 1e-5);
+    EXPECT_LT(cv::norm(one.log_likelihood, two.log_likelihood, cv::NORM_INF | cv::NORM_RELATIVE),
+              1e-5);
+    return;
+  }
+  // Bit equality: with oneDNN's or Eigen's products every kernel gives the same bits for any
+  // thread count (graph/parallel.h).
   EXPECT_TRUE(Same(one.anomaly, two.anomaly));
   EXPECT_TRUE(Same(one.log_likelihood, two.log_likelihood));
 }

@@ -11,13 +11,16 @@
 //
 // runs the computation at 1, 2 and 3 threads and expects every tensor it returns to equal the
 // serial run's bit for bit. Bit equality is the promise here, and it holds on every x86-64 CPU
-// and with every GEMM backend, because each run does the same arithmetic in the same order:
+// with oneDNN's and Eigen's products, because each run does the same arithmetic in the same order:
 // ParallelFor hands each thread whole outputs (rows, planes, pixel blocks), never a part of a
 // sum, and a reduction over chunks is added up in index order afterwards (graph/parallel.h);
 // ParallelGemm gives each thread whole blocks of C, each element one product over the full k,
 // with the libraries kept single-threaded (graph/ops/gemm.h). The backend is the same in every
 // run (it is chosen once per process), and every tensor and scratch buffer is 64-byte aligned
 // (graph/aligned_buffer.h), so no kernel's path depends on where the heap put a run's buffers.
+// OpenBLAS ($FLOWCLAS_SGEMM=openblas) keeps it for the kernels without products only: its
+// products over blocks of C of another width round differently in the last bits (a Conv2d at 1
+// and 2 threads: 140-433 of 4352-8192 outputs differ; docs/design-notes.md).
 //
 // ValueAndGrads tapes an op on Parameters made from its inputs and runs the backward from a fixed
 // random seed: it returns the output and every input's gradient. Use inputs of at least
