@@ -1,6 +1,9 @@
 #include "train/run_flags.h"
 
 #include <algorithm>
+#include <string>
+
+#include "model_io/json_fields.h"
 
 namespace flowclas::train {
 
@@ -75,9 +78,9 @@ void SetRunSetting(const std::string& path, const nlohmann::json& value, RunConf
                    : path == "resolution.num_classes" ? &resolution->num_classes
                                                       : nullptr;
   if (!input) return SetSetting(config, path, value, source);
-  if (!value.is_number_integer())
-    throw ConfigError(source + ": " + path + ": expected an integer, got " + value.dump());
-  *input = value.get<int64_t>();
+  // Read as a setting of config.json is: the strict reader's type and range checks.
+  const std::string key = path.substr(std::string("resolution.").size());
+  model_io::JsonFieldReader({{key, value}}, source, "resolution")(key.c_str(), *input);
 }
 
 }  // namespace flowclas::train
