@@ -8,180 +8,17 @@
 #include <stdexcept>
 #include <vector>
 
+#include "export/flow_layer_export.h"
 #include "export/onnx_graph.h"
+#include "export/onnx_ops.h"
 #include "graph/atomic_file.h"
-#include "layers/actnorm.h"
-#include "layers/affine_coupling.h"
-#include "layers/permutation.h"
 
 namespace flowclas::export_onnx {
 namespace {
 
-// The eps of the model's norms: ChannelLayerNormLayer's default (layers/flowclas_model.cc) and the
-// subnets' GroupNorm (layers/subnets.cc). A mismatch shows in tests/export/onnx_export_test.cc.
-constexpr double kNormEps = 1e-5;
 // 11: the opset of the OpenCV DNN encoders (encoders/descriptions/*.json) the graph can be chained
 // to.
 constexpr int kOpset = 11;
-
-using Params = std::map<std::string, const Tensor<float>*>;
-
-Params ParamsOf(const Module<float>& m) {
-  Params out;
-  const std::vector<Var<float>> vars = m.Parameters();
-  const std::vector<std::string> names = m.ParameterNames();
-  for (size_t i = 0; i < vars.size(); ++i) out[names[i]] = &vars[i].value();
-  return out;
-}
-
-const Tensor<float>& Get(const Params& p, const std::string& name, const std::string& who) {
-  const auto it = p.find(name);
-  if (it == p.end())
-    throw std::invalid_argument("ONNX export: " + who + " has no parameter " + name);
-  return *it->second;
-}
-
-std::vector<float> Values(const Tensor<float>& t) { return {t.data(), t.data() + t.numel()}; }
-
-template <typename F>
-std::vector<float> Map(const Tensor<float>& t, F f) {
-  std::vector<float> v = Values(t);
-  for (float& x : v) x = f(x);
-  return v;
-}
-
-std::vector<int64_t> PerChannel(int64_t c) { return {1, c, 1, 1}; }
-
-// A k x k 'same' convolution (layers/conv2d_layer.h); bias may be null.
-std::string EmitConv(OnnxGraph& g, const std::string& x, const Tensor<float>& weight,
-                     const Tensor<float>* bias) {
-  const int64_t k = weight.dim(2);
-  std::vector<std::string> in = {x,
-                                 g.Constant(Values(weight), {weight.dim(0), weight.dim(1), k, k})};
-  if (bias) in.push_back(g.Constant(Values(*bias), {bias->numel()}));
-  onnx::NodeProto* n;
-  const std::string y = g.Node("Conv", in, &n);
-  OnnxGraph::SetInts(n, "kernel_shape", {k, k});
-  OnnxGraph::SetInts(n, "pads", {k / 2, k / 2, k / 2, k / 2});
-  return y;
-}
-
-// 1x1 Conv C -> 1 with weights 1/C: the mean over channels, 1 x 1 x h x w.
-std::string ChannelMean(OnnxGraph& g, const std::string& x, int64_t c) {
-  Tensor<float> w(Shape{1, c, 1, 1}, 1.0f / static_cast<float>(c));
-  return EmitConv(g, x, w, nullptr);
-}
-
-// 1x1 Conv 1 -> C with weights 1: a one-channel map copied to C channels.
-std::string ToChannels(OnnxGraph& g, const std::string& x, int64_t c) {
-  Tensor<float> w(Shape{c, 1, 1, 1}, 1.0f);
-  return EmitConv(g, x, w, nullptr);
-}
-
-// y * weight[c] + bias[c].
-std::string EmitChannelAffine(OnnxGraph& g, const std::string& y, const Tensor<float>& weight,
-                              const Tensor<float>& bias) {
-  const int64_t c = weight.numel();
-  const std::string scaled = g.Node("Mul", {y, g.Constant(Values(weight), PerChannel(c))});
-  return g.Node("Add", {scaled, g.Constant(Values(bias), PerChannel(c))});
-}
-
-// ChannelLayerNorm (layers/norm_layers.h): per pixel over channels, biased variance, eps inside
-// the square root, then the per-channel affine.
-std::string EmitChannelLayerNorm(OnnxGraph& g, const std::string& x, const Params& p) {
-  const Tensor<float>& weight = Get(p, "norm.weight", "LayerNorm");
-  const int64_t c = weight.numel();
-  const std::string d = g.Node("Sub", {x, ToChannels(g, ChannelMean(g, x, c), c)});
-  const std::string var = ChannelMean(g, g.Node("Mul", {d, d}), c);
-  const std::string r = g.Node("Pow", {g.Node("Add", {var, g.Scalar(kNormEps)}), g.Scalar(-0.5f)});
-  return EmitChannelAffine(g, g.Node("Mul", {d, r}), weight, Get(p, "norm.bias", "LayerNorm"));
-}
-
-// GroupNorm with one group (layers/subnets.h: GN before every ReLU): per image over C x h x w.
-// The spatial mean is a GlobalAveragePool, the channel mean a 1x1 Conv; the 1 x 1 x 1 x 1
-// statistics are copied to 1 x C x 1 x 1, which the importer broadcasts.
-std::string EmitGroupNormRelu(OnnxGraph& g, const std::string& x, const Params& p,
-                              const std::string& name) {
-  const Tensor<float>& weight = Get(p, name + ".weight", "GroupNorm");
-  const int64_t c = weight.numel();
-  auto mean = [&](const std::string& v) {
-    return ToChannels(g, ChannelMean(g, g.Node("GlobalAveragePool", {v}), c), c);
-  };
-  const std::string d = g.Node("Sub", {x, mean(x)});
-  const std::string var = mean(g.Node("Mul", {d, d}));
-  const std::string r = g.Node("Pow", {g.Node("Add", {var, g.Scalar(kNormEps)}), g.Scalar(-0.5f)});
-  const std::string y =
-      EmitChannelAffine(g, g.Node("Mul", {d, r}), weight, Get(p, name + ".bias", "GroupNorm"));
-  return g.Node("Relu", {y});
-}
-
-// ResidualSubnet (layers/subnets.h): three (GN -> ReLU -> conv), the skip, the last 1x1 conv.
-std::string EmitResidualSubnet(OnnxGraph& g, const std::string& x, const Params& p) {
-  std::string h = x;
-  for (const char* i : {"1", "2", "3"})
-    h = EmitConv(g, EmitGroupNormRelu(g, h, p, std::string("subnet.n") + i),
-                 Get(p, std::string("subnet.c") + i + ".weight", "ResidualSubnet"), nullptr);
-  return EmitConv(g, g.Node("Add", {h, x}), Get(p, "subnet.out.weight", "ResidualSubnet"), nullptr);
-}
-
-// SimpleSubnet (layers/subnets.h): conv -> ReLU -> conv, with biases.
-std::string EmitSimpleSubnet(OnnxGraph& g, const std::string& x, const Params& p) {
-  const std::string h = g.Node("Relu", {EmitConv(g, x, Get(p, "subnet.c1.weight", "SimpleSubnet"),
-                                                 &Get(p, "subnet.c1.bias", "SimpleSubnet"))});
-  return EmitConv(g, h, Get(p, "subnet.c2.weight", "SimpleSubnet"),
-                  &Get(p, "subnet.c2.bias", "SimpleSubnet"));
-}
-
-std::string SliceChannels(OnnxGraph& g, const std::string& x, int64_t begin, int64_t end) {
-  return g.Node("Slice", {x, g.Int64s({begin}), g.Int64s({end}), g.Int64s({1})});
-}
-
-// Actnorm (layers/actnorm.h): y = (x - b) * exp(-log_s).
-std::string EmitActnorm(OnnxGraph& g, const std::string& x, const Actnorm<float>& layer) {
-  const Params p = ParamsOf(layer);
-  const Tensor<float>& b = Get(p, "b", "Actnorm");
-  const int64_t c = b.numel();
-  const std::string centred =
-      g.Node("Add", {x, g.Constant(Map(b, [](float v) { return -v; }), PerChannel(c))});
-  return g.Node(
-      "Mul",
-      {centred, g.Constant(Map(Get(p, "log_s", "Actnorm"), [](float v) { return std::exp(-v); }),
-                           PerChannel(c))});
-}
-
-// Permutation (layers/permutation.h): y[:, c] = x[:, perm[c]], a 1x1 Conv with a 0/1 matrix.
-std::string EmitPermutation(OnnxGraph& g, const std::string& x, const Permutation<float>& layer) {
-  const std::vector<int64_t>& perm = layer.permutation();
-  const int64_t c = static_cast<int64_t>(perm.size());
-  Tensor<float> w(Shape{c, c, 1, 1}, 0.0f);
-  for (int64_t i = 0; i < c; ++i) w.data()[i * c + perm[i]] = 1.0f;
-  return EmitConv(g, x, w, nullptr);
-}
-
-// AffineCoupling (layers/affine_coupling.h): y = [x1, x2 exp(s) + t], s = clamp tanh(s_raw)
-// (or clamp tanh(s_raw / clamp)), (s_raw, t) = subnet(x1).
-// `s_sum` receives sum_c s, the layer's log-det per pixel (1 x 1 x h x w).
-std::string EmitAffineCoupling(OnnxGraph& g, const std::string& x,
-                               const AffineCoupling<float>& layer, int64_t c,
-                               const FlowOptions& flow, std::string* s_sum) {
-  const Params p = ParamsOf(layer);
-  const int64_t c1 = c - c / 2, c2 = c / 2;
-  const std::string x1 = SliceChannels(g, x, 0, c1), x2 = SliceChannels(g, x, c1, c);
-  const std::string a = flow.subnet == SubnetKind::kResidual ? EmitResidualSubnet(g, x1, p)
-                                                             : EmitSimpleSubnet(g, x1, p);
-  std::string r = SliceChannels(g, a, 0, c2);
-  const std::string t = SliceChannels(g, a, c2, 2 * c2);
-  const float clamp = static_cast<float>(flow.coupling.clamp);
-  if (flow.coupling.clamp_kind == SoftClampKind::kTanhScaled)
-    r = g.Node("Mul", {r, g.Scalar(1.0f / clamp)});
-  const std::string s = g.Node("Mul", {g.Node("Tanh", {r}), g.Scalar(clamp)});
-  const std::string y2 = g.Node("Add", {g.Node("Mul", {x2, g.Node("Exp", {s})}), t});
-  *s_sum = EmitConv(g, s, Tensor<float>(Shape{1, c2, 1, 1}, 1.0f), nullptr);
-  onnx::NodeProto* n;
-  const std::string y = g.Node("Concat", {x1, y2}, &n);
-  OnnxGraph::SetInt(n, "axis", 1);
-  return y;
-}
 
 // GaussianBase (layers/gaussian_base.h): mean_c(-u^2/2 - log sigma_c), u = (z - mu) / sigma,
 // without the 2 pi constant; 1 x 1 x h x w.
@@ -264,8 +101,7 @@ void RaiseOpset10To11(onnx::GraphProto* graph) {
 onnx::ModelProto ScoringModel(const FlowClasModel<float>& model, const ScoringModelOptions& o) {
   if (o.feature_height <= 0 || o.feature_width <= 0 || o.image_height <= 0 || o.image_width <= 0)
     throw std::invalid_argument("ONNX export: feature and image sizes must be positive");
-  const FlowOptions& flow = model.options().flow;
-  const int64_t c = flow.channels;
+  const int64_t c = model.options().flow.channels;
   onnx::ModelProto m;
   m.set_ir_version(onnx::IR_VERSION);
   m.set_producer_name("flowclas-cpp");
@@ -277,23 +113,22 @@ onnx::ModelProto ScoringModel(const FlowClasModel<float>& model, const ScoringMo
   std::string h = g.Input("features", {1, c, o.feature_height, o.feature_width});
   if (model.options().input_norm == InputNorm::kLayerNorm)
     h = EmitChannelLayerNorm(g, h, ParamsOf(model));
-  // The flow's log-det per pixel (for the density formula): Actnorm's is a constant, the
-  // couplings' a map each; permutations have none.
+  // The flow's log-det per pixel (for the density formula): a constant part (Actnorm's) and
+  // the maps of the layers whose log-det depends on the input.
   double constant_logdet = 0;
-  std::vector<std::string> coupling_logdets;
-  for (size_t i = 0; i < model.flow().num_layers(); ++i) {
-    const FlowLayer<float>& layer = model.flow().layer(i);
-    if (const auto* a = dynamic_cast<const Actnorm<float>*>(&layer)) {
-      h = EmitActnorm(g, h, *a);
-      for (float log_s : Values(Get(ParamsOf(*a), "log_s", "Actnorm"))) constant_logdet -= log_s;
-    } else if (const auto* pm = dynamic_cast<const Permutation<float>*>(&layer)) {
-      h = EmitPermutation(g, h, *pm);
-    } else if (const auto* ac = dynamic_cast<const AffineCoupling<float>*>(&layer)) {
-      coupling_logdets.emplace_back();
-      h = EmitAffineCoupling(g, h, *ac, c, flow, &coupling_logdets.back());
-    } else {
-      throw std::invalid_argument("ONNX export: no mapping for flow layer " + layer.Name());
-    }
+  std::vector<std::string> logdet_maps;
+  const Flow<float>& flow = model.flow();
+  for (size_t i = 0; i < flow.num_layers(); ++i) {
+    const FlowLayerEmitter emit = FindFlowLayerEmitter(flow.layer_type(i));
+    if (!emit)
+      throw std::invalid_argument(
+          "ONNX export: flow layer " + std::to_string(i) + " (" +
+          (flow.layer_type(i).empty() ? flow.layer(i).Name() : flow.layer_type(i)) +
+          ") is not exportable: it has no ONNX mapping (export/flow_layer_export.h)");
+    const EmittedFlowLayer out = emit(g, h, flow.layer(i));
+    h = out.y;
+    constant_logdet += out.logdet_constant;
+    if (!out.logdet_map.empty()) logdet_maps.push_back(out.logdet_map);
   }
   const std::string mean = EmitMeanLogDensity(g, h, ParamsOf(model.base()));
   const float half_log_2pi = static_cast<float>(0.5 * std::log(2.0 * M_PI));
@@ -301,7 +136,7 @@ onnx::ModelProto ScoringModel(const FlowClasModel<float>& model, const ScoringMo
   if (o.formula == ScoreFormula::kDensity) {
     log_mean = g.Node(
         "Add", {log_mean, g.Scalar(static_cast<float>(constant_logdet / static_cast<double>(c)))});
-    for (const std::string& ld : coupling_logdets)
+    for (const std::string& ld : logdet_maps)
       log_mean =
           g.Node("Add", {log_mean, g.Node("Mul", {ld, g.Scalar(1.0f / static_cast<float>(c))})});
   }

@@ -1,5 +1,7 @@
 #include "layers/actnorm.h"
 
+#include "layers/flow_registry.h"
+
 #include <cmath>
 #include <string>
 
@@ -89,5 +91,14 @@ void Actnorm<T>::LoadExtraState(const Archive& archive, const std::string& prefi
 }
 
 FLOWCLAS_INSTANTIATE_FLOW_LAYER(Actnorm)
+
+const FlowLayerType& ActnormType() {
+  static const FlowLayerType type = MakeFlowLayerType<NoLayerOptions>(
+      {"actnorm", "actnorm", "Glow's per-channel affine normalisation, initialised from data"},
+      NoLayerFields, AcceptAll, [](auto tag, const NoLayerOptions&, const FlowLayerBuild& b) {
+        return std::make_unique<Actnorm<typename decltype(tag)::type>>(b.channels);
+      });
+  return type;
+}
 
 }  // namespace flowclas

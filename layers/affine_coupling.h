@@ -39,6 +39,7 @@ class AffineCouplingBase : public FlowLayerBase<Derived, T> {
 
   int64_t c1() const { return c1_; }
   int64_t c2() const { return c2_; }
+  const CouplingOptions& coupling_options() const { return options_; }
 
   template <typename X>
   FlowResult<X> ApplyForward(const X& x, const ParamList<X>& p) const;
@@ -98,6 +99,7 @@ class AffineCoupling : public AffineCouplingBase<AffineCoupling<T>, T> {
   X Coefficients(const X& x1, const ParamList<X>& p) const {
     return subnet_->Forward(x1, this->ChildParams(p, 0));
   }
+  const Layer<T>& subnet() const { return *subnet_; }
 
  private:
   Layer<T>* subnet_;

@@ -1,31 +1,49 @@
 #include "layers/flow.h"
 
+#include <set>
+
 #include "graph/ops/elementwise.h"
 #include "graph/ops/reduce.h"
-#include "layers/actnorm.h"
-#include "layers/permutation.h"
+#include "layers/flow_registry.h"
+#include "layers/named_flows.h"
 
 namespace flowclas {
 
 template <typename T>
 Flow<T>::Flow(const FlowOptions& options) : invertible_backward_(options.invertible_backward) {
+  const NamedFlowDefaults defaults{options.blocks, options.subnet, options.coupling};
+  const FlowSpec spec =
+      options.spec.empty() ? OfficialFlowSpec(defaults) : ResolveFlowSpec(options.spec, defaults);
+  spec_text_ = FlowSpecText(spec);
+  // One generator for every layer's initial weights, drawn in flow order.
   std::mt19937_64 rng(options.seed);
-  const SubnetFactory<T> subnet = MakeSubnetFactory<T>(options.subnet, &rng);
-  for (int l = 0; l < options.blocks; ++l) {
-    const std::string block = std::to_string(l);
-    layers_.push_back(this->AddChild(block + ".actnorm", std::make_unique<Actnorm<T>>(options.channels)));
+  std::set<std::string> names;
+  for (const FlowLayerPlace& place : FlattenFlowSpec(spec)) {
+    const FlowLayerType& type = *FindFlowLayerType(place.spec->type);
+    const std::string why = type.check_channels(place.spec->options, options.channels);
+    if (!why.empty())
+      throw FlowSpecError(FlowSpecErrorPrefix(options.spec.empty() ? spec_text_ : options.spec,
+                                              place.spec->column) +
+                          type.names.name + ": " + why + " (the flow has " +
+                          std::to_string(options.channels) + " channels)");
+    // "<block>.<child>", "<block>.<child>2" for a second layer of the type in one block.
+    std::string name = std::to_string(place.block) + "." + type.names.child_name;
+    for (int k = 2; names.count(name); ++k)
+      name = std::to_string(place.block) + "." + type.names.child_name + std::to_string(k);
+    names.insert(name);
     layers_.push_back(this->AddChild(
-        block + ".permute", std::make_unique<Permutation<T>>(options.channels, options.seed + l)));
-    layers_.push_back(this->AddChild(
-        block + ".coupling",
-        std::make_unique<AffineCoupling<T>>(options.channels, subnet, l, options.coupling)));
+        name,
+        type.Build<T>(place.spec->options, {options.channels, place.block, options.seed, &rng})));
+    types_.push_back(type.names.name);
   }
 }
 
 template <typename T>
 Flow<T>::Flow(std::vector<std::unique_ptr<FlowLayer<T>>> layers) {
-  for (size_t i = 0; i < layers.size(); ++i)
+  for (size_t i = 0; i < layers.size(); ++i) {
     layers_.push_back(this->AddChild(std::to_string(i), std::move(layers[i])));
+    types_.emplace_back();
+  }
 }
 
 template <typename T>

@@ -1,7 +1,8 @@
 #ifndef FLOWCLAS_LAYERS_FLOW_H_
 #define FLOWCLAS_LAYERS_FLOW_H_
 
-// Flow: L blocks of  Actnorm -> Permutation -> AffineCoupling  (the official FlowCLAS flow).
+// Flow: a sequence of registered flow layers, as a flow spec gives it (layers/flow_spec.h); by
+// default L blocks of  Actnorm -> Permutation -> AffineCoupling  (the official FlowCLAS flow).
 //
 //   z, logdet = Flow.Forward(x)        logdet = sum over the 3L layers' per-pixel maps
 //   x, -logdet = Flow.Inverse(z)       the layers inverted in reverse order (exact)
@@ -26,12 +27,16 @@
 #include <vector>
 
 #include "layers/affine_coupling.h"
+#include "layers/flow_spec.h"
 #include "layers/subnets.h"
 
 namespace flowclas {
 
 struct FlowOptions {
   int64_t channels = 768;
+  // The flow: a flow spec or a named flow (layers/named_flows.h). Empty: the official flow of
+  // `blocks`, `subnet` and `coupling`, which is also what named flows such as glow take them from.
+  std::string spec;
   int blocks = 16;                   // L
   SubnetKind subnet = SubnetKind::kResidual;  // [official]
   CouplingOptions coupling;                   // clamp 2, c tanh(s)
@@ -42,8 +47,9 @@ struct FlowOptions {
 template <typename T>
 class Flow : public FlowLayerBase<Flow<T>, T> {
  public:
+  // Throws FlowSpecError on a bad spec or a layer that cannot take options.channels.
   explicit Flow(const FlowOptions& options);
-  // A flow of the given layers, in order (tests and custom flows).
+  // A flow of the given layers, in order (tests and custom flows); it has no spec.
   explicit Flow(std::vector<std::unique_ptr<FlowLayer<T>>> layers);
 
   std::string Name() const override { return "Flow"; }
@@ -52,6 +58,10 @@ class Flow : public FlowLayerBase<Flow<T>, T> {
   bool invertible_backward() const { return invertible_backward_; }
   void set_invertible_backward(bool on) { invertible_backward_ = on; }
   const FlowLayer<T>& layer(size_t i) const { return *layers_[i]; }
+  // Layer i's registered type name ("affine_coupling"); "" in a flow built from layers.
+  const std::string& layer_type(size_t i) const { return types_[i]; }
+  // The canonical spec (layers/flow_spec.h); "" in a flow built from layers.
+  const std::string& spec_text() const { return spec_text_; }
 
   template <typename X>
   FlowResult<X> ApplyForward(const X& x, const ParamList<X>& p) const;
@@ -67,6 +77,8 @@ class Flow : public FlowLayerBase<Flow<T>, T> {
                           const Tensor<T>& g_y, const Tensor<T>& g_logdet) const;
 
   std::vector<FlowLayer<T>*> layers_;
+  std::vector<std::string> types_;
+  std::string spec_text_;
   bool invertible_backward_ = false;
 };
 

@@ -4,6 +4,7 @@
 #include <random>
 
 #include "graph/ops/channels.h"
+#include "layers/flow_registry.h"
 
 namespace flowclas {
 
@@ -59,5 +60,16 @@ void Permutation<T>::LoadExtraState(const Archive& archive, const std::string& p
 }
 
 FLOWCLAS_INSTANTIATE_FLOW_LAYER(Permutation)
+
+const FlowLayerType& PermutationType() {
+  static const FlowLayerType type = MakeFlowLayerType<NoLayerOptions>(
+      {"permute", "permute",
+       "a fixed random channel permutation (FrEIA's PermuteRandom), drawn from seed + block"},
+      NoLayerFields, AcceptAll, [](auto tag, const NoLayerOptions&, const FlowLayerBuild& b) {
+        return std::make_unique<Permutation<typename decltype(tag)::type>>(b.channels,
+                                                                           b.seed + b.block);
+      });
+  return type;
+}
 
 }  // namespace flowclas
