@@ -98,12 +98,20 @@ TEST(OnnxExport, OpenCvDnnMatchesTheModelOnSyntheticScenes) {
   }
 }
 
-TEST(OnnxExport, OpenCvDnnMatchesAModelWithoutInputNorm) {
+// Every flow whose layers all have an ONNX mapping (export/flow_layer_export.h): one line each.
+const char* const kExportedFlows[] = {
+    "2x[actnorm, permute, affine_coupling(subnet=residual, clamp=2, clamp_kind=tanh)]",
+    "2x[actnorm, permute, affine_coupling(subnet=simple, clamp=1.5, clamp_kind=tanh_scaled)]",
+};
+
+class ExportedFlow : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(ExportedFlow, OpenCvDnnMatchesAModelWithoutInputNorm) {
   // A built-in-encoder model with no LayerNorm, its parameters moved off their initial values
-  // so that every coupling's log-det varies (the density formula sums them).
+  // so that every layer's log-det varies (the density formula sums them).
   const encoders::BuiltinEncoder encoder;
   FlowClasModel<float> model(
-      {.flow = {.channels = encoders::BuiltinEncoder::kChannels, .blocks = 2},
+      {.flow = {.channels = encoders::BuiltinEncoder::kChannels, .spec = GetParam()},
        .projection_channels = 0,
        .num_classes = 0,
        .input_norm = InputNorm::kNone});
@@ -111,17 +119,21 @@ TEST(OnnxExport, OpenCvDnnMatchesAModelWithoutInputNorm) {
   const Tensor<float> first = encoder.Encode({images[0]});
   model.InitializeFromData(first);
   testing::PerturbParameters(model.Parameters(), 40, 0.05);
-  // Far from trained, log p_Z reaches hundreds of nats: its float error is relative.
+  // Far from trained, log p_Z reaches thousands of nats: its float error is relative.
   double ll_scale = 0;
-  const Tensor<float> ll0 = model.LogLikelihood(first);
-  for (int64_t i = 0; i < ll0.numel(); ++i) ll_scale = std::max(ll_scale, std::abs(1.0 * ll0[i]));
+  for (const cv::Mat& image : images) {
+    const Tensor<float> ll = model.LogLikelihood(encoder.Encode({image}));
+    for (int64_t i = 0; i < ll.numel(); ++i) ll_scale = std::max(ll_scale, std::abs(1.0 * ll[i]));
+  }
   for (ScoreFormula formula : {ScoreFormula::kOfficial, ScoreFormula::kDensity}) {
     const auto [score, ll] = MatchThroughOpenCvDnn(model, encoder, images, formula,
-                                                   std::string("no_norm_") + NameOf(formula));
+                                                   std::string("flow_") + NameOf(formula));
     EXPECT_LT(score, 1e-4);
     EXPECT_LT(ll, 1e-5 * std::max(ll_scale, 1.0)) << "largest |log p_Z| " << ll_scale;
   }
 }
+
+INSTANTIATE_TEST_SUITE_P(Flows, ExportedFlow, ::testing::ValuesIn(kExportedFlows));
 
 bool HaveOnnxChecker() {
   return std::system("/usr/bin/python3 -c 'import onnx' 2> /dev/null") == 0;

@@ -19,9 +19,9 @@ namespace {
 using testing::RandomNormal;
 
 template <typename T>
-std::unique_ptr<Flow<T>> RandomFlow(int blocks, SubnetKind subnet) {
+std::unique_ptr<Flow<T>> RandomFlow(const std::string& spec, int blocks = 3) {
   auto flow = std::make_unique<Flow<T>>(
-      FlowOptions{.channels = 6, .blocks = blocks, .subnet = subnet, .seed = 3});
+      FlowOptions{.channels = 6, .spec = spec, .blocks = blocks, .seed = 3});
   uint64_t seed = 10;  // random weights everywhere: no coupling is the identity
   for (const Var<T>& p : flow->Parameters())
     p.node()->value = Cast<T>(RandomNormal(p.shape(), seed++, 0.0, 0.3));
@@ -67,9 +67,16 @@ double RelativeDiff(const Tensor<T>& a, const Tensor<T>& b) {
   return diff / scale;
 }
 
+// Flows of every layer type (one line each): 3 blocks of the official flow's two subnets, then
+// the other layers.
+const char* const kFlows[] = {
+    "official",
+    "official(subnet=simple)",
+};
+
 template <typename T>
-void ExpectSameGradients(SubnetKind subnet, Uses uses, double tolerance) {
-  auto flow = RandomFlow<T>(3, subnet);
+void ExpectSameGradients(const std::string& spec, Uses uses, double tolerance) {
+  auto flow = RandomFlow<T>(spec);
   const Tensor<T> x = Cast<T>(RandomNormal(Shape{2, 6, 3, 5}, 1));
   const Gradients<T> stored = Run(*flow, x, uses);
   flow->set_invertible_backward(true);
@@ -85,22 +92,24 @@ void ExpectSameGradients(SubnetKind subnet, Uses uses, double tolerance) {
 }
 
 TEST(FlowMemoryMode, SameGradientsAsStoredModeDouble) {
-  ExpectSameGradients<double>(SubnetKind::kResidual, Uses::kBoth, 1e-9);
-  ExpectSameGradients<double>(SubnetKind::kSimple, Uses::kBoth, 1e-9);
+  for (const char* spec : kFlows) {
+    SCOPED_TRACE(spec);
+    ExpectSameGradients<double>(spec, Uses::kBoth, 1e-9);
+  }
 }
 
 TEST(FlowMemoryMode, SameGradientsAsStoredModeFloat) {
-  ExpectSameGradients<float>(SubnetKind::kResidual, Uses::kBoth, 2e-4);
+  ExpectSameGradients<float>("official", Uses::kBoth, 2e-4);
 }
 
 TEST(FlowMemoryMode, EitherOutputAloneCarriesItsGradient) {
-  ExpectSameGradients<double>(SubnetKind::kResidual, Uses::kZOnly, 1e-9);
-  ExpectSameGradients<double>(SubnetKind::kResidual, Uses::kLogdetOnly, 1e-9);
+  ExpectSameGradients<double>("official", Uses::kZOnly, 1e-9);
+  ExpectSameGradients<double>("official", Uses::kLogdetOnly, 1e-9);
 }
 
 TEST(FlowMemoryMode, TapeDoesNotGrowWithTheNumberOfBlocks) {
   for (int blocks : {1, 4}) {
-    auto flow = RandomFlow<float>(blocks, SubnetKind::kResidual);
+    auto flow = RandomFlow<float>("official", blocks);
     const Tensor<float> x = Cast<float>(RandomNormal(Shape{1, 6, 2, 2}, 1));
     Tape<float>::Current().Clear();
     flow->Forward(Var<float>(x, true));
@@ -115,7 +124,7 @@ TEST(FlowMemoryMode, TapeDoesNotGrowWithTheNumberOfBlocks) {
 }
 
 TEST(FlowMemoryMode, ForwardValuesAreTheStoredModes) {
-  auto flow = RandomFlow<double>(2, SubnetKind::kResidual);
+  auto flow = RandomFlow<double>("official", 2);
   const Tensor<double> x = RandomNormal(Shape{2, 6, 3, 5}, 1);
   const FlowResult<Var<double>> stored = flow->Forward(Var<double>(x, true));
   flow->set_invertible_backward(true);
