@@ -27,6 +27,7 @@
 #include "dist/process_group.h"
 #include "graph/enum_names.h"
 #include "graph/parallel.h"
+#include "layers/named_flows.h"
 #include "model_io/run_folder.h"
 #include "train/mode_spec.h"
 #include "train/presets.h"
@@ -118,6 +119,12 @@ DEFINE_int32(loader_threads, 1, "data/encoder worker threads (0: in the training
 DEFINE_int32(threads, 0, "compute threads for the model (0: all cores)");
 DEFINE_uint64(seed, 0, "seed of the data order, mixing, initial weights and sampling");
 // Model
+static const std::string kFlowHelp =
+    "the flow: a flow spec or a named flow; empty: the official flow of --blocks, --subnet, "
+    "--clamp and --clamp_kind (which a spec sets itself: giving one of them with --flow is an "
+    "error, unless the flow is a named one that takes them, such as glow)\n" +
+    flowclas::FlowSpecHelp();
+DEFINE_string(flow, "", kFlowHelp.c_str());
 DEFINE_int32(blocks, 16, "flow blocks L [official 16]");
 DEFINE_string(subnet, "residual", "coupling subnet: residual [official] | simple");
 DEFINE_double(clamp, 2.0, "soft clamp c of the coupling's log-scale [official 2]");
@@ -267,6 +274,30 @@ void CheckInvocationFlags() {
                                 std::to_string(FLAGS_stop_after));
 }
 
+// --flow with --blocks, --subnet, --clamp or --clamp_kind on the command line: the spec gives its
+// own, unless it is a named flow that takes them from those flags (glow). A preset's values and
+// a resumed run's saved flags do not count: this runs before either is applied.
+void CheckFlowFlags() {
+  if (Flag("flow").is_default) return;
+  const NamedFlow* named = FindNamedFlow(FLAGS_flow);
+  if (named && named->takes_defaults) return;
+  for (const char* name : {"blocks", "subnet", "clamp", "clamp_kind"})
+    if (!Flag(name).is_default)
+      throw std::invalid_argument(
+          "--flow=" + FLAGS_flow + " and --" + name + "=" + Flag(name).current_value +
+          " both given: a flow spec sets its layers' options itself (give them in the spec; the "
+          "named flows official and glow take --" +
+          name + ")");
+}
+
+// The flow spec in its canonical form (every option written out, a named flow expanded with
+// the model's blocks, subnet and clamp): what config.json and the checkpoint record.
+void CanonicaliseFlow(FlowOptions* flow) {
+  if (!flow->spec.empty())
+    flow->spec =
+        FlowSpecText(ResolveFlowSpec(flow->spec, {flow->blocks, flow->subnet, flow->coupling}));
+}
+
 // The preset `name` names; `where` says where the name came from in an error.
 const train::Preset& PresetNamed(const std::string& name, const std::string& where) {
   try {
@@ -324,6 +355,7 @@ Setup Configure(const train::Preset& preset, bool resuming, int ranks) {
   SetFromFlags(&s.config, &resolution);
   ShowInFlags(train::ApplyPreset(preset, standing, &s.config, &resolution));
   ValidateFlags(s.config, {.resolved = false});
+  CanonicaliseFlow(&s.config.trainer.model.flow);
   if (s.config.threads > 0) SetNumThreads(s.config.threads);
   s.inputs = train::OpenRunInputs(s.config.data);
   train::ResolveRunConfig(&s.config, s.inputs, resolution);
@@ -422,6 +454,7 @@ int Run(const dist::ProcessGroup& world) {
   // compared with the resolved one below).
   std::optional<train::RunConfig> saved;
   std::string resumed_dir;
+  CheckFlowFlags();
   if (!FLAGS_resume.empty()) {
     resumed_dir = model_io::RunFolder::Of(FLAGS_resume).dir();
     AdoptSavedFlags(resumed_dir);

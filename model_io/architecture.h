@@ -3,8 +3,10 @@
 
 // The model's architecture as a checkpoint records it ("config.model", a JSON object) and as a
 // run's config.json holds it under "model": channels, blocks, subnet, clamp, clamp_kind,
-// projection_channels, num_classes, seed (the permutations' and the subnets' draws) and, when it
-// is not the LayerNorm every older run had, input_norm. Strict both ways (model_io/json_fields.h).
+// projection_channels, num_classes, seed (the permutations' and the subnets' draws), when it is
+// not the LayerNorm every older run had, input_norm, and when the flow is not the official one of
+// blocks / subnet / clamp, flow: its canonical spec (layers/flow_spec.h), which a named flow such
+// as glow expands to with those three. Strict both ways (model_io/json_fields.h).
 
 #include <nlohmann/json.hpp>
 #include <string>
@@ -27,6 +29,9 @@ void ArchitectureFields(V& v, FlowClasModelOptions& m) {
   v("num_classes", m.num_classes);
   v("seed", m.flow.seed);
   v.Added("input_norm", m.input_norm, InputNorm::kLayerNorm);
+  // The flow spec (layers/flow_spec.h, canonical); absent: the official flow of blocks, subnet
+  // and clamp, as in every run before flows were data.
+  v.Added("flow", m.flow.spec, std::string());
 }
 
 nlohmann::json ArchitectureJson(const FlowClasModelOptions& model);

@@ -7,6 +7,7 @@
 #include <utility>
 
 #include "graph/enum_names.h"
+#include "layers/named_flows.h"
 #include "model_io/architecture.h"
 #include "model_io/json_fields.h"
 #include "train/mode_spec.h"
@@ -231,6 +232,11 @@ void ValidateTrainer(const TrainerOptions& t, bool resolved) {
   AtLeast("model.channels", m.flow.channels, 1);
   AtLeast("model.blocks", m.flow.blocks, 1);
   Positive("model.clamp", m.flow.coupling.clamp);
+  if (!m.flow.spec.empty()) try {
+      ResolveFlowSpec(m.flow.spec, {m.flow.blocks, m.flow.subnet, m.flow.coupling});
+    } catch (const FlowSpecError& e) {
+      Fail("model.flow", e.what());
+    }
   AtLeast("model.projection_channels", m.projection_channels, 0);
   AtLeast("model.num_classes", m.num_classes, 0);
   const HybridObjectiveOptions& o = t.objective;

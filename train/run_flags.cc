@@ -20,6 +20,7 @@ const std::vector<RunFlag>& RunFlags() {
       {"batch", "data", {"data.loader.batch_size"}, R::kFixed},
       {"loader_threads", "data", {"data.loader.threads"}, R::kMayChange},
       {"seed", "data", {"data.loader.seed", "model.seed", "optimisation.sampler_seed"}, R::kFixed},
+      {"flow", "model", {"model.flow"}, R::kFixed},
       {"blocks", "model", {"model.blocks"}, R::kFixed},
       {"subnet", "model", {"model.subnet"}, R::kFixed},
       {"clamp", "model", {"model.clamp"}, R::kFixed},
