@@ -32,3 +32,10 @@ target_compile_definitions(interrupt_soak_test PRIVATE FLOWCLAS_APPS_DIR="${PROJ
 add_project_test(curves_test DEPS flowclas_eval)
 add_dependencies(curves_test app_flowclas_train app_flowclas_curves)
 target_compile_definitions(curves_test PRIVATE FLOWCLAS_APPS_DIR="${PROJECT_BINARY_DIR}/apps")
+
+# Flows other than the official one (--flow) through every binary and the public Detector: every
+# objective mode, resume after SIGKILL, eval, infer, export (or the layer it cannot map named).
+add_project_test(flows_test DEPS flowclas_deploy flowclas_train nlohmann_json::nlohmann_json)
+add_dependencies(flows_test app_flowclas_train app_flowclas_eval app_flowclas_infer
+                 app_flowclas_export)
+target_compile_definitions(flows_test PRIVATE FLOWCLAS_APPS_DIR="${PROJECT_BINARY_DIR}/apps")
