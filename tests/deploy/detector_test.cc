@@ -11,10 +11,13 @@
 #include <thread>
 #include <vector>
 
+#include "data/synthetic_dataset.h"
 #include "data/synthetic_scene.h"
 #include "deploy/scoring.h"
+#include "eval/npy_io.h"
 #include "graph/ops/gemm.h"
 #include "graph/parallel.h"
+#include "model_io/checkpoint.h"
 #include "tests/test_data.h"
 #include "tests/tiny_run.h"
 
@@ -190,6 +193,27 @@ TEST(Detector, ConcurrentScoreCallsGetTheSerialResults) {
     EXPECT_TRUE(Same(parallel[i].log_likelihood, serial[i].log_likelihood)) << "image " << i;
     EXPECT_TRUE(Same(parallel[i].mask, serial[i].mask)) << "image " << i;
   }
+}
+
+// A checkpoint written before flows were data (tests/reference/make_pre_flow_spec_fixture.sh:
+// commit c1288f7, whose architecture has no flow spec) loads as the official flow and scores as
+// that commit's flowclas_infer did. To float rounding, not bit for bit: the fixture was scored
+// on another machine, whose GEMM kernels may sum in another order.
+TEST(Detector, ACheckpointFromBeforeFlowSpecsLoadsAsTheOfficialFlow) {
+  const std::string dir = testing::FixtureDir() + "/pre_flow_spec";
+  const model_io::LoadedModel loaded = model_io::LoadModel(dir + "/checkpoint.bin");
+  EXPECT_EQ(loaded.model->flow().spec_text(),
+            "2x[actnorm, permute, affine_coupling(subnet=residual, clamp=2, clamp_kind=tanh)]");
+  EXPECT_TRUE(loaded.model->options().flow.spec.empty());
+  const Detector detector(dir + "/checkpoint.bin");
+  const cv::Mat rgb = data::SyntheticDataset({.split = data::SyntheticSplit::kTest}).Get(0).image;
+  const cv::Mat ll = detector.Score(rgb, ColorOrder::kRgb).log_likelihood;
+  const cv::Mat expected = eval::ReadNpy(dir + "/synthetic_test_0_loglik.npy");
+  ASSERT_EQ(ll.size(), expected.size());
+  double scale = 0;
+  for (int i = 0; i < expected.rows * expected.cols; ++i)
+    scale = std::max(scale, std::abs(1.0 * expected.ptr<float>()[i]));
+  EXPECT_LT(cv::norm(ll, expected, cv::NORM_INF), 1e-5 * scale);
 }
 
 }  // namespace

@@ -58,6 +58,32 @@ TEST(LoadModel, ACheckpointWithoutAnEncoderSaysSoWithAnEmptySpec) {
   EXPECT_EQ(LoadModel(SaveTiny(trained, "")).encoder, "");
 }
 
+TEST(LoadModel, AFlowSpecIsRecordedAndRebuildsThatFlow) {
+  // The official flow writes no spec: its architecture is what every older checkpoint holds.
+  EXPECT_FALSE(ArchitectureJson(Tiny()).contains("flow"));
+  FlowClasModelOptions o = Tiny();
+  o.flow.spec = "actnorm, 2x[permute, affine_coupling(subnet=simple, clamp=1.5)]";
+  FlowClasModel<float> trained(o);
+  trained.InitializeFromData(Cast<float>(RandomNormal(Shape{2, 4, 3, 5}, 1)));
+  ::flowclas::testing::PerturbParameters(trained.Parameters(), 4, 0.1);
+  const LoadedModel loaded = LoadModel(SaveTiny(trained, "builtin"));
+  EXPECT_EQ(loaded.model->options().flow.spec, o.flow.spec);
+  EXPECT_EQ(loaded.model->flow().spec_text(), trained.flow().spec_text());
+  const Tensor<float> x = Cast<float>(RandomNormal(Shape{1, 4, 3, 5}, 2));
+  trained.set_training(false);
+  const Tensor<float> a = trained.LogLikelihood(x), b = loaded.model->LogLikelihood(x);
+  for (int64_t i = 0; i < a.numel(); ++i) ASSERT_EQ(a[i], b[i]) << i;
+  // A spec the registry cannot read is an error naming the checkpoint's entry.
+  nlohmann::json bad = ArchitectureJson(o);
+  bad["flow"] = "2x[actnorm, permte]";
+  try {
+    ArchitectureFromJson(bad, "ck.bin: config.model");
+    ADD_FAILURE() << "expected an error";
+  } catch (const std::exception& e) {
+    EXPECT_NE(std::string(e.what()).find("permte"), std::string::npos) << e.what();
+  }
+}
+
 TEST(LoadModel, AMissingFileIsAnErrorNamingIt) {
   const std::string path = ::flowclas::testing::UniqueTempPath("absent.bin");
   try {
