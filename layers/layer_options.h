@@ -30,10 +30,11 @@
 
 namespace flowclas {
 
-// Every error a flow spec can raise: one line naming the spec text and the token at fault.
-class FlowSpecError : public std::invalid_argument {
+// Every error a flow spec can raise: one line naming the spec text and the token at fault. A
+// runtime_error, as every reader's error about outside input is (tests/fuzz/fuzz_common.h).
+class FlowSpecError : public std::runtime_error {
  public:
-  using std::invalid_argument::invalid_argument;
+  using std::runtime_error::runtime_error;
 };
 
 // A layer's options as text, in the order written: {{"bins", "8"}, {"bound", "3"}}.

@@ -3,15 +3,26 @@
 // the very model FlowOptions always built, and every bad spec is one line naming its token.
 #include <gtest/gtest.h>
 
+#include <functional>
+
 #include "layers/flow.h"
 #include "layers/flow_registry.h"
 #include "layers/named_flows.h"
-#include "tests/expect_error.h"
 
 namespace flowclas {
 namespace {
 
-using testing::ExpectThrowsWith;
+// f() throws FlowSpecError whose one-line message holds every one of `parts`.
+void ExpectThrowsWith(const std::function<void()>& f, const std::vector<std::string>& parts) {
+  try {
+    f();
+    ADD_FAILURE() << "expected a FlowSpecError";
+  } catch (const FlowSpecError& e) {
+    const std::string msg = e.what();
+    for (const std::string& p : parts) EXPECT_NE(msg.find(p), std::string::npos) << msg;
+    EXPECT_EQ(msg.find('\n'), std::string::npos) << msg;
+  }
+}
 
 std::string Canonical(const std::string& text, const NamedFlowDefaults& d = {}) {
   return FlowSpecText(ResolveFlowSpec(text, d));
@@ -121,11 +132,6 @@ TEST(FlowSpec, BadSpecsAreOneLineNamingTheTokenAndWhatIsValid) {
   const auto expect = [](const std::string& text, const std::vector<std::string>& parts) {
     SCOPED_TRACE(text);
     ExpectThrowsWith([&] { ResolveFlowSpec(text); }, parts);
-    try {
-      ResolveFlowSpec(text);
-    } catch (const FlowSpecError& e) {
-      EXPECT_EQ(std::string(e.what()).find('\n'), std::string::npos) << e.what();
-    }
   };
   expect("", {"an empty flow"});
   expect("   ", {"an empty flow"});
