@@ -14,6 +14,10 @@ if(TARGET flowclas_train)
   target_link_libraries(train_step_peer PRIVATE flowclas_train gflags)
 endif()
 
+# One flow layer's forward + backward, timed (plain gflags main; see compare_flow_layers.py).
+add_executable(flow_layer_peer flow_layer_peer.cc)
+target_link_libraries(flow_layer_peer PRIVATE flowclas_layers gflags)
+
 # The native DINOv2 ViT forward, timed (plain gflags main; see compare_vit.py).
 if(TARGET flowclas_encoders)
   add_executable(vit_forward vit_forward.cc)
