@@ -14,6 +14,7 @@
 #include "graph/ops/channels.h"
 #include "layers/actnorm.h"
 #include "layers/affine_coupling.h"
+#include "layers/all_in_one.h"
 #include "layers/flow.h"
 #include "layers/permutation.h"
 #include "tests/gradcheck.h"
@@ -51,6 +52,15 @@ const FlowLayerCase kCases[] = {
     {"CouplingScaledClamp", 4,
      [](int64_t c) {
        return MakeCoupling(c, SubnetKind::kResidual, {.clamp = 2.0, .clamp_kind = SoftClampKind::kTanhScaled});
+     }},
+    {"AllInOneKernel3", 4,
+     [](int64_t c) {
+       return std::make_unique<AllInOne<double>>(c, AllInOneOptions{.kernel = 3}, 7, &InitRng());
+     }},
+    {"AllInOneKernel1OddChannels", 5,
+     [](int64_t c) {
+       return std::make_unique<AllInOne<double>>(
+           c, AllInOneOptions{.kernel = 1, .hidden_ratio = 1.5}, 8, &InitRng());
      }},
     {"FlowTwoBlocksResidual", 4,
      [](int64_t c) -> std::unique_ptr<FlowLayer<double>> {
