@@ -9,7 +9,8 @@ FrEIA's own code, for the arguments FastFlow passes (anomalib create_fast_flow_b
 subnet_constructor=subnet_conv_func(kernel_size, hidden_ratio), affine_clamping=clamp,
 permute_soft=False) and FrEIA's defaults for the rest. Sources, with the lines each step follows:
 
-  FREIA = vislearn/FrEIA FrEIA/modules/all_in_one_block.py @ 08cc21082381a42c1e84a5af510a9100ecdea00e
+  FREIA = vislearn/FrEIA FrEIA/modules/all_in_one_block.py
+          @ 08cc21082381a42c1e84a5af510a9100ecdea00e
   FASTFLOW = openvinotoolkit/anomalib src/anomalib/models/image/fastflow/torch_model.py
              @ 241df0e2aea82373bb69c216e73a7e43106aee22
   (anomalib's own copy, src/anomalib/models/components/flow/all_in_one_block.py, computes the same.)
