@@ -27,6 +27,17 @@ if [ -z "$run" ]; then
   run="$work/run"
   ./build/apps/flowclas_train --steps=10 --run_dir="$run" --log_every=10
 fi
+# Runs of the new flows (--flow), which the installed Detector must load and score too; fastflow's
+# graph goes through the same ONNX check (the spline's bin search has no OpenCV 4.6 mapping).
+flow_runs="$work/flow_fastflow $work/flow_spline"
+./build/apps/flowclas_train --steps=4 --flow="fastflow(steps=2)" --run_dir="$work/flow_fastflow" \
+  --log_every=10
+./build/apps/flowclas_train --steps=4 --flow="4x[actnorm, invconv, spline_coupling(bins=8, bound=3)]" \
+  --run_dir="$work/flow_spline" --log_every=10
+./build/apps/flowclas_export --checkpoint="$work/flow_fastflow" --out="$work/fastflow.onnx" \
+  --height=256 --width=512
+/usr/bin/python3 scripts/check_onnx.py "$work/fastflow.onnx"
+./build/bench/onnx_vs_native --checkpoint="$work/flow_fastflow" --onnx="$work/fastflow.onnx"
 # The ONNX export of the run, at the synthetic scenes' 256 x 512; the bench also writes the scene
 # the examples score.
 ./build/apps/flowclas_export --checkpoint="$run" --out="$work/model.onnx" --height=256 --width=512
@@ -55,16 +66,19 @@ check_package() {
   test -s "$prefix/lib/pkgconfig/flowclas.pc" || fail "$prefix: no pkg-config file"
 }
 
-# check_consumer BINARY: links no MPI and names neither MPI nor gflags itself; scores the scene.
+# check_consumer BINARY: links no MPI and names neither MPI nor gflags itself; scores the scene
+# with the run and with each flow run.
 check_consumer() {
   local binary=$1
   if ldd "$binary" | grep -i mpi; then fail "$binary links MPI"; fi
   if readelf -d "$binary" | grep NEEDED | grep -iE 'mpi|gflags'; then
     fail "$binary names MPI or gflags among its NEEDED entries"
   fi
-  "$binary" "$run" "$work/scene.png"
-  test -s "$work/scene.png_mask.png"
-  rm "$work/scene.png_mask.png"
+  for r in "$run" $flow_runs; do
+    "$binary" "$r" "$work/scene.png"
+    test -s "$work/scene.png_mask.png"
+    rm "$work/scene.png_mask.png"
+  done
 }
 
 # 1. The static package, used from outside the tree.

@@ -24,8 +24,7 @@ Flow<T>::Flow(const FlowOptions& options) : invertible_backward_(options.inverti
     if (!why.empty())
       throw FlowSpecError(FlowSpecErrorPrefix(options.spec.empty() ? spec_text_ : options.spec,
                                               place.spec->column) +
-                          type.names.name + ": " + why + " (the flow has " +
-                          std::to_string(options.channels) + " channels)");
+                          type.names.name + ": " + why);
     // "<block>.<child>", "<block>.<child>2" for a second layer of the type in one block.
     std::string name = std::to_string(place.block) + "." + type.names.child_name;
     for (int k = 2; names.count(name); ++k)

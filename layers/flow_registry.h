@@ -99,7 +99,8 @@ Options ReadLayerOptions(const LayerOptionList& given, const std::string& who, F
 }
 
 // fields(v, options): the field list. check(options, channels) -> "" or the reason the options
-// or the channel count are refused (a range check applies at parse time with channels = 0).
+// or the channel count are refused, saying the count ("needs at least 2 channels, got 1"); a
+// range check applies at parse time, with channels = 0.
 // build(TypeTag<T>{}, options, FlowLayerBuild) -> std::unique_ptr<Layer<T>> (T: float, double).
 template <typename Options, typename Fields, typename Check, typename Builder>
 FlowLayerType MakeFlowLayerType(FlowLayerNames names, Fields fields, Check check, Builder build) {

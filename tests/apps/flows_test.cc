@@ -47,6 +47,7 @@ struct FlowCase {
 // One line per flow: the examples, each new layer in at least one of them.
 const FlowCase kFlows[] = {
     {"SimpleSubnets", "2x[actnorm, permute, affine_coupling(subnet=simple, clamp=1.5)]", true, ""},
+    {"FastFlow", "fastflow", true, ""},
 };
 
 class Flows : public ::testing::TestWithParam<FlowCase> {

@@ -157,7 +157,7 @@ TEST(FlowSpec, BadSpecsAreOneLineNamingTheTokenAndWhatIsValid) {
 TEST(FlowSpec, ALayerThatCannotTakeTheChannelCountIsRefusedNamingIt) {
   ExpectThrowsWith(
       [] { Flow<float>(FlowOptions{.channels = 1, .spec = "actnorm, affine_coupling"}); },
-      {"column 10", "affine_coupling", "at least 2 channels", "1 channels"});
+      {"column 10", "affine_coupling", "at least 2 channels", "got 1"});
 }
 
 }  // namespace
