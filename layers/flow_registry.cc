@@ -7,6 +7,7 @@ const std::vector<const FlowLayerType*>& FlowLayerTypes() {
   static const std::vector<const FlowLayerType*> types = {
       &ActnormType(),
       &AffineCouplingType(),
+      &InvConvType(),
       &PermutationType(),
   };
   return types;

@@ -15,6 +15,7 @@
 #include "layers/actnorm.h"
 #include "layers/affine_coupling.h"
 #include "layers/flow.h"
+#include "layers/invconv.h"
 #include "layers/permutation.h"
 #include "tests/gradcheck.h"
 #include "tests/temp_path.h"
@@ -45,6 +46,8 @@ std::unique_ptr<FlowLayer<double>> MakeCoupling(int64_t c, SubnetKind subnet,
 const FlowLayerCase kCases[] = {
     {"Actnorm", 4, [](int64_t c) { return std::make_unique<Actnorm<double>>(c); }},
     {"Permutation", 5, [](int64_t c) { return std::make_unique<Permutation<double>>(c, 3); }},
+    {"InvConv", 4, [](int64_t c) { return std::make_unique<InvConv<double>>(c, &InitRng()); }},
+    {"InvConvOdd", 5, [](int64_t c) { return std::make_unique<InvConv<double>>(c, &InitRng()); }},
     {"CouplingResidual", 4, [](int64_t c) { return MakeCoupling(c, SubnetKind::kResidual); }},
     {"CouplingResidualOddChannels", 5, [](int64_t c) { return MakeCoupling(c, SubnetKind::kResidual); }},
     {"CouplingSimple", 4, [](int64_t c) { return MakeCoupling(c, SubnetKind::kSimple); }},

@@ -72,6 +72,7 @@ double RelativeDiff(const Tensor<T>& a, const Tensor<T>& b) {
 const char* const kFlows[] = {
     "official",
     "official(subnet=simple)",
+    "glow",
 };
 
 template <typename T>
