@@ -7,6 +7,7 @@ const std::vector<FlowLayerExport>& FlowLayerExports() {
   static const std::vector<FlowLayerExport> exports = {
       {"actnorm", &EmitActnorm},
       {"affine_coupling", &EmitAffineCoupling},
+      {"invconv", &EmitInvConv},
       {"permute", &EmitPermutation},
   };
   return exports;

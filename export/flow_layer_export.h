@@ -43,6 +43,7 @@ EmittedFlowLayer EmitActnorm(OnnxGraph& g, const std::string& x, const FlowLayer
 EmittedFlowLayer EmitPermutation(OnnxGraph& g, const std::string& x, const FlowLayer<float>& layer);
 EmittedFlowLayer EmitAffineCoupling(OnnxGraph& g, const std::string& x,
                                     const FlowLayer<float>& layer);
+EmittedFlowLayer EmitInvConv(OnnxGraph& g, const std::string& x, const FlowLayer<float>& layer);
 
 }  // namespace flowclas::export_onnx
 

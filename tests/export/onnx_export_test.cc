@@ -102,6 +102,7 @@ TEST(OnnxExport, OpenCvDnnMatchesTheModelOnSyntheticScenes) {
 const char* const kExportedFlows[] = {
     "2x[actnorm, permute, affine_coupling(subnet=residual, clamp=2, clamp_kind=tanh)]",
     "2x[actnorm, permute, affine_coupling(subnet=simple, clamp=1.5, clamp_kind=tanh_scaled)]",
+    "2x[actnorm, invconv, affine_coupling(subnet=residual, clamp=2, clamp_kind=tanh)]",
 };
 
 class ExportedFlow : public ::testing::TestWithParam<const char*> {};
