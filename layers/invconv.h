@@ -4,10 +4,10 @@
 // Glow's invertible 1x1 convolution in its LU-decomposed form (Kingma & Dhariwal 2018, section
 // 3.2; openai/glow model.py, invertible_1x1_conv, the "LU-decomposed version").
 //
-//   W = P L U  (C x C)      L = I + strictly_lower(l)     U = strictly_upper(u) + diag(sign
-//   exp(log_s)) learned: l, u (C x C, only their strict triangles are used) and log_s (C) fixed: P
-//   (a permutation, perm) and sign (+-1 per channel), saved as extra state (graph/ops/lu_weight.h
-//   builds W and W^-1 = U^-1 L^-1 P^T with their gradients)
+//   W = P L U (C x C)    L = I + strictly_lower(l)    U = strictly_upper(u) + diag(sign exp(log_s))
+//   learned: l, u (C x C; only their strict triangles are used) and log_s (C)
+//   fixed:   P (a permutation, perm) and sign (+-1 per channel), saved as extra state
+// graph/ops/lu_weight.h builds W and W^-1 = U^-1 L^-1 P^T with their gradients.
 //
 // Glow applies W as tf.nn.conv2d(z, reshape(W, [1, 1, C, C])) on NHWC maps: an HWIO kernel, so
 // at every pixel

@@ -1,6 +1,7 @@
 #include "graph/ops/lu_weight.h"
 
 #include <Eigen/Core>
+#include <algorithm>
 #include <cmath>
 #include <string>
 

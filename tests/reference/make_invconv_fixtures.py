@@ -101,7 +101,8 @@ def invconv():
         "v": flat(v), "x_inv": flat(x_inv), "logdet_inv": flat(ld_inv), "g_x_inv": flat(g_x_inv),
         "g_logdet_inv": flat(g_ld_inv), "grad_v": flat(grads_inv[0]),
         "grad_params_inv": {n: flat(g) for n, g in zip(names, grads_inv[1:])},
-        "glow": "openai/glow model.py@d3906b2f invertible_1x1_conv (LU)", "torch": torch.__version__,
+        "glow": "openai/glow model.py@d3906b2f invertible_1x1_conv (LU)",
+        "torch": torch.__version__,
     }
 
 
