@@ -5,9 +5,8 @@ namespace flowclas::export_onnx {
 const std::vector<FlowLayerExport>& FlowLayerExports() {
   // One line per exportable layer type.
   static const std::vector<FlowLayerExport> exports = {
-      {"actnorm", &EmitActnorm},
-      {"affine_coupling", &EmitAffineCoupling},
-      {"all_in_one", &EmitAllInOne},
+      {"actnorm", &EmitActnorm},     {"affine_coupling", &EmitAffineCoupling},
+      {"all_in_one", &EmitAllInOne}, {"invconv", &EmitInvConv},
       {"permute", &EmitPermutation},
   };
   return exports;

@@ -44,6 +44,7 @@ EmittedFlowLayer EmitPermutation(OnnxGraph& g, const std::string& x, const FlowL
 EmittedFlowLayer EmitAffineCoupling(OnnxGraph& g, const std::string& x,
                                     const FlowLayer<float>& layer);
 EmittedFlowLayer EmitAllInOne(OnnxGraph& g, const std::string& x, const FlowLayer<float>& layer);
+EmittedFlowLayer EmitInvConv(OnnxGraph& g, const std::string& x, const FlowLayer<float>& layer);
 
 }  // namespace flowclas::export_onnx
 

@@ -5,10 +5,7 @@ namespace flowclas {
 const std::vector<const FlowLayerType*>& FlowLayerTypes() {
   // One line per layer type: its registration is in its own .cc.
   static const std::vector<const FlowLayerType*> types = {
-      &ActnormType(),
-      &AffineCouplingType(),
-      &AllInOneType(),
-      &PermutationType(),
+      &ActnormType(), &AffineCouplingType(), &AllInOneType(), &InvConvType(), &PermutationType(),
   };
   return types;
 }

@@ -153,6 +153,7 @@ const FlowLayerType& ActnormType();
 const FlowLayerType& PermutationType();
 const FlowLayerType& AffineCouplingType();
 const FlowLayerType& AllInOneType();
+const FlowLayerType& InvConvType();
 
 }  // namespace flowclas
 

@@ -48,6 +48,7 @@ struct FlowCase {
 const FlowCase kFlows[] = {
     {"SimpleSubnets", "2x[actnorm, permute, affine_coupling(subnet=simple, clamp=1.5)]", true, ""},
     {"FastFlow", "fastflow", true, ""},
+    {"Glow", "glow", true, ""},
 };
 
 class Flows : public ::testing::TestWithParam<FlowCase> {

@@ -73,6 +73,7 @@ const char* const kFlows[] = {
     "official",
     "official(subnet=simple)",
     "fastflow(steps=3)",
+    "glow",
 };
 
 template <typename T>
