@@ -19,6 +19,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "graph/archive.h"
 #include "graph/tensor.h"
 #include "tests/test_data.h"
 
@@ -60,6 +61,15 @@ inline Tensor<uint8_t> LabelsOf(const nlohmann::json& values, const Shape& shape
 
 inline std::vector<int64_t> IndicesOf(const nlohmann::json& values) {
   return values.get<std::vector<int64_t>>();
+}
+
+// A fixture's "params" ({name: {"shape": [...], "values": [...]}}, under the C++ parameter names)
+// as an Archive a module loads.
+inline Archive ParamArchive(const nlohmann::json& fx) {
+  Archive a;
+  for (const auto& [name, p] : fx["params"].items())
+    a.PutTensor(name, TensorOf(p["values"], ShapeOf(p["shape"])));
+  return a;
 }
 
 // max_i |actual_i - expected_i| <= tol * max(1, max_i |expected_i|).

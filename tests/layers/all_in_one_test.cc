@@ -36,9 +36,7 @@ std::unique_ptr<AllInOne<T>> FixtureLayer(const nlohmann::json& fx) {
                       .hidden_ratio = fx["hidden_ratio"].get<double>(),
                       .clamp = fx["clamp"].get<double>()},
       /*permutation_seed=*/0, &rng);
-  Archive a;
-  for (const auto& [name, p] : fx["params"].items())
-    a.PutTensor(name, TensorOf(p["values"], ShapeOf(p["shape"])));
+  Archive a = testing::ParamArchive(fx);
   a.PutInts("permute.perm", fx["perm"].get<std::vector<int64_t>>());
   layer->Load(a);
   return layer;

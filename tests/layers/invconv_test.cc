@@ -28,9 +28,7 @@ using testing::ShapeOf;
 using testing::TensorOf;
 
 Archive FixtureArchive(const nlohmann::json& fx) {
-  Archive a;
-  for (const auto& [name, p] : fx["params"].items())
-    a.PutTensor(name, TensorOf(p["values"], ShapeOf(p["shape"])));
+  Archive a = testing::ParamArchive(fx);
   a.PutInts("perm", fx["perm"].get<std::vector<int64_t>>());
   a.PutInts("sign", fx["sign"].get<std::vector<int64_t>>());
   return a;

@@ -17,13 +17,7 @@ using testing::JsonFixture;
 using testing::ShapeOf;
 using testing::TensorOf;
 
-// Parameters from the fixture, under the C++ names.
-Archive ParamArchive(const nlohmann::json& fx) {
-  Archive a;
-  for (const auto& [name, p] : fx["params"].items())
-    a.PutTensor(name, TensorOf(p["values"], ShapeOf(p["shape"])));
-  return a;
-}
+using testing::ParamArchive;
 
 template <typename T>
 void CheckFlowBlock(double tol) {
