@@ -8,6 +8,7 @@ const std::vector<const FlowLayerType*>& FlowLayerTypes() {
       &ActnormType(),
       &AffineCouplingType(),
       &PermutationType(),
+      &SplineCouplingType(),
   };
   return types;
 }

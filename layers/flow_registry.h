@@ -151,6 +151,7 @@ std::string FlowLayerTypeNames();
 const FlowLayerType& ActnormType();
 const FlowLayerType& PermutationType();
 const FlowLayerType& AffineCouplingType();
+const FlowLayerType& SplineCouplingType();
 
 }  // namespace flowclas
 

@@ -15,7 +15,9 @@
 #include "layers/actnorm.h"
 #include "layers/affine_coupling.h"
 #include "layers/flow.h"
+#include "layers/flow_registry.h"
 #include "layers/permutation.h"
+#include "layers/spline_coupling.h"
 #include "tests/gradcheck.h"
 #include "tests/temp_path.h"
 
@@ -46,11 +48,23 @@ const FlowLayerCase kCases[] = {
     {"Actnorm", 4, [](int64_t c) { return std::make_unique<Actnorm<double>>(c); }},
     {"Permutation", 5, [](int64_t c) { return std::make_unique<Permutation<double>>(c, 3); }},
     {"CouplingResidual", 4, [](int64_t c) { return MakeCoupling(c, SubnetKind::kResidual); }},
-    {"CouplingResidualOddChannels", 5, [](int64_t c) { return MakeCoupling(c, SubnetKind::kResidual); }},
+    {"CouplingResidualOddChannels", 5,
+     [](int64_t c) { return MakeCoupling(c, SubnetKind::kResidual); }},
     {"CouplingSimple", 4, [](int64_t c) { return MakeCoupling(c, SubnetKind::kSimple); }},
     {"CouplingScaledClamp", 4,
      [](int64_t c) {
        return MakeCoupling(c, SubnetKind::kResidual, {.clamp = 2.0, .clamp_kind = SoftClampKind::kTanhScaled});
+     }},
+    {"SplineCoupling", 4,
+     [](int64_t c) {
+       return std::make_unique<SplineCoupling<double>>(
+           c, MakeSubnetFactory<double>(SubnetKind::kResidual, &InitRng()), 0,
+           RQSplineOptions{.bins = 4, .bound = 2, .temperature = 1.5});
+     }},
+    {"SplineCouplingSimpleOddChannels", 5,
+     [](int64_t c) {
+       const FlowLayerType& t = SplineCouplingType();
+       return t.Build<double>(t.canonical({{"subnet", "simple"}}), {c, 0, 0, &InitRng()});
      }},
     {"FlowTwoBlocksResidual", 4,
      [](int64_t c) -> std::unique_ptr<FlowLayer<double>> {

@@ -72,6 +72,7 @@ double RelativeDiff(const Tensor<T>& a, const Tensor<T>& b) {
 const char* const kFlows[] = {
     "official",
     "official(subnet=simple)",
+    "2x[actnorm, spline_coupling(bins=4, bound=2.5), permute, spline_coupling(subnet=simple)]",
 };
 
 template <typename T>
