@@ -48,8 +48,7 @@ const FlowLayerCase kCases[] = {
     {"Actnorm", 4, [](int64_t c) { return std::make_unique<Actnorm<double>>(c); }},
     {"Permutation", 5, [](int64_t c) { return std::make_unique<Permutation<double>>(c, 3); }},
     {"CouplingResidual", 4, [](int64_t c) { return MakeCoupling(c, SubnetKind::kResidual); }},
-    {"CouplingResidualOddChannels", 5,
-     [](int64_t c) { return MakeCoupling(c, SubnetKind::kResidual); }},
+    {"CouplingResidualOddChannels", 5, [](int64_t c) { return MakeCoupling(c, SubnetKind::kResidual); }},
     {"CouplingSimple", 4, [](int64_t c) { return MakeCoupling(c, SubnetKind::kSimple); }},
     {"CouplingScaledClamp", 4,
      [](int64_t c) {
