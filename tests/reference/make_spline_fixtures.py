@@ -11,8 +11,8 @@ The functions below follow nflows (github.com/bayesiains/nflows) line by line:
   TU   = nflows/utils/torchutils.py                      at 0ac922589da4ed15144f5e2adfce0b3551e69bfd
 with the file and lines cited at each step. Everything runs in float64. The fixture holds
   "op":    the bare spline (temperature 1) on B x C x H x W inputs inside and outside the tails,
-           at +-B and 1e-9 on either side of inner knots, forward and inverse: the raw parameters in the
-           C++ layout (B x C (3K-1) x H x W, which CPL reshapes to B x C x H x W x 3K-1), the
+           at +-B and 1e-9 on either side of inner knots, forward and inverse: the raw parameters
+           in the C++ layout (B x C (3K-1) x H x W, which CPL reshapes to B x C x H x W x 3K-1), the
            outputs, the log-det per element and per pixel, cotangents and the gradients of
            <g_y, y> + <g_logdet, logdet per pixel> w.r.t. the inputs and the raw parameters;
   "layer": one spline coupling with the residual subnet (layers/subnets.h) of random weights
@@ -158,7 +158,8 @@ def spline_nchw(x, params, bins, bound, inverse, temperature=1.0):
 
 def knots(params, bins, bound, which, min_size=DEFAULT_MIN_BIN_WIDTH):
     """The knots (K + 1, last axis) of every element: which = 0 widths (x), 1 heights (y)."""
-    b, c, h, w = params.shape[0], params.shape[1] // (3 * bins - 1), params.shape[2], params.shape[3]
+    b, h, w = params.shape[0], params.shape[2], params.shape[3]
+    c = params.shape[1] // (3 * bins - 1)
     u = params.reshape(b, c, -1, h, w).permute(0, 1, 3, 4, 2)[..., which * bins:(which + 1) * bins]
     sizes = min_size + (1 - min_size * bins) * F.softmax(u, dim=-1)
     cum = F.pad(torch.cumsum(sizes, dim=-1), pad=(1, 0), value=0.0) * 2 * bound - bound
