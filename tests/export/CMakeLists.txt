@@ -3,3 +3,5 @@
 add_project_test(onnx_export_test DEPS flowclas_export flowclas_deploy flowclas_train)
 # The test also runs scripts/check_onnx.py (the ONNX checker, Debian's python3-onnx) on an export.
 target_compile_definitions(onnx_export_test PRIVATE FLOWCLAS_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# A flow layer without an ONNX mapping (the spline coupling) is refused by name.
+add_project_test(spline_export_test DEPS flowclas_export flowclas_deploy flowclas_train)
