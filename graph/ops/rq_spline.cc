@@ -1,10 +1,10 @@
 #include "graph/ops/rq_spline.h"
 
 #include <Eigen/Core>
-#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <stdexcept>
+#include <type_traits>
 
 #include "graph/aligned_buffer.h"
 #include "graph/ops/axis_util.h"
@@ -158,18 +158,35 @@ struct Bin {
   S xk, w, yk, h, d0, d1;
 };
 
-// Bin k of pixel i; u_d: the channel's first inner-derivative value at pixel 0 of the block.
+// min_d + softplus(u), an inner knot's derivative; with `slope` (T real), also its derivative in
+// u, from a jet (graph/ops/pointwise.h), whose real part is the same number.
+template <typename S>
+S InnerDerivative(const S& u, const Constants<S>& q, S* slope) {
+  if constexpr (std::is_floating_point_v<S>) {
+    if (slope) {
+      const ceres::Jet<S, 1> sp = SoftplusFn{}(ceres::Jet<S, 1>(u, 0));
+      *slope = sp.v[0];
+      return q.min_derivative + sp.a;
+    }
+  }
+  return q.min_derivative + SoftplusFn{}(u);
+}
+
+// Bin k of pixel i; u_d: the channel's first inner-derivative value at pixel 0 of the block. With
+// slope0 / slope1, also dd0/du and dd1/du of the inner-derivative values they come from (0 at an
+// end).
 template <typename S>
 Bin<S> BinAt(const KnotBlock<S>& kb, int64_t k, int64_t i, const S* u_d, int64_t stride,
-             const Constants<S>& q) {
-  const SoftplusFn softplus;
+             const Constants<S>& q, S* slope0 = nullptr, S* slope1 = nullptr) {
   Bin<S> bin;
   bin.xk = kb.x_knot(k, i);
   bin.w = kb.x_knot(k + 1, i) - bin.xk;
   bin.yk = kb.y_knot(k, i);
   bin.h = kb.y_knot(k + 1, i) - bin.yk;
-  bin.d0 = k == 0 ? q.end_derivative : q.min_derivative + softplus(u_d[(k - 1) * stride + i]);
-  bin.d1 = k == q.bins - 1 ? q.end_derivative : q.min_derivative + softplus(u_d[k * stride + i]);
+  if (slope0) *slope0 = S(0);
+  if (slope1) *slope1 = S(0);
+  bin.d0 = k == 0 ? q.end_derivative : InnerDerivative(u_d[(k - 1) * stride + i], q, slope0);
+  bin.d1 = k == q.bins - 1 ? q.end_derivative : InnerDerivative(u_d[k * stride + i], q, slope1);
   return bin;
 }
 
@@ -199,7 +216,12 @@ void InverseInBin(const Bin<S>& n, const S& y, S* x, S* logdet) {
   const S a = r * e + n.h * (s - n.d0);
   const S b = n.h * n.d0 - r * e;
   const S c = -s * r;
-  const S root = S(2) * c / (-b - sqrt(b * b - S(4) * a * c));
+  const S disc = b * b - S(4) * a * c;
+  // In exact arithmetic disc >= 0 (nflows asserts it) and the root lies in [0, 1]; in float, for
+  // extreme bins (logits far apart), rounding can leave either, so disc is taken as at least 0
+  // and the root clamped into the bin, where the log-det's terms are positive.
+  const S quotient = S(2) * c / (-b - (RealPart(disc) > 0 ? sqrt(disc) : S(0)));
+  const S root = RealPart(quotient) < 0 ? S(0) : RealPart(quotient) > 1 ? S(1) : quotient;
   *x = root * n.w + n.xk;
   const S xi1 = root * (S(1) - root);
   const S den = s + e * xi1;
@@ -266,9 +288,13 @@ void InverseInBinGrad(const Bin<T>& n, const T& y, const T& g_x, const T& g_ld, 
   const T a = r * e + n.h * (s - n.d0);
   const T b = n.h * n.d0 - r * e;
   const T c = -s * r;
-  const T sq = sqrt(b * b - 4 * a * c);
+  const T disc = b * b - 4 * a * c;
+  const bool clamped = !(disc > 0);  // as InverseInBin: sq = 0 there, and constant
+  const T sq = clamped ? T(0) : sqrt(disc);
   const T den_root = -b - sq;
-  const T root = 2 * c / den_root;
+  const T quotient = 2 * c / den_root;
+  const bool root_clamped = quotient < 0 || quotient > 1;  // as InverseInBin: constant there
+  const T root = quotient < 0 ? T(0) : quotient > 1 ? T(1) : quotient;
   const T xi1 = root * (1 - root);
   const T den = s + e * xi1;
   const T om = 1 - root;
@@ -294,10 +320,11 @@ void InverseInBinGrad(const Bin<T>& n, const T& y, const T& g_x, const T& g_ld, 
   // xi1 = root (1 - root)
   g_root += g_xi1 * (1 - 2 * root);
   // root = 2c / den_root;  den_root = -b - sq;  sq = sqrt(b^2 - 4ac)
+  if (root_clamped) g_root = 0;
   T g_c = 2 * g_root / den_root;
   const T g_den_root = -g_root * root / den_root;
   T g_b = -g_den_root;
-  const T g_disc = -g_den_root / (2 * sq);
+  const T g_disc = clamped ? T(0) : -g_den_root / (2 * sq);
   g_b += 2 * b * g_disc;
   const T g_a = -4 * c * g_disc;
   g_c -= 4 * a * g_disc;
@@ -319,24 +346,26 @@ void InverseInBinGrad(const Bin<T>& n, const T& y, const T& g_x, const T& g_ld, 
   g->w -= g_s * s / n.w;
 }
 
-// The adjoints of one element's K logits u (planes `stride` apart, pixel i) from those of its
-// bin's left knot (g_knot) and size (g_size): knots 1..K-1 are 2B sum_{i<j} (min + share sm_i) - B,
-// so logit j gets tau^-1 sm_j (share g_cum_j - sum_i sm_i share g_cum_i), g_cum_j the adjoint of
-// the knots after j.
+// One element's share of the adjoints of its K width (or height) logits, from those of its bin's
+// left knot (g_knot) and size (g_size). Knots 1..K-1 are 2B sum_{j<i} (min + share sm_j) - B, so
+// with the adjoints of the cumulative sums at knots k (left) and k + 1 (right), logit j gets
+//   tau^-1 sm_j ([j < k] left + [j <= k] right - dot),  dot = sum_j sm_j ([j < k] left + [j <= k]
+//   right)
+// (the softmax's backward); left and right here carry the factor 2B share.
 template <typename T>
-void LogitsGrad(const T* sm, int64_t n, int64_t i, int64_t k, const T& g_knot, const T& g_size,
-                const Constants<T>& q, const T& share, T* g_u, int64_t stride) {
-  const int64_t K = q.bins;
-  // The adjoints of the cumulative sums at knot k (g_knot - g_size) and k + 1 (g_size).
-  const T g_left = k >= 1 ? q.two_bound * (g_knot - g_size) : T(0);
-  const T g_right = k + 1 <= K - 1 ? q.two_bound * g_size : T(0);
-  T dot = 0;
-  for (int64_t j = 0; j <= k; ++j)
-    dot += sm[j * n + i] * share * ((j < k ? g_left : T(0)) + g_right);
-  for (int64_t j = 0; j < K; ++j) {
-    const T g_sm = j <= k ? share * ((j < k ? g_left : T(0)) + g_right) : T(0);
-    g_u[j * stride + i] = sm[j * n + i] * (g_sm - dot) / q.temperature;
-  }
+struct LogitAdjoints {
+  T left, right, dot;
+};
+template <typename T>
+LogitAdjoints<T> LogitsGrad(const T* sm, int64_t n, int64_t i, int64_t k, const T& g_knot,
+                            const T& g_size, const Constants<T>& q, const T& share) {
+  const T f = q.two_bound * share;
+  LogitAdjoints<T> a{k >= 1 ? f * (g_knot - g_size) : T(0), k + 1 <= q.bins - 1 ? f * g_size : T(0),
+                     T(0)};
+  T below = 0;  // sum_{j<k} sm_j
+  for (int64_t j = 0; j < k; ++j) below += sm[j * n + i];
+  a.dot = below * a.left + (below + sm[k * n + i]) * a.right;
+  return a;
 }
 
 template <typename S>
@@ -374,7 +403,9 @@ std::pair<Tensor<S>, Tensor<S>> Forward(const Tensor<S>& x, const Tensor<S>& par
   return {y, logdet};
 }
 
-// {g_x, g_params} from the cotangents g_y and g_ld (either may be undefined: zero).
+// {g_x, g_params} from the cotangents g_y and g_ld (either may be undefined: zero). Per block and
+// channel, a pass over the pixels finds each one's bin and the adjoints of its bin; a pass over
+// the 3K - 1 parameter planes then writes every logit's gradient (zero outside [-B, B]).
 template <typename T>
 std::pair<Tensor<T>, Tensor<T>> Backward(const Tensor<T>& x, const Tensor<T>& params,
                                          const Tensor<T>& g_y, const Tensor<T>& g_ld,
@@ -385,8 +416,14 @@ std::pair<Tensor<T>, Tensor<T>> Backward(const Tensor<T>& x, const Tensor<T>& pa
   auto g_params = Tensor<T>::Uninitialized(params.shape());
   const int64_t P = d.pixels, C = d.channels, L = d.per_element, K = o.bins;
   const bool has_gy = g_y.defined(), has_gld = g_ld.defined();
+  const T inv_tau = T(1) / q.temperature;
   ParallelForPixelBlocks(d.batch, P, [&](int64_t b, int64_t p0, int64_t n) {
     KnotBlock<T> kb(K, n);
+    // Per pixel: its bin (-1 in the tails), the adjoints of its width and height logits, and
+    // those of the inner-derivative values at its bin's two knots.
+    AlignedBuffer<int64_t> bin(n);
+    AlignedBuffer<LogitAdjoints<T>> gw(n), gh(n);
+    AlignedBuffer<T> gd0(n), gd1(n);
     const T* gld = has_gld ? g_ld.data() + b * P + p0 : nullptr;
     for (int64_t c = 0; c < C; ++c) {
       const T* xc = x.data() + (b * C + c) * P + p0;
@@ -395,29 +432,46 @@ std::pair<Tensor<T>, Tensor<T>> Backward(const Tensor<T>& x, const Tensor<T>& pa
       const T* gy = has_gy ? g_y.data() + (b * C + c) * P + p0 : nullptr;
       T* gxc = g_x.data() + (b * C + c) * P + p0;
       T* gu = g_params.data() + (b * C + c) * L * P + p0;
-      for (int64_t j = 0; j < L; ++j) std::fill(gu + j * P, gu + j * P + n, T(0));
       kb.Compute(u, P, q);
       for (int64_t i = 0; i < n; ++i) {
         const T g_out = has_gy ? gy[i] : T(0);
         if (!q.Inside(xc[i])) {
-          gxc[i] = g_out;  // the identity tails: no parameter gradient
+          gxc[i] = g_out;  // the identity tails
+          bin[i] = -1;
           continue;
         }
         const int64_t k = kb.BinOf(xc[i], i, K, inverse);
-        const Bin<T> bin = BinAt(kb, k, i, u_d, P, q);
+        T slope0, slope1;
+        const Bin<T> at = BinAt(kb, k, i, u_d, P, q, &slope0, &slope1);
         Bin<T> g;
         const T g_l = has_gld ? gld[i] : T(0);
         if (inverse)
-          InverseInBinGrad(bin, xc[i], g_out, g_l, &g, &gxc[i]);
+          InverseInBinGrad(at, xc[i], g_out, g_l, &g, &gxc[i]);
         else
-          ForwardInBinGrad(bin, xc[i], g_out, g_l, &g, &gxc[i]);
-        LogitsGrad(&kb.width_softmax(0, 0), n, i, k, g.xk, g.w, q, q.width_share, gu, P);
-        LogitsGrad(&kb.height_softmax(0, 0), n, i, k, g.yk, g.h, q, q.height_share, gu + K * P, P);
-        // d_k = min_d + softplus(u_d[k-1]) (inner knots only): softplus' derivative from a jet.
-        auto softplus_slope = [](const T& v) { return SoftplusFn{}(ceres::Jet<T, 1>(v, 0)).v[0]; };
-        if (k >= 1) gu[(2 * K + k - 1) * P + i] = g.d0 * softplus_slope(u_d[(k - 1) * P + i]);
-        if (k + 1 <= K - 1) gu[(2 * K + k) * P + i] = g.d1 * softplus_slope(u_d[k * P + i]);
+          ForwardInBinGrad(at, xc[i], g_out, g_l, &g, &gxc[i]);
+        bin[i] = k;
+        gw[i] = LogitsGrad(&kb.width_softmax(0, 0), n, i, k, g.xk, g.w, q, q.width_share);
+        gh[i] = LogitsGrad(&kb.height_softmax(0, 0), n, i, k, g.yk, g.h, q, q.height_share);
+        gd0[i] = g.d0 * slope0;
+        gd1[i] = g.d1 * slope1;
       }
+      for (int64_t j = 0; j < K; ++j)
+        for (int64_t i = 0; i < n; ++i) {
+          const int64_t k = bin[i];
+          gu[j * P + i] =
+              k < 0 ? T(0)
+                    : kb.width_softmax(j, i) * inv_tau *
+                          ((j < k ? gw[i].left : T(0)) + (j <= k ? gw[i].right : T(0)) - gw[i].dot);
+          gu[(K + j) * P + i] =
+              k < 0 ? T(0)
+                    : kb.height_softmax(j, i) * inv_tau *
+                          ((j < k ? gh[i].left : T(0)) + (j <= k ? gh[i].right : T(0)) - gh[i].dot);
+        }
+      // d_k = min_d + softplus(u_d[k - 1]) at the inner knots only.
+      for (int64_t j = 0; j + 1 < K; ++j)
+        for (int64_t i = 0; i < n; ++i)
+          gu[(2 * K + j) * P + i] =
+              (j + 1 == bin[i] ? gd0[i] : T(0)) + (j == bin[i] ? gd1[i] : T(0));
     }
   });
   return {g_x, g_params};

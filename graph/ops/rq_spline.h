@@ -45,9 +45,12 @@
 // thread count. Within a block the softmaxes run one channel at a time over all the block's
 // pixels (float: Eigen's vectorised exp).
 //
-// One difference from a torch run of nflows: softplus here is the exact log(1 + e^u)
+// Where this differs from a torch run of nflows: softplus here is the exact log(1 + e^u)
 // (graph/ops/pointwise.h), where torch's F.softplus returns u itself above u = 20 (a difference
-// below 2e-9 there).
+// below 2e-9 there); and the inverse takes a discriminant that rounding left below 0 as 0 (nflows
+// asserts) and clamps a root that rounding left outside [0, 1] into the bin (nflows would return
+// NaN log-dets there). Only float, with bins of extreme sizes, gets there: of 2^20 float
+// inverses with logits of standard deviation 6, 6 roots fell outside [0, 1]; none at 3.
 
 #include <string>
 #include <utility>

@@ -13,6 +13,8 @@
 #include <vector>
 
 #include "graph/ops/channels.h"
+#include "graph/ops/elementwise.h"
+#include "graph/ops/reduce.h"
 #include "tests/error_of.h"
 #include "tests/gradcheck.h"
 #include "tests/graph/thread_count.h"
@@ -186,6 +188,21 @@ TEST(RationalQuadraticSpline, FloatMatchesDouble) {
     auto f = [inverse](const auto& v) { return Joint(v[0], v[1], inverse); };
     EXPECT_TRUE(testing::FloatMatchesDouble(f, {x, params}, 2e-5)) << inverse;
   }
+}
+
+TEST(RationalQuadraticSpline, FloatInverseStaysFiniteForExtremeBins) {
+  // Logits of standard deviation 8 make bins of the least size beside bins of nearly all of
+  // [-B, B]; float rounding then puts some roots of the quadratic outside [0, 1], which the
+  // inverse clamps into the bin (nflows' formula would give NaN log-dets).
+  const RQSplineOptions o{.bins = 8, .bound = 3};
+  const int64_t n = 1 << 16;
+  const Tensor<float> y = Cast<float>(RandomUniform(Shape{1, 1, 1, n}, 16, -3, 3));
+  const Tensor<float> u = Cast<float>(RandomNormal(Shape{1, 23, 1, n}, 17, 0, 8));
+  Var<float> vy(y, true), vu(u, true);
+  const auto [x, logdet] = RationalQuadraticSpline(vy, vu, o, /*inverse=*/true);
+  Backward(Add(Sum(x), Sum(logdet)));
+  for (const Tensor<float>* t : {&x.value(), &logdet.value(), &vy.grad(), &vu.grad()})
+    for (int64_t i = 0; i < t->numel(); ++i) ASSERT_TRUE(std::isfinite((*t)[i])) << i;
 }
 
 TEST(RationalQuadraticSpline, SameResultForAnyThreadCount) {
