@@ -28,7 +28,7 @@
 //
 // At a zero-initialised subnet (both subnets' last conv) the bins are equal, but the inner
 // derivatives are min_d + softplus(0) = 0.694 rather than 1, so the layer does not start as the
-// identity (nor does nflows').
+// identity (nor is nflows' spline at zero parameters).
 //
 // Registered as "spline_coupling" (child name "spline"); options bins, bound, subnet,
 // min_bin_width, min_bin_height, min_derivative. Not exportable to ONNX for OpenCV DNN 4.6: the

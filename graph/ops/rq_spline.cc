@@ -347,11 +347,10 @@ void InverseInBinGrad(const Bin<T>& n, const T& y, const T& g_x, const T& g_ld, 
 }
 
 // One element's share of the adjoints of its K width (or height) logits, from those of its bin's
-// left knot (g_knot) and size (g_size). Knots 1..K-1 are 2B sum_{j<i} (min + share sm_j) - B, so
-// with the adjoints of the cumulative sums at knots k (left) and k + 1 (right), logit j gets
-//   tau^-1 sm_j ([j < k] left + [j <= k] right - dot),  dot = sum_j sm_j ([j < k] left + [j <= k]
-//   right)
-// (the softmax's backward); left and right here carry the factor 2B share.
+// left knot (g_knot) and size (g_size). Knots 1..K-1 are 2B sum_{j<i} (min + share sm_j) - B;
+// with left and right the adjoints of the cumulative sums at knots k and k + 1 (times 2B share),
+// the softmax's backward gives logit j
+//   tau^-1 sm_j (a_j - dot),   a_j = [j < k] left + [j <= k] right,   dot = sum_j sm_j a_j.
 template <typename T>
 struct LogitAdjoints {
   T left, right, dot;

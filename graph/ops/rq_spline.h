@@ -6,13 +6,12 @@
 // (nflows/transforms/splines/rational_quadratic.py, unconstrained_rational_quadratic_spline with
 // tails="linear" and rational_quadratic_spline).
 //
-//   x:      B x C x H x W                  every element transformed on its own
-//   params: B x C (3K - 1) x H x W         channel c's values at channels c (3K-1) .. c (3K-1) +
-//   3K-2:
-//                                          K width logits u^w, K height logits u^h, then K - 1
-//                                          inner derivative values u^d (nflows reshapes its
-//                                          coupling's B x C (3K-1) x H x W to B x C x H x W x 3K-1)
-//   y:      B x C x H x W                  logdet: B x 1 x H x W, summed over c in channel order
+//   x:       B x C x H x W         every element transformed on its own
+//   params:  B x C (3K-1) x H x W  element (b, c, h, w)'s 3K - 1 values at channels
+//                                  c (3K-1) + 0 .. 3K-2: K width logits u^w, K height logits u^h,
+//                                  K - 1 inner derivative values u^d (nflows' coupling reshapes
+//                                  B x C (3K-1) x H x W to B x C x H x W x 3K-1 the same way)
+//   y:       B x C x H x W         logdet: B x 1 x H x W, summed over c in channel order
 //
 // Outside [-B, B] the map is the identity with log-det 0 (the linear tails). Inside, with
 // K bins of widths and heights from softmaxes (min_w, min_h: the least width / height fraction),
@@ -25,8 +24,9 @@
 //
 // x falls in bin k = #{ j in 1..K-1 : x >= x_j } (nflows' searchsorted: x = B lands in the last
 // bin). With xi = (x - x_k) / (x_{k+1} - x_k), s_k = (y_{k+1} - y_k) / (x_{k+1} - x_k),
-//   y = y_k + (y_{k+1} - y_k) [s_k xi^2 + d_k xi (1 - xi)] / [s_k + (d_k + d_{k+1} - 2 s_k) xi
-//   (1-xi)] dy/dx = s_k^2 [d_{k+1} xi^2 + 2 s_k xi (1 - xi) + d_k (1 - xi)^2] / [denominator]^2
+//   y     = y_k + (y_{k+1} - y_k) [s_k xi^2 + d_k xi (1 - xi)] / D,
+//   D     = s_k + (d_k + d_{k+1} - 2 s_k) xi (1 - xi),
+//   dy/dx = s_k^2 [d_{k+1} xi^2 + 2 s_k xi (1 - xi) + d_k (1 - xi)^2] / D^2,
 // and logdet = log dy/dx. The inverse finds the bin of y among the y_j and solves the quadratic
 // a xi^2 + b xi + c = 0 of the bin for its root in [0, 1] in the form that does not cancel,
 //   xi = 2c / (-b - sqrt(b^2 - 4ac)),     x = x_k + xi (x_{k+1} - x_k),
