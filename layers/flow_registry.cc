@@ -4,9 +4,16 @@ namespace flowclas {
 
 const std::vector<const FlowLayerType*>& FlowLayerTypes() {
   // One line per layer type: its registration is in its own .cc.
+  // clang-format off
   static const std::vector<const FlowLayerType*> types = {
-      &ActnormType(), &AffineCouplingType(), &AllInOneType(), &InvConvType(), &PermutationType(),
+      &ActnormType(),
+      &AffineCouplingType(),
+      &AllInOneType(),
+      &InvConvType(),
+      &PermutationType(),
+      &SplineCouplingType(),
   };
+  // clang-format on
   return types;
 }
 

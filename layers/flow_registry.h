@@ -154,6 +154,7 @@ const FlowLayerType& PermutationType();
 const FlowLayerType& AffineCouplingType();
 const FlowLayerType& AllInOneType();
 const FlowLayerType& InvConvType();
+const FlowLayerType& SplineCouplingType();
 
 }  // namespace flowclas
 

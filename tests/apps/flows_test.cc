@@ -49,6 +49,8 @@ const FlowCase kFlows[] = {
     {"SimpleSubnets", "2x[actnorm, permute, affine_coupling(subnet=simple, clamp=1.5)]", true, ""},
     {"FastFlow", "fastflow", true, ""},
     {"Glow", "glow", true, ""},
+    {"InvConvSpline", "4x[actnorm, invconv, spline_coupling(bins=8, bound=3)]", false,
+     "spline_coupling"},
 };
 
 class Flows : public ::testing::TestWithParam<FlowCase> {

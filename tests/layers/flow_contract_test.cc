@@ -16,8 +16,10 @@
 #include "layers/affine_coupling.h"
 #include "layers/all_in_one.h"
 #include "layers/flow.h"
+#include "layers/flow_registry.h"
 #include "layers/invconv.h"
 #include "layers/permutation.h"
+#include "layers/spline_coupling.h"
 #include "tests/gradcheck.h"
 #include "tests/temp_path.h"
 
@@ -66,6 +68,17 @@ const FlowLayerCase kCases[] = {
        return std::make_unique<AllInOne<double>>(
            c, AllInOneOptions{.kernel = 1, .hidden_ratio = 1.5}, 8, &InitRng());
      }},
+    {"SplineCoupling", 4,
+     [](int64_t c) {
+       return std::make_unique<SplineCoupling<double>>(
+           c, MakeSubnetFactory<double>(SubnetKind::kResidual, &InitRng()), 0,
+           RQSplineOptions{.bins = 4, .bound = 2, .temperature = 1.5});
+     }},
+    {"SplineCouplingSimpleOddChannels", 5,
+     [](int64_t c) {
+       const FlowLayerType& t = SplineCouplingType();
+       return t.Build<double>(t.canonical({{"subnet", "simple"}}), {c, 0, 0, &InitRng()});
+     }},
     {"FlowTwoBlocksResidual", 4,
      [](int64_t c) -> std::unique_ptr<FlowLayer<double>> {
        return std::make_unique<Flow<double>>(FlowOptions{.channels = c, .blocks = 2, .seed = 5});
@@ -74,6 +87,13 @@ const FlowLayerCase kCases[] = {
      [](int64_t c) -> std::unique_ptr<FlowLayer<double>> {
        return std::make_unique<Flow<double>>(
            FlowOptions{.channels = c, .blocks = 2, .subnet = SubnetKind::kSimple, .seed = 6});
+     }},
+    {"FlowOfEveryNewLayerFromItsSpec", 4,
+     [](int64_t c) -> std::unique_ptr<FlowLayer<double>> {
+       return std::make_unique<Flow<double>>(FlowOptions{
+           .channels = c,
+           .spec = "actnorm, invconv, all_in_one(kernel=1), spline_coupling(bins=3, bound=2)",
+           .seed = 7});
      }},
 };
 

@@ -74,6 +74,7 @@ const char* const kFlows[] = {
     "official(subnet=simple)",
     "fastflow(steps=3)",
     "glow",
+    "2x[actnorm, spline_coupling(bins=4, bound=2.5), permute, spline_coupling(subnet=simple)]",
 };
 
 template <typename T>
