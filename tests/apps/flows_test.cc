@@ -103,6 +103,14 @@ TEST_P(Flows, ResumesBitForBitAfterSigkill) {
   ASSERT_EQ(r.exit_code, 0) << r.output;
   // Same machine, same backend, every state bit restored (tests/apps/cli_test.cc says why).
   EXPECT_EQ(ReadBytes(killed / "checkpoint.bin"), ReadBytes(straight / "checkpoint.bin"));
+  // The flow is the run's: another one with --resume is refused, and nothing is lost.
+  const std::string before = ReadBytes(killed / "checkpoint.bin");
+  const CommandResult other =
+      RunApp("flowclas_train --flow=\"actnorm\" --resume=" + killed.string());
+  EXPECT_EQ(other.exit_code, 1) << other.output;
+  EXPECT_NE(other.output.find("--flow=actnorm disagrees with the run"), std::string::npos)
+      << other.output;
+  EXPECT_EQ(ReadBytes(killed / "checkpoint.bin"), before);
 }
 
 TEST_P(Flows, EvaluatesInfersAndScoresThroughTheDetector) {
