@@ -5,7 +5,10 @@ For every round and every layer: build/bench/flow_layer_peer (ours, the layer as
 then bench/torch_flow_layers.py (Debian's python3-torch, the same layer as the fixtures compute
 it), same shapes, same threads, float32. Each side reports the median of --iters passes; the
 table keeps, per side, the median and the minimum of those over the rounds (the machine is
-shared: the minimum is the least-disturbed run), and the ratio ours / torch of each.
+shared: the minimum is the least-disturbed run), and the ratio ours / torch of each. Both sides
+run with glibc's malloc told to keep freed memory (bench/compare_ops.py says why: otherwise each
+pass pays thousands of page faults on its fresh multi-megabyte tensors; ours sets the same itself,
+graph/process_setup.h); --no-malloc-tuning leaves PyTorch's malloc as it is.
 
   /usr/bin/python3 bench/compare_flow_layers.py --build build-bench --rounds 3
   /usr/bin/python3 bench/compare_flow_layers.py --layers invconv --channels 256 --batch 8
@@ -17,12 +20,14 @@ import statistics
 import subprocess
 
 HERE = os.path.dirname(os.path.abspath(__file__))
+MALLOC_TUNABLES = "glibc.malloc.mmap_threshold=33554432:glibc.malloc.trim_threshold=4294967296"
 ROOT = os.path.dirname(HERE)
 # name -> (our flow spec, torch_flow_layers.py's layer)
 LAYERS = {
     "invconv": ("invconv", "invconv"),
     "all_in_one_k3": ("all_in_one(kernel=3)", "all_in_one_k3"),
     "all_in_one_k1": ("all_in_one(kernel=1)", "all_in_one_k1"),
+    "spline_coupling_k8": ("spline_coupling(bins=8, bound=3)", "spline_coupling_k8"),
     "official_block": ("actnorm, permute, affine_coupling", "official_block"),
 }
 
@@ -43,8 +48,11 @@ def main():
     ap.add_argument("--batch", type=int, default=8)
     ap.add_argument("--height", type=int, default=32)
     ap.add_argument("--width", type=int, default=64)
+    ap.add_argument("--no-malloc-tuning", action="store_true")
     a = ap.parse_args()
     env = dict(os.environ, OMP_NUM_THREADS=str(a.threads))
+    if not a.no_malloc_tuning:
+        env["GLIBC_TUNABLES"] = MALLOC_TUNABLES
     shape = [f"--channels={a.channels}", f"--batch={a.batch}", f"--height={a.height}",
              f"--width={a.width}", f"--iters={a.iters}", f"--threads={a.threads}"]
     names = a.layers.split(",")

@@ -25,6 +25,7 @@ sys.path.insert(0, os.path.join(HERE, "..", "tests", "reference"))
 sys.path.insert(0, os.path.join(HERE, "..", "..", "shared", "peers"))
 import make_all_in_one_fixtures as freia  # noqa: E402
 import make_invconv_fixtures as glow  # noqa: E402
+import make_spline_fixtures as nsf  # noqa: E402
 import torch_flowclas as peer  # noqa: E402
 
 # The fixture scripts compute in float64 (they set it as the default): the timing is float32's.
@@ -67,6 +68,20 @@ class AllInOne(torch.nn.Module):
         return y, log_jac_map
 
 
+class SplineCoupling(torch.nn.Module):
+    """nflows' rational-quadratic spline coupling with the residual subnet
+    (make_spline_fixtures.py's coupling, after nflows line by line), K bins, bound 3."""
+
+    def __init__(self, c, bins):
+        super().__init__()
+        self.bins = bins
+        c1 = c - c // 2
+        self.subnet = nsf.ResidualSubnet(c1, (c // 2) * (3 * bins - 1))
+
+    def forward(self, x):
+        return nsf.coupling(self.subnet, x, self.bins, 3.0, inverse=False)
+
+
 class OfficialBlock(torch.nn.Module):
     """The PyTorch peer's flow step: Actnorm, permutation, affine coupling (residual subnet)."""
 
@@ -82,6 +97,7 @@ LAYERS = {
     "invconv": InvConv,
     "all_in_one_k3": lambda c: AllInOne(c, 3),
     "all_in_one_k1": lambda c: AllInOne(c, 1),
+    "spline_coupling_k8": lambda c: SplineCoupling(c, 8),
     "official_block": OfficialBlock,
 }
 

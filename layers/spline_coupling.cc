@@ -68,13 +68,11 @@ void SplineCouplingFields(V& v, SplineCouplingOptions& o) {
   v("min_derivative", o.min_derivative, "the least slope at an inner knot");
 }
 
-// The spline's options; temperature is sqrt of the subnet's hidden width (layers/subnets.h:
-// residual hid = C1, simple its first conv's output = its output, C2 (3K - 1)), as nflows divides
-// by sqrt(hidden) (layers/spline_coupling.h).
+// The spline's options; temperature is sqrt of the subnet's hidden width (SubnetHiddenChannels),
+// as nflows divides by sqrt(hidden) (layers/spline_coupling.h).
 RQSplineOptions SplineOptionsOf(const SplineCouplingOptions& o, int64_t channels) {
   const int64_t c1 = channels - channels / 2, c2 = channels / 2;
-  const int64_t hidden =
-      o.subnet == SubnetKind::kResidual ? c1 : c2 * RQSplineParamsPerElement(o.bins);
+  const int64_t hidden = SubnetHiddenChannels(o.subnet, c1, c2 * RQSplineParamsPerElement(o.bins));
   return {.bins = o.bins,
           .bound = o.bound,
           .min_bin_width = o.min_bin_width,

@@ -61,6 +61,10 @@ X SimpleSubnet<T>::Apply(const X& x, const ParamList<X>& p) const {
   return c2_->Forward(Relu(c1_->Forward(x, this->ChildParams(p, 0))), this->ChildParams(p, 1));
 }
 
+int64_t SubnetHiddenChannels(SubnetKind kind, int64_t in_channels, int64_t out_channels) {
+  return kind == SubnetKind::kResidual ? in_channels : out_channels;
+}
+
 template <typename T>
 SubnetFactory<T> MakeSubnetFactory(SubnetKind kind, std::mt19937_64* rng) {
   if (kind == SubnetKind::kSimple)

@@ -73,6 +73,11 @@ struct EnumNames<SubnetKind> {
                                                       {SubnetKind::kSimple, "simple"}};
 };
 
+// The width of a subnet's hidden layers, from in_channels to out_channels: residual hid =
+// in_channels (hidden ratio 1), simple its first conv's output, out_channels. (The spline
+// coupling divides its bin logits by its square root, as nflows does by sqrt(hidden).)
+int64_t SubnetHiddenChannels(SubnetKind kind, int64_t in_channels, int64_t out_channels);
+
 // The factory draws initial weights from *rng (which must outlive it).
 template <typename T>
 SubnetFactory<T> MakeSubnetFactory(SubnetKind kind, std::mt19937_64* rng);
