@@ -101,6 +101,9 @@ FLOWCLAS_INSTANTIATE_FLOW_LAYER(AllInOne)
 
 namespace {
 
+constexpr int kMaxKernel = 31;
+constexpr double kMaxHiddenRatio = 64;
+
 template <typename V>
 void AllInOneFields(V& v, AllInOneOptions& o) {
   v("kernel", o.kernel, "the subnet's convolution size (odd; FastFlow: 3, or 1 on odd steps)");
@@ -110,10 +113,13 @@ void AllInOneFields(V& v, AllInOneOptions& o) {
 }
 
 std::string CheckAllInOne(const AllInOneOptions& o, int64_t channels) {
-  if (o.kernel < 1 || o.kernel % 2 != 1)
-    return "option kernel: must be odd and >= 1, got " + OptionText(int64_t{o.kernel});
-  if (!(o.hidden_ratio > 0))
-    return "option hidden_ratio: must be > 0, got " + OptionText(o.hidden_ratio);
+  // Upper bounds far above any use, so that a typo fails here rather than in the allocator.
+  if (o.kernel < 1 || o.kernel % 2 != 1 || o.kernel > kMaxKernel)
+    return "option kernel: must be odd, from 1 to " + std::to_string(kMaxKernel) + ", got " +
+           OptionText(int64_t{o.kernel});
+  if (!(o.hidden_ratio > 0 && o.hidden_ratio <= kMaxHiddenRatio))
+    return "option hidden_ratio: must be in (0, " + OptionText(kMaxHiddenRatio) + "], got " +
+           OptionText(o.hidden_ratio);
   if (!(o.clamp > 0)) return "option clamp: must be > 0, got " + OptionText(o.clamp);
   // exp(5 init) overflows a double past init ~ 141; a scale of 100 is already absurd.
   if (!(o.global_affine_init > 0 && o.global_affine_init <= 100))

@@ -483,7 +483,10 @@ std::string RQSplineOptionsError(const RQSplineOptions& o) {
     char buf[32];
     return std::string(buf, std::to_chars(buf, buf + sizeof(buf), v).ptr);
   };
-  if (o.bins < 1) return "option bins: must be >= 1, got " + std::to_string(o.bins);
+  // The upper bound is far above any use, so that a typo fails here rather than in the
+  // allocator (the subnet gives 3K - 1 values per channel).
+  if (o.bins < 1 || o.bins > 4096)
+    return "option bins: must be from 1 to 4096, got " + std::to_string(o.bins);
   if (!(o.bound > 0) || !std::isfinite(o.bound))
     return "option bound: must be > 0 and finite, got " + text(o.bound);
   const struct {

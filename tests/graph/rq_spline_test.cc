@@ -235,7 +235,8 @@ TEST(RationalQuadraticSpline, ErrorsNameTheOpTheOptionAndTheShapes) {
   m = message(Shape{6, 4}, Shape{6, 4}, RQSplineOptions{});
   EXPECT_NE(m.find("x must be B x C x H x W"), std::string::npos) << m;
   m = message(Shape{1, 1, 1, 1}, Shape{1, 2, 1, 1}, RQSplineOptions{.bins = 0});
-  EXPECT_NE(m.find("RationalQuadraticSpline: option bins: must be >= 1, got 0"), std::string::npos)
+  EXPECT_NE(m.find("RationalQuadraticSpline: option bins: must be from 1 to 4096, got 0"),
+            std::string::npos)
       << m;
   m = message(Shape{1, 1, 1, 1}, Shape{1, 11, 1, 1},
               RQSplineOptions{.bins = 4, .min_bin_height = 0.3});

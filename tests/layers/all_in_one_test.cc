@@ -158,13 +158,16 @@ std::string SpecError(const std::string& spec, int64_t channels = 4) {
 
 TEST(AllInOne, RefusesBadOptionsClearly) {
   const std::string kernel = SpecError("all_in_one(kernel=2)");
-  EXPECT_NE(kernel.find("all_in_one: option kernel: must be odd and >= 1, got 2"),
+  EXPECT_NE(kernel.find("all_in_one: option kernel: must be odd, from 1 to 31, got 2"),
             std::string::npos)
       << kernel;
+  // The fuzz target's finding (tests/fuzz/corpus/flow_spec): a kernel that would need exabytes.
+  const std::string huge = SpecError("2x[actnorm, all_in_one(kernel=22000971)]");
+  EXPECT_NE(huge.find("from 1 to 31, got 22000971"), std::string::npos) << huge;
   const std::string clamp = SpecError("all_in_one(clamp=0)");
   EXPECT_NE(clamp.find("all_in_one: option clamp: must be > 0, got 0"), std::string::npos) << clamp;
   const std::string ratio = SpecError("all_in_one(hidden_ratio=-1)");
-  EXPECT_NE(ratio.find("option hidden_ratio: must be > 0"), std::string::npos) << ratio;
+  EXPECT_NE(ratio.find("option hidden_ratio: must be in (0, 64]"), std::string::npos) << ratio;
   const std::string init = SpecError("all_in_one(global_affine_init=0)");
   EXPECT_NE(init.find("option global_affine_init: must be in (0, 100]"), std::string::npos) << init;
   // C = 4: C1 = 2, int(2 * 0.4) = 0 hidden channels.

@@ -129,7 +129,8 @@ TEST(SplineCouplingType, CanonicalOptionsAndRefusals) {
   auto refusal = [&](const LayerOptionList& given) {
     return testing::ErrorOf<FlowSpecError>([&] { type->canonical(given); });
   };
-  EXPECT_EQ(refusal({{"bins", "0"}}), "spline_coupling: option bins: must be >= 1, got 0");
+  EXPECT_EQ(refusal({{"bins", "0"}}),
+            "spline_coupling: option bins: must be from 1 to 4096, got 0");
   EXPECT_EQ(
       refusal({{"bins", "8"}, {"min_bin_width", "0.2"}}),
       "spline_coupling: option min_bin_width: min_bin_width * bins must be <= 1, got 0.2 * 8");
