@@ -8,10 +8,6 @@
 namespace flowclas {
 namespace {
 
-// The most repeats of a group: far above any flow that fits in memory, low enough that a typo
-// ("16000x[...]") is refused before anything is allocated.
-constexpr int64_t kMaxCount = 4096;
-
 class Parser {
  public:
   explicit Parser(const std::string& text) : text_(text) {}
@@ -36,8 +32,8 @@ class Parser {
       const size_t start = pos_;
       while (pos_ < text_.size() && std::isdigit(static_cast<unsigned char>(text_[pos_]))) ++pos_;
       const std::string digits = text_.substr(start, pos_ - start);
-      if (!ParseOptionText(digits, &item.count) || item.count < 1 || item.count > kMaxCount)
-        Fail("a repeat count from 1 to " + std::to_string(kMaxCount), start);
+      if (!ParseOptionText(digits, &item.count) || item.count < 1 || item.count > kMaxFlowLayers)
+        Fail("a repeat count from 1 to " + std::to_string(kMaxFlowLayers), start);
       Skip();
       Expect('x', "'x' after the repeat count (COUNTx[...])");
       Skip();
@@ -165,6 +161,12 @@ std::string FlowSpecText(const FlowSpec& spec) {
 
 FlowSpec CanonicalFlowSpec(const FlowSpec& spec, const std::string& text) {
   if (spec.items.empty()) throw FlowSpecError("flow \"" + text + "\": an empty flow");
+  int64_t layers = 0;
+  for (const FlowSpecItem& item : spec.items)
+    layers += item.count * static_cast<int64_t>(item.layers.size());  // each count <= 4096
+  if (layers > kMaxFlowLayers)
+    throw FlowSpecError("flow \"" + text + "\": " + std::to_string(layers) +
+                        " layers (a flow has at most " + std::to_string(kMaxFlowLayers) + ")");
   FlowSpec out = spec;
   for (FlowSpecItem& item : out.items)
     for (LayerSpec& layer : item.layers) {

@@ -35,6 +35,11 @@
 
 namespace flowclas {
 
+// The most layers a flow may have (and so the largest repeat count): far above any flow that
+// fits in memory, low enough that a typo ("16000x[...]", "fastflow(steps=8e12)") is refused
+// before anything is allocated.
+constexpr int64_t kMaxFlowLayers = 4096;
+
 struct LayerSpec {
   std::string type;         // a registered name: "affine_coupling"
   LayerOptionList options;  // as written; canonical: every option of the type, in field order
@@ -57,7 +62,8 @@ std::string FlowSpecText(const FlowSpec& spec);
 
 // The spec with every layer's options canonical (its type's full list); throws FlowSpecError on
 // an unknown layer (listing the registered ones and the named flows), an unknown option, a bad
-// value or an empty flow. `text` names the spec in errors.
+// value, an empty flow or one of more than kMaxFlowLayers layers. `text` names the spec in
+// errors.
 FlowSpec CanonicalFlowSpec(const FlowSpec& spec, const std::string& text);
 
 // One layer of the flow, flattened: its spec and block index.

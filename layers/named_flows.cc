@@ -59,7 +59,9 @@ LayerSpec Layer(std::string type, LayerOptionList options = {}) {
 }
 
 FlowSpec BlockFlow(const char* middle, const BlockFlowOptions& o) {
-  if (o.blocks < 1) throw FlowSpecError("blocks: must be >= 1, got " + OptionText(o.blocks));
+  if (o.blocks < 1 || o.blocks > kMaxFlowLayers)
+    throw FlowSpecError("blocks: must be from 1 to " + std::to_string(kMaxFlowLayers) + ", got " +
+                        OptionText(o.blocks));
   FlowSpecItem item{.count = o.blocks, .grouped = true};
   item.layers = {Layer("actnorm"), Layer(middle),
                  Layer("affine_coupling", {{"subnet", NameOf(o.subnet)},
@@ -69,7 +71,9 @@ FlowSpec BlockFlow(const char* middle, const BlockFlowOptions& o) {
 }
 
 FlowSpec FastFlow(const FastFlowOptions& o) {
-  if (o.steps < 1) throw FlowSpecError("steps: must be >= 1, got " + OptionText(o.steps));
+  if (o.steps < 1 || o.steps > kMaxFlowLayers)
+    throw FlowSpecError("steps: must be from 1 to " + std::to_string(kMaxFlowLayers) + ", got " +
+                        OptionText(o.steps));
   FlowSpec spec;
   for (int64_t i = 0; i < o.steps; ++i) {
     const int64_t kernel = i % 2 == 1 && !o.conv3x3_only ? 1 : 3;

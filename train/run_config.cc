@@ -231,6 +231,9 @@ void ValidateTrainer(const TrainerOptions& t, bool resolved) {
   const FlowClasModelOptions& m = t.model;
   AtLeast("model.channels", m.flow.channels, 1);
   AtLeast("model.blocks", m.flow.blocks, 1);
+  if (m.flow.blocks > kMaxFlowLayers)
+    Fail("model.blocks", "must be <= " + std::to_string(kMaxFlowLayers) + " (the most layers a " +
+                             "flow may have), got " + Text(m.flow.blocks));
   Positive("model.clamp", m.flow.coupling.clamp);
   if (!m.flow.spec.empty()) try {
       ResolveFlowSpec(m.flow.spec, {m.flow.blocks, m.flow.subnet, m.flow.coupling});

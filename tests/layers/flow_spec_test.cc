@@ -150,7 +150,11 @@ TEST(FlowSpec, BadSpecsAreOneLineNamingTheTokenAndWhatIsValid) {
   expect("2x[]", {"expected a layer name"});
   expect("2[actnorm]", {"'x' after the repeat count"});
   expect("actnorm permute", {"column 9", "',' between layers"});
-  expect("official(blocks=0)", {"official", "blocks", "must be >= 1"});
+  expect("official(blocks=0)", {"official", "blocks", "must be from 1 to 4096"});
+  // Sizes refused before anything is allocated (fuzz findings, tests/fuzz/corpus/flow_spec).
+  expect("fastflow(steps=33000000000000)", {"steps", "must be from 1 to 4096"});
+  expect("glow(blocks=5000)", {"blocks", "must be from 1 to 4096"});
+  expect("4000x[actnorm, permute]", {"8000 layers", "at most 4096"});
   expect("glow(depth=3)", {"unknown option \"depth\"", "blocks, subnet, clamp, clamp_kind"});
 }
 
