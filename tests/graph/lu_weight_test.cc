@@ -3,6 +3,7 @@
 // thread counts and the errors.
 
 #include "graph/ops/lu_weight.h"
+#include "graph/ops/gemm.h"
 
 #include <gtest/gtest.h>
 
@@ -87,6 +88,13 @@ TEST(LuWeight, EqualsTheDenseProductAndTheInverseUndoesIt) {
 
 TEST(LuWeight, SameResultForAnyThreadCount) {
   const int64_t c = 200;  // big enough for ParallelGemm to split the products
+  // OpenBLAS as the float GEMM ($FLOWCLAS_SGEMM=openblas, the sanitizer trees) rounds products
+  // over blocks of C of another width differently in the last bits (tests/graph/thread_count.h,
+  // docs/design-notes.md), and so, measured here, do Eigen's for these C x C products: the bits
+  // are promised, and checked, with oneDNN's, the default float GEMM.
+  if (std::string(GemmBackendName(ActiveGemmBackend())) != "onednn")
+    GTEST_SKIP() << "float GEMM is " << GemmBackendName(ActiveGemmBackend())
+                 << ", whose products over C blocks of other widths round differently";
   const LuFixedFactors f = Fixed(c);
   const std::vector<Tensor<double>> in = Factors(c, 5);
   for (bool inverse : {false, true})
