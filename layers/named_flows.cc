@@ -142,15 +142,6 @@ const NamedFlowEntry* FindEntry(const std::string& name) {
 
 }  // namespace
 
-const std::vector<NamedFlow>& NamedFlows() {
-  static const std::vector<NamedFlow> flows = [] {
-    std::vector<NamedFlow> out;
-    for (const NamedFlowEntry& e : Entries()) out.push_back(e.flow);
-    return out;
-  }();
-  return flows;
-}
-
 std::string NamedFlowNames() {
   std::string names;
   for (const NamedFlowEntry& e : Entries()) names += (names.empty() ? "" : ", ") + e.flow.name;

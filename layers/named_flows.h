@@ -38,7 +38,6 @@ struct NamedFlow {
   bool takes_defaults;
 };
 
-const std::vector<NamedFlow>& NamedFlows();
 std::string NamedFlowNames();  // "fastflow, glow, official"
 
 // The canonical spec of `text`: a named flow expanded, or a spec with every option filled in.
