@@ -1,9 +1,12 @@
-// Conv2d at FlowCLAS sizes: batch 4, 32 x 64 feature maps, C -> C channels, 3x3 and 1x1 kernels,
-// forward alone and forward + backward (g_x and g_w, no bias: the residual subnet's convs), on the
-// OpenBLAS fast path (blas:1) and the Eigen reference path (blas:0). The GFLOP/s counter counts
-// 2 B H W Cout Cin k^2 per product: one for the forward, three for forward + backward.
+// Conv2d at FlowCLAS sizes: batch B (4: a training step's half batch; 1: scoring one image),
+// 32 x 64 feature maps, C -> C channels, 3x3 and 1x1 kernels, forward alone and forward + backward
+// (g_x and g_w, no bias: the residual subnet's convs), on each path (graph/ops/conv2d.h): 0 oneDNN
+// Winograd, 1 oneDNN direct, 2 im2col + GEMM (oneDNN's sgemm), 3 the Eigen reference (1x1
+// kernels are one GEMM on every path but 3). The GFLOP/s counter counts 2 B H W Cout Cin k^2 per
+// product (the direct algorithm's arithmetic, also for Winograd): one for the forward, three for
+// forward + backward.
 //
-//   build-*/bench/conv2d_bench --benchmark_filter='Conv3x3FwdBwd/C:192'
+//   build-*/bench/conv2d_bench --benchmark_filter='Conv3x3FwdBwd/C:128/B:4'
 // bench/compare_ops.py runs this next to the same ops in PyTorch.
 
 #include <benchmark/benchmark.h>
@@ -15,7 +18,7 @@
 namespace flowclas {
 namespace {
 
-constexpr int64_t kBatch = 4, kHeight = 32, kWidth = 64;
+constexpr int64_t kHeight = 32, kWidth = 64;
 
 Tensor<float> Filled(const Shape& shape, float scale) {
   Tensor<float> t(shape);
@@ -26,13 +29,15 @@ Tensor<float> Filled(const Shape& shape, float scale) {
 }
 
 void RunConv(benchmark::State& state, int k, bool backward) {
-  const int64_t c = state.range(0);
-  const bool blas = state.range(1) != 0;
+  const int64_t c = state.range(0), kBatch = state.range(1);
+  const int path = static_cast<int>(state.range(2));
+  const bool blas = path != 3;
   if (blas && !BlasAvailable()) {
-    state.SkipWithError("built without OpenBLAS");
+    state.SkipWithError("built without oneDNN or OpenBLAS");
     return;
   }
   ScopedGemmBackend backend(blas ? GemmBackend::kBlas : GemmBackend::kEigen);
+  ScopedConvAlgorithm algorithm(blas ? static_cast<ConvAlgorithm>(path) : ConvAlgorithm::kGemm);
   const Var<float> x(Filled(Shape{kBatch, c, kHeight, kWidth}, 1.f), /*requires_grad=*/true);
   const Var<float> w = Var<float>::Parameter(Filled(Shape{c, c, k, k}, 0.05f));
   const Tensor<float> seed = Filled(Shape{kBatch, c, kHeight, kWidth}, 1.f);
@@ -49,13 +54,13 @@ void RunConv(benchmark::State& state, int k, bool backward) {
       benchmark::DoNotOptimize(y.value().data());
     }
   };
-  step();  // warm-up: the first call grows the per-thread im2col buffers and loads OpenBLAS
+  step();  // warm-up: grows the per-thread buffers, loads the library, creates the primitives
   for (auto _ : state) step();
   const double flops = 2.0 * kBatch * kHeight * kWidth * c * c * k * k * (backward ? 3 : 1);
   state.counters["GFLOP/s"] =
       benchmark::Counter(flops * 1e-9, benchmark::Counter::kIsIterationInvariantRate);
   state.counters["threads"] = NumThreads();
-  state.SetLabel(GemmBackendName(ActiveGemmBackend()));
+  state.SetLabel(blas ? ConvAlgorithmName(ActiveConvAlgorithm()) : "eigen");
 }
 
 void BM_Conv3x3Fwd(benchmark::State& state) { RunConv(state, 3, false); }
@@ -64,10 +69,11 @@ void BM_Conv1x1Fwd(benchmark::State& state) { RunConv(state, 1, false); }
 void BM_Conv1x1FwdBwd(benchmark::State& state) { RunConv(state, 1, true); }
 
 void Sizes(benchmark::internal::Benchmark* b) {
-  b->ArgNames({"C", "blas"})->Unit(benchmark::kMillisecond)->MeasureProcessCPUTime();
+  b->ArgNames({"C", "B", "path"})->Unit(benchmark::kMillisecond)->MeasureProcessCPUTime();
   b->UseRealTime();
-  for (int blas : {1, 0})
-    for (int c : {128, 192, 256, 384}) b->Args({c, blas});
+  for (int path : {0, 1, 2, 3})
+    for (int batch : {4, 1})
+      for (int c : {128, 192, 256, 384}) b->Args({c, batch, path});
 }
 
 BENCHMARK(BM_Conv3x3Fwd)->Apply(Sizes);

@@ -42,16 +42,21 @@ endif()
 # Float GEMM prefers oneDNN's sgemm (Debian's libdnnl-dev; the library PyTorch's CPU kernels use
 # here): its JIT picks AVX-512 code on any CPU that has it, without OpenBLAS's CPU table, and it ran
 # 1.2-1.5x faster than OpenBLAS's Haswell kernels on the conv shapes (bench/conv2d_bench.cc,
-# docs/performance.md). Also dlopen()ed; $FLOWCLAS_SGEMM=openblas picks OpenBLAS instead.
-option(FLOWCLAS_USE_ONEDNN "Back float GEMM with oneDNN's sgemm when it is installed" ON)
+# docs/performance.md). Also dlopen()ed; $FLOWCLAS_SGEMM=openblas picks OpenBLAS instead. Float
+# convolutions with k > 1 use its convolution primitives (Winograd for 3x3 where the CPU has it:
+# graph/ops/conv2d_onednn.h).
+option(FLOWCLAS_USE_ONEDNN "Back float GEMM and convolutions with oneDNN when it is installed" ON)
 if(FLOWCLAS_USE_ONEDNN)
   find_library(FLOWCLAS_DNNL_LIBRARY NAMES dnnl)
   find_path(FLOWCLAS_DNNL_INCLUDE_DIR oneapi/dnnl/dnnl.h)
   if(FLOWCLAS_DNNL_LIBRARY AND FLOWCLAS_DNNL_INCLUDE_DIR)
     get_filename_component(dnnl_file ${FLOWCLAS_DNNL_LIBRARY} REALPATH)
-    set_property(SOURCE ${CMAKE_CURRENT_SOURCE_DIR}/ops/gemm.cc APPEND PROPERTY COMPILE_DEFINITIONS
+    # The library's users (graph/ops/onednn.h): the GEMM and the convolution primitives.
+    set(dnnl_users ${CMAKE_CURRENT_SOURCE_DIR}/ops/gemm.cc ${CMAKE_CURRENT_SOURCE_DIR}/ops/onednn.cc
+                   ${CMAKE_CURRENT_SOURCE_DIR}/ops/conv2d_onednn.cc)
+    set_property(SOURCE ${dnnl_users} APPEND PROPERTY COMPILE_DEFINITIONS
                  FLOWCLAS_DNNL_PATH="${dnnl_file}")
-    set_property(SOURCE ${CMAKE_CURRENT_SOURCE_DIR}/ops/gemm.cc APPEND PROPERTY INCLUDE_DIRECTORIES
+    set_property(SOURCE ${dnnl_users} APPEND PROPERTY INCLUDE_DIRECTORIES
                  ${FLOWCLAS_DNNL_INCLUDE_DIR})
     target_link_libraries(flowclas_graph PRIVATE ${CMAKE_DL_LIBS})
     message(STATUS "flowclas_graph: float GEMM backed by oneDNN (${dnnl_file})")

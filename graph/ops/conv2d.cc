@@ -1,15 +1,42 @@
 #include "graph/ops/conv2d.h"
 
 #include <algorithm>
+#include <atomic>
+#include <cstdlib>
+#include <cstring>
+#include <stdexcept>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "graph/aligned_buffer.h"
+#include "graph/ops/conv2d_onednn.h"
 #include "graph/ops/gemm.h"
 #include "graph/parallel.h"
 
 namespace flowclas {
 namespace {
+
+constexpr const char* kConvAlgorithmNames[] = {"winograd", "direct", "gemm"};
+
+ConvAlgorithm DefaultConvAlgorithm() {
+  const char* chosen = std::getenv("FLOWCLAS_CONV");
+  if (!chosen) return ConvAlgorithm::kWinograd;
+  for (int i = 0; i < 3; ++i)
+    if (std::strcmp(chosen, kConvAlgorithmNames[i]) == 0) return static_cast<ConvAlgorithm>(i);
+  throw std::invalid_argument(std::string("$FLOWCLAS_CONV=") + chosen +
+                              ": unknown convolution algorithm (winograd, direct or gemm)");
+}
+
+std::atomic<int> active_conv_algorithm{-1};  // -1 until first asked
+std::atomic<bool> bf16_convolutions{false};
+
+// Whether this float convolution goes to oneDNN's primitives (they fall back when not loaded).
+template <typename S>
+bool UsePrimitives(int64_t k) {
+  if (!std::is_same_v<S, float> || ActiveGemmBackend() != GemmBackend::kBlas) return false;
+  return bf16_convolutions.load() || (k > 1 && ActiveConvAlgorithm() != ConvAlgorithm::kGemm);
+}
 
 // The output rows of every image, cut into tasks: image b, rows [h0, h1). One task per image when
 // the batch divides evenly over the threads; otherwise images are split into equal row bands so
@@ -88,6 +115,10 @@ Tensor<S> Forward(const Tensor<S>& x, const Tensor<S>& w, const Tensor<S>& bias)
   const int64_t depth = c_in * k * k;  // the GEMM's inner dimension
   // Every entry is written below: by the GEMM (beta = 0), or the bias fill it then adds to.
   auto y = Tensor<S>::Uninitialized(Shape{batch, c_out, height, width});
+  if constexpr (std::is_same_v<S, float>)
+    if (UsePrimitives<S>(k) &&
+        OneDnnConv2dForward(ActiveConvAlgorithm(), bf16_convolutions.load(), x, w, bias, &y))
+      return y;
   const Tasks tasks = MakeTasks(batch, height);
   const S* px = x.data();
   const S* pw = w.data();
@@ -115,6 +146,62 @@ Tensor<S> Forward(const Tensor<S>& x, const Tensor<S>& w, const Tensor<S>& bias)
 }
 
 }  // namespace
+
+ConvAlgorithm ActiveConvAlgorithm() {
+  int a = active_conv_algorithm.load();
+  if (a < 0) {
+    active_conv_algorithm.compare_exchange_strong(a, static_cast<int>(DefaultConvAlgorithm()));
+    a = active_conv_algorithm.load();
+  }
+  return static_cast<ConvAlgorithm>(a);
+}
+
+void SetConvAlgorithm(ConvAlgorithm algorithm) {
+  active_conv_algorithm.store(static_cast<int>(algorithm));
+}
+
+const char* ConvAlgorithmName(ConvAlgorithm algorithm) {
+  return kConvAlgorithmNames[static_cast<int>(algorithm)];
+}
+
+ConvPrecision ActiveConvPrecision() {
+  return bf16_convolutions.load() ? ConvPrecision::kBf16 : ConvPrecision::kF32;
+}
+
+bool Bf16ConvolutionsSupported() {
+  static const bool supported = [] {
+    __builtin_cpu_init();
+    if (!__builtin_cpu_supports("avx512bf16") || !BlasAvailable()) return false;
+    // oneDNN loaded and making a bf16 kernel (not its slow emulation: the CPU check above).
+    return OneDnnConv2dImplementation(ConvAlgorithm::kDirect, true, 32, 32, 3, 16, 16)
+               .find("bf16") != std::string::npos;
+  }();
+  return supported;
+}
+
+void SetConvPrecision(ConvPrecision precision) {
+  if (precision == ConvPrecision::kBf16 && !Bf16ConvolutionsSupported())
+    throw std::invalid_argument(
+        "bf16 convolutions need oneDNN and a CPU with AVX512-BF16 (this one: " +
+        std::string(__builtin_cpu_supports("avx512bf16") ? "has it, oneDNN is not loaded"
+                                                         : "has no AVX512-BF16") +
+        ")");
+  bf16_convolutions.store(precision == ConvPrecision::kBf16);
+}
+
+const char* ConvPrecisionName(ConvPrecision precision) {
+  return precision == ConvPrecision::kBf16 ? "bf16" : "f32";
+}
+
+std::string ConvImplementation(int64_t c_in, int64_t c_out, int k, int64_t height, int64_t width) {
+  if (UsePrimitives<float>(k)) {
+    const std::string kernel = OneDnnConv2dImplementation(
+        ActiveConvAlgorithm(), bf16_convolutions.load(), c_in, c_out, k, height, width);
+    if (!kernel.empty()) return "onednn " + kernel;
+  }
+  return std::string(k == 1 ? "gemm (" : "im2col + gemm (") + GemmBackendName(ActiveGemmBackend()) +
+         ")";
+}
 
 template <typename S>
 Tensor<S> Conv2d(const Tensor<S>& x, const Tensor<S>& w, const Tensor<S>& bias) {
@@ -152,8 +239,12 @@ Tensor<S> Conv2dWeightGrad(const Tensor<S>& x, const Tensor<S>& g, int k) {
   const int64_t c_in = x.dim(1), height = x.dim(2), width = x.dim(3), hw = height * width;
   const int64_t c_out = g.dim(1), depth = c_in * k * k, size = c_out * depth;
   const Tasks tasks = MakeTasks(x.dim(0), height);
-  // One partial sum per task, added in task order afterwards (task 0 writes the result itself).
   auto g_w = Tensor<S>::Uninitialized(Shape{c_out, c_in, k, k});
+  if constexpr (std::is_same_v<S, float>)
+    if (UsePrimitives<S>(k) &&
+        OneDnnConv2dWeightGrad(ActiveConvAlgorithm(), bf16_convolutions.load(), x, g, &g_w))
+      return g_w;
+  // One partial sum per task, added in task order afterwards (task 0 writes the result itself).
   S* partials = Scratch<S, kPartials>((tasks.count() - 1) * size);
   const S* px = x.data();
   const S* pg = g.data();

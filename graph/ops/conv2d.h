@@ -20,16 +20,70 @@
 //           no copy at all;
 //   k > 1   im2col: the k*k shifted copies of the block's input rows, Cin k k x n, in a reused
 //           per-thread buffer, then y_blk = w (Cout x Cin k k) @ cols.
-// The GEMM (graph/ops/gemm.h) is oneDNN (float) or OpenBLAS (double) when installed, Eigen otherwise —
-// Eigen always for jets, so jets run the very same code. g_w keeps one partial sum per task and
-// adds them in task order: results are bit-identical from run to run for a given thread count.
+// The GEMM (graph/ops/gemm.h) is oneDNN (float) or OpenBLAS (double) when installed, Eigen
+// otherwise — Eigen always for jets, so jets run the very same code. g_w keeps one partial sum per
+// task and adds them in task order: results are bit-identical from run to run for a given thread
+// count.
+//
+// Float convolutions with k > 1 run on oneDNN's convolution primitives instead when the GEMM
+// backend is kBlas and oneDNN is loaded (graph/ops/conv2d_onednn.h): Winograd for 3x3 kernels by
+// default, where the CPU has it (AVX-512), the direct kernel otherwise. ConvAlgorithm picks; g_x
+// is the forward of g with the flipped kernel on the same path.
 //
 // A bias that is an undefined Var/Tensor (the default) means no bias. Shape errors name "Conv2d".
+
+#include <string>
 
 #include "graph/scalar.h"
 #include "graph/tape.h"
 
 namespace flowclas {
+
+// How float convolutions with k > 1 run (double and jets: always im2col + GEMM).
+//   kWinograd  oneDNN's Winograd F(4x4, 3x3) for 3x3 kernels, its direct kernel for other sizes
+//              or on CPUs without the Winograd kernel (the default when oneDNN is loaded);
+//   kDirect    oneDNN's direct convolution;
+//   kGemm      im2col + GEMM (the default without oneDNN, and what the others fall back to for a
+//              shape oneDNN implements no primitive for).
+// $FLOWCLAS_CONV=winograd|direct|gemm sets it at start-up; an unknown value is an error naming it.
+enum class ConvAlgorithm { kWinograd, kDirect, kGemm };
+ConvAlgorithm ActiveConvAlgorithm();
+// Not thread-safe against running convolutions: set it at start-up (or in a test, around one).
+void SetConvAlgorithm(ConvAlgorithm algorithm);
+// "winograd", "direct", "gemm".
+const char* ConvAlgorithmName(ConvAlgorithm algorithm);
+
+// The precision of float convolutions' products (double and jets: always their own).
+//   kF32   f32 throughout (the default).
+//   kBf16  bf16 inputs (x, w, and g for the weight gradient), f32 accumulation and f32 outputs,
+//          on oneDNN's bf16 kernels, every k (1 x 1 included): what the authors' GPU runs do
+//          under autocast. Master weights, gradients, AdamW and every other op stay f32. Only
+//          where Bf16ConvolutionsSupported(): oneDNN loaded and a CPU with AVX512-BF16 (AMX
+//          CPUs have it too), where a bf16 product costs half an f32 one.
+enum class ConvPrecision { kF32, kBf16 };
+ConvPrecision ActiveConvPrecision();
+// Throws std::invalid_argument for kBf16 where Bf16ConvolutionsSupported() is false.
+void SetConvPrecision(ConvPrecision precision);
+bool Bf16ConvolutionsSupported();
+// "f32", "bf16".
+const char* ConvPrecisionName(ConvPrecision precision);
+
+// What runs a float convolution of this shape now: "onednn <kernel>" (oneDNN's name for
+// it, e.g. "onednn jit_wino_4x3:avx512_core") or "[im2col + ]gemm (<GemmBackendName>)".
+std::string ConvImplementation(int64_t c_in, int64_t c_out, int k, int64_t height, int64_t width);
+
+class ScopedConvAlgorithm {
+ public:
+  explicit ScopedConvAlgorithm(ConvAlgorithm a) : saved_(ActiveConvAlgorithm()) {
+    SetConvAlgorithm(a);
+  }
+  ~ScopedConvAlgorithm() { SetConvAlgorithm(saved_); }
+  ScopedConvAlgorithm(const ScopedConvAlgorithm&) = delete;
+  ScopedConvAlgorithm& operator=(const ScopedConvAlgorithm&) = delete;
+
+ private:
+  ConvAlgorithm saved_;
+};
 
 template <typename S>
 Tensor<S> Conv2d(const Tensor<S>& x, const Tensor<S>& w, const Tensor<S>& bias = Tensor<S>());

@@ -12,18 +12,13 @@
 #ifdef FLOWCLAS_OPENBLAS_PATH
 #include <cblas.h>  // for the function types only: the library is dlopen()ed
 #endif
-#ifdef FLOWCLAS_DNNL_PATH
-#include <oneapi/dnnl/dnnl.h>  // likewise
-#endif
 #if defined(FLOWCLAS_OPENBLAS_PATH) || defined(FLOWCLAS_DNNL_PATH)
 #define FLOWCLAS_LIBRARY_GEMM 1
 #include <dlfcn.h>
-#include <pthread.h>
-#include <signal.h>
 
 #include <cstdlib>
-#include <cstring>
-#include <initializer_list>
+
+#include "graph/ops/onednn.h"
 #endif
 
 namespace flowclas {
@@ -60,16 +55,12 @@ using DgemmFn = decltype(&cblas_dgemm);
 using SgemmFn = void (*)();
 using DgemmFn = void (*)();
 #endif
-#ifdef FLOWCLAS_DNNL_PATH
-using DnnlSgemmFn = decltype(&dnnl_sgemm);
-#else
-using DnnlSgemmFn = void (*)();
-#endif
 struct Blas {
-  SgemmFn sgemm = nullptr;          // OpenBLAS
-  DgemmFn dgemm = nullptr;          // OpenBLAS
-  DnnlSgemmFn dnnl_sgemm = nullptr;  // oneDNN: float products go here when it loaded
-  void (*omp_set_num_threads)(int) = nullptr;  // oneDNN's OpenMP runtime
+  SgemmFn sgemm = nullptr;  // OpenBLAS
+  DgemmFn dgemm = nullptr;  // OpenBLAS
+#ifdef FLOWCLAS_DNNL_PATH
+  const OneDnn* dnnl = nullptr;  // float products go here when it loaded (graph/ops/onednn.h)
+#endif
 };
 
 #ifdef FLOWCLAS_OPENBLAS_PATH
@@ -92,28 +83,13 @@ void LoadOpenBlas(Blas* blas) {
 }
 #endif
 
-#ifdef FLOWCLAS_DNNL_PATH
-void LoadDnnl(Blas* blas) {
-  const char* choice = std::getenv("FLOWCLAS_SGEMM");
-  if (choice && std::strcmp(choice, "openblas") == 0) return;
-  void* lib = dlopen(FLOWCLAS_DNNL_PATH, RTLD_NOW | RTLD_LOCAL);
-  if (!lib) return;
-  const auto sgemm = reinterpret_cast<DnnlSgemmFn>(dlsym(lib, "dnnl_sgemm"));
-  // dlsym on the handle also searches its dependencies: libgomp, oneDNN's thread runtime.
-  const auto set_threads = reinterpret_cast<void (*)(int)>(dlsym(lib, "omp_set_num_threads"));
-  if (!sgemm || !set_threads) return;
-  blas->dnnl_sgemm = sgemm;
-  blas->omp_set_num_threads = set_threads;
-}
-#endif
-
 Blas LoadBlas() {
   Blas blas;
 #ifdef FLOWCLAS_OPENBLAS_PATH
   LoadOpenBlas(&blas);
 #endif
 #ifdef FLOWCLAS_DNNL_PATH
-  LoadDnnl(&blas);
+  blas.dnnl = LoadedOneDnn();
 #endif
   return blas;
 }
@@ -123,39 +99,16 @@ const Blas& GetBlas() {
   return blas;
 }
 
-bool UseOneDnn() { return GetBlas().dnnl_sgemm != nullptr; }
+bool UseOneDnn() {
+#ifdef FLOWCLAS_DNNL_PATH
+  return GetBlas().dnnl != nullptr;
+#else
+  return false;
+#endif
+}
 
 // -1 until first asked: the default depends on whether the library loads.
 std::atomic<int> active_backend{-1};
-
-#ifdef FLOWCLAS_DNNL_PATH
-// Holds back asynchronous signals on this thread for its lifetime; a signal that arrives meanwhile
-// stays pending and is handled, on the thread's own stack, when the destructor restores the mask.
-// Why: oneDNN's JIT sgemm kernels (Debian's 2.6.3: the "nocopy" xbyak_gemm of
-// jit_avx512_common_gemm_f32 and jit_avx_gemm_f32) point rsp at a malloc()ed workspace while they
-// run, whenever their block of K exceeds 84 (AVX-512) or 252 (AVX2): the forward products of the
-// flow's 3x3 convolutions, for one. Linux writes a signal's frame just below rsp, so a handler
-// that runs on this thread then (flowclas_train's SIGINT/SIGTERM, a profiler's SIGPROF) overwrites
-// the heap chunks before the workspace: glibc's "corrupted size vs. prev_size" a few frees later,
-// the interrupted runs of docs/robustness.md. Synchronous faults (SIGSEGV, ...) stay unblocked:
-// blocking them does not defer them, it only kills the process without its handler. Two
-// rt_sigprocmask calls per product: 2-3.5 us on this VM, 0.3 ms of a 220 ms training step.
-class ScopedAsyncSignalsBlocked {
- public:
-  ScopedAsyncSignalsBlocked() {
-    sigset_t all;
-    sigfillset(&all);
-    for (int s : {SIGSEGV, SIGBUS, SIGFPE, SIGILL, SIGTRAP, SIGSYS}) sigdelset(&all, s);
-    pthread_sigmask(SIG_BLOCK, &all, &saved_);
-  }
-  ~ScopedAsyncSignalsBlocked() { pthread_sigmask(SIG_SETMASK, &saved_, nullptr); }
-  ScopedAsyncSignalsBlocked(const ScopedAsyncSignalsBlocked&) = delete;
-  ScopedAsyncSignalsBlocked& operator=(const ScopedAsyncSignalsBlocked&) = delete;
-
- private:
-  sigset_t saved_;
-};
-#endif
 
 #ifdef FLOWCLAS_LIBRARY_GEMM
 void BlasGemm(bool ta, bool tb, int64_t m, int64_t n, int64_t k, const float* a, int64_t lda,
@@ -163,12 +116,10 @@ void BlasGemm(bool ta, bool tb, int64_t m, int64_t n, int64_t k, const float* a,
   const Blas& blas = GetBlas();
 #ifdef FLOWCLAS_DNNL_PATH
   if (UseOneDnn()) {
-    // One OpenMP thread per calling thread, once: ParallelFor already spreads the products.
-    thread_local const bool single_threaded = (blas.omp_set_num_threads(1), true);
-    (void)single_threaded;
+    SingleThreadedOneDnn(*blas.dnnl);
     const ScopedAsyncSignalsBlocked no_signal_frame_on_the_heap;
-    blas.dnnl_sgemm(ta ? 'T' : 'N', tb ? 'T' : 'N', m, n, k, 1.f, a, lda, b, ldb,
-                    accumulate ? 1.f : 0.f, c, ldc);
+    blas.dnnl->dnnl_sgemm(ta ? 'T' : 'N', tb ? 'T' : 'N', m, n, k, 1.f, a, lda, b, ldb,
+                          accumulate ? 1.f : 0.f, c, ldc);
     return;
   }
 #endif
@@ -196,7 +147,7 @@ void BlasGemm(bool ta, bool tb, int64_t m, int64_t n, int64_t k, const double* a
 
 }  // namespace
 
-bool BlasAvailable() { return GetBlas().sgemm != nullptr || GetBlas().dnnl_sgemm != nullptr; }
+bool BlasAvailable() { return GetBlas().sgemm != nullptr || UseOneDnn(); }
 
 GemmBackend ActiveGemmBackend() {
   int b = active_backend.load();

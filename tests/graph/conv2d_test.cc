@@ -7,6 +7,8 @@
 #include <vector>
 
 #include <cmath>
+#include <iterator>
+#include <stdexcept>
 #include <string>
 
 #include "graph/ops/gemm.h"
@@ -202,6 +204,147 @@ TEST(Conv2d, BiasGradIsTheSameForAnyThreadCount) {
   const Tensor<float> g = Cast<float>(RandomNormal(testing::LargeShape(), 26));
   testing::ExpectSameForAnyThreadCount(
       [&] { return std::vector<Tensor<float>>{Conv2dBiasGrad(g)}; });
+}
+
+// ---- oneDNN's convolution primitives (graph/ops/conv2d_onednn.h) ----
+
+bool OneDnnLoaded() {
+  return BlasAvailable() && std::string(GemmBackendName(GemmBackend::kBlas)) == "onednn";
+}
+
+struct PrimitiveCase {
+  int64_t batch, c_in, c_out, k, height, width;
+};
+// Whole images (B >= 2) and two row bands (B = 1, H not a multiple of the Winograd tile), channel
+// counts that are and are not multiples of the 16-lane blocks, and a 5x5 kernel (direct only).
+constexpr PrimitiveCase kPrimitiveCases[] = {
+    {4, 32, 48, 3, 16, 24}, {1, 32, 32, 3, 37, 20}, {3, 19, 23, 3, 13, 17}, {1, 16, 16, 5, 24, 12}};
+
+// y, g_x, g_w of one case in float on the active path, as doubles.
+std::vector<Tensor<double>> FloatConvResults(const PrimitiveCase& c) {
+  const Tensor<float> x = Cast<float>(RandomNormal(Shape{c.batch, c.c_in, c.height, c.width}, 30));
+  const Tensor<float> w = Cast<float>(RandomNormal(Shape{c.c_out, c.c_in, c.k, c.k}, 31, 0, 0.2));
+  const Tensor<float> bias = Cast<float>(RandomNormal(Shape{c.c_out}, 32));
+  const Tensor<float> g = Cast<float>(RandomNormal(Shape{c.batch, c.c_out, c.height, c.width}, 33));
+  return {Cast<double>(Conv2d(x, w, bias)), Cast<double>(Conv2dInputGrad(g, w)),
+          Cast<double>(Conv2dWeightGrad(x, g, static_cast<int>(c.k)))};
+}
+
+std::vector<Tensor<double>> DoubleConvResults(const PrimitiveCase& c) {
+  ScopedGemmBackend eigen(GemmBackend::kEigen);
+  const Tensor<double> x =
+      Cast<double>(Cast<float>(RandomNormal(Shape{c.batch, c.c_in, c.height, c.width}, 30)));
+  const Tensor<double> w =
+      Cast<double>(Cast<float>(RandomNormal(Shape{c.c_out, c.c_in, c.k, c.k}, 31, 0, 0.2)));
+  const Tensor<double> bias = Cast<double>(Cast<float>(RandomNormal(Shape{c.c_out}, 32)));
+  const Tensor<double> g =
+      Cast<double>(Cast<float>(RandomNormal(Shape{c.batch, c.c_out, c.height, c.width}, 33)));
+  return {Conv2d(x, w, bias), Conv2dInputGrad(g, w), Conv2dWeightGrad(x, g, static_cast<int>(c.k))};
+}
+
+// The stated tolerances, relative to the largest entry of each result: the direct kernel rounds
+// like any float dot product (2e-6 here); Winograd's transforms add their own rounding, bounded
+// at 1e-4 (the bound against the f32 direct result we build to; these measure 1.1e-6 to 1.6e-6,
+// the direct kernel 3.6e-7 to 5.0e-7).
+TEST(Conv2d, OneDnnPrimitivesMatchTheDoubleReferenceWithinTheirTolerances) {
+  if (!OneDnnLoaded())
+    GTEST_SKIP() << "oneDNN is not loaded (float GEMM: " << GemmBackendName(ActiveGemmBackend())
+                 << ")";
+  ScopedGemmBackend blas(GemmBackend::kBlas);
+  const char* names[] = {"y", "g_x", "g_w"};
+  for (const PrimitiveCase& c : kPrimitiveCases) {
+    const std::vector<Tensor<double>> ref = DoubleConvResults(c);
+    std::vector<Tensor<double>> direct;
+    for (ConvAlgorithm algorithm : {ConvAlgorithm::kDirect, ConvAlgorithm::kWinograd}) {
+      ScopedConvAlgorithm scoped(algorithm);
+      const std::vector<Tensor<double>> got = FloatConvResults(c);
+      const double tolerance = algorithm == ConvAlgorithm::kDirect ? 2e-6 : 1e-4;
+      for (size_t i = 0; i < got.size(); ++i) {
+        const std::string where = std::string(ConvAlgorithmName(algorithm)) + " " + names[i] +
+                                  " B " + std::to_string(c.batch) + " Cin " +
+                                  std::to_string(c.c_in) + " k " + std::to_string(c.k) + " " +
+                                  ConvImplementation(c.c_in, c.c_out, c.k, c.height, c.width);
+        EXPECT_LT(MaxAbsDiff(got[i], ref[i]), tolerance * MaxAbs(ref[i])) << where;
+        if (algorithm == ConvAlgorithm::kWinograd) {
+          EXPECT_LT(MaxAbsDiff(got[i], direct[i]), 1e-4 * MaxAbs(direct[i])) << where;
+        }
+      }
+      if (algorithm == ConvAlgorithm::kDirect) direct = got;
+    }
+  }
+}
+
+// Where the CPU has AVX-512, a 3x3 convolution really runs Winograd (a fallback to the direct
+// kernel would pass the tolerance test above unnoticed), and kGemm really is im2col + GEMM.
+TEST(Conv2d, TheChosenAlgorithmIsTheOneThatRuns) {
+  if (!OneDnnLoaded()) GTEST_SKIP() << "oneDNN is not loaded";
+  ScopedGemmBackend blas(GemmBackend::kBlas);
+  {
+    ScopedConvAlgorithm winograd(ConvAlgorithm::kWinograd);
+    const std::string name = ConvImplementation(32, 32, 3, 16, 24);
+    __builtin_cpu_init();
+    if (__builtin_cpu_supports("avx512f")) {
+      EXPECT_NE(name.find("wino"), std::string::npos) << name;
+    }
+    EXPECT_EQ(ConvImplementation(32, 32, 5, 16, 24).find("wino"), std::string::npos);
+  }
+  {
+    ScopedConvAlgorithm direct(ConvAlgorithm::kDirect);
+    const std::string name = ConvImplementation(32, 32, 3, 16, 24);
+    EXPECT_EQ(name.rfind("onednn ", 0), 0u) << name;
+    EXPECT_EQ(name.find("wino"), std::string::npos) << name;
+  }
+  ScopedConvAlgorithm gemm(ConvAlgorithm::kGemm);
+  EXPECT_EQ(ConvImplementation(32, 32, 3, 16, 24), "im2col + gemm (onednn)");
+}
+
+// The tasks are cut from the shape alone and each is one single-threaded primitive call, so the
+// bits do not depend on the thread count: whole images (B = 3) and row bands (B = 1).
+TEST(Conv2d, OneDnnPrimitivesGiveTheSameBitsForAnyThreadCount) {
+  if (!OneDnnLoaded()) GTEST_SKIP() << "oneDNN is not loaded";
+  ScopedGemmBackend blas(GemmBackend::kBlas);
+  for (ConvAlgorithm algorithm : {ConvAlgorithm::kWinograd, ConvAlgorithm::kDirect}) {
+    ScopedConvAlgorithm scoped(algorithm);
+    for (int64_t batch : {1, 3}) {
+      const Tensor<double> x = RandomNormal(Shape{batch, 32, 24, 20}, 34);
+      const Tensor<double> w = RandomNormal(Shape{32, 32, 3, 3}, 35, 0, 0.2);
+      testing::ExpectSameForAnyThreadCount([&] {
+        return testing::ValueAndGrads(
+            {x, w}, [](const std::vector<Var<float>>& in) { return Conv2d(in[0], in[1]); });
+      });
+    }
+  }
+}
+
+// bf16 convolutions (ConvPrecision::kBf16) round each product's inputs to 8 bits of mantissa:
+// within 1e-2 of the largest entry of each result (2.0e-3 to 3.0e-3 measured), 1x1 kernels
+// included, the same bits for any thread count, and the kernel that runs is oneDNN's bf16 one.
+TEST(Conv2d, Bf16ConvolutionsMatchTheDoubleReferenceWithinTheirTolerance) {
+  if (!Bf16ConvolutionsSupported()) {
+    EXPECT_THROW(SetConvPrecision(ConvPrecision::kBf16), std::invalid_argument);
+    GTEST_SKIP() << "no bf16 convolutions here (oneDNN and AVX512-BF16 needed)";
+  }
+  ScopedGemmBackend blas(GemmBackend::kBlas);
+  SetConvPrecision(ConvPrecision::kBf16);
+  const char* names[] = {"y", "g_x", "g_w"};
+  std::vector<PrimitiveCase> cases(std::begin(kPrimitiveCases), std::end(kPrimitiveCases));
+  cases.push_back({2, 32, 48, 1, 16, 24});
+  for (const PrimitiveCase& c : cases) {
+    EXPECT_NE(
+        ConvImplementation(c.c_in, c.c_out, static_cast<int>(c.k), c.height, c.width).find("bf16"),
+        std::string::npos);
+    const std::vector<Tensor<double>> ref = DoubleConvResults(c), got = FloatConvResults(c);
+    for (size_t i = 0; i < got.size(); ++i)
+      EXPECT_LT(MaxAbsDiff(got[i], ref[i]), 1e-2 * MaxAbs(ref[i]))
+          << names[i] << " B " << c.batch << " Cin " << c.c_in << " k " << c.k;
+  }
+  const Tensor<double> x = RandomNormal(Shape{1, 32, 24, 20}, 36);
+  const Tensor<double> w = RandomNormal(Shape{32, 32, 3, 3}, 37, 0, 0.2);
+  testing::ExpectSameForAnyThreadCount([&] {
+    return testing::ValueAndGrads(
+        {x, w}, [](const std::vector<Var<float>>& in) { return Conv2d(in[0], in[1]); });
+  });
+  SetConvPrecision(ConvPrecision::kF32);
 }
 
 }  // namespace
