@@ -117,6 +117,9 @@ DEFINE_int32(crop_width, 1024, "training crop width [official 1024]");
 DEFINE_int32(batch, 16, "mix images per step (as many outlier images join them) [official 16]");
 DEFINE_int32(loader_threads, 1, "data/encoder worker threads (0: in the training thread)");
 DEFINE_int32(threads, 0, "compute threads for the model (0: all cores)");
+DEFINE_string(precision, "f32",
+              "the convolutions' products: f32 | bf16 (bf16 inputs, f32 accumulation, f32 master "
+              "weights; needs a CPU with AVX512-BF16, else an error)");
 DEFINE_uint64(seed, 0, "seed of the data order, mixing, initial weights and sampling");
 // Model
 static const std::string kFlowHelp =
@@ -298,6 +301,16 @@ void CanonicaliseFlow(FlowOptions* flow) {
         FlowSpecText(ResolveFlowSpec(flow->spec, {flow->blocks, flow->subnet, flow->coupling}));
 }
 
+// The convolutions' precision (graph/ops/conv2d.h); bf16 where this CPU has no bf16 kernels is an
+// error naming the setting, before anything is opened or written.
+void ApplyPrecision(ConvPrecision precision) {
+  try {
+    SetConvPrecision(precision);
+  } catch (const std::invalid_argument& e) {
+    throw train::InvalidSetting("run.precision", e.what());
+  }
+}
+
 // The preset `name` names; `where` says where the name came from in an error.
 const train::Preset& PresetNamed(const std::string& name, const std::string& where) {
   try {
@@ -357,6 +370,7 @@ Setup Configure(const train::Preset& preset, bool resuming, int ranks) {
   ValidateFlags(s.config, {.resolved = false});
   CanonicaliseFlow(&s.config.trainer.model.flow);
   if (s.config.threads > 0) SetNumThreads(s.config.threads);
+  ApplyPrecision(s.config.precision);
   s.inputs = train::OpenRunInputs(s.config.data);
   train::ResolveRunConfig(&s.config, s.inputs, resolution);
   ShowInFlags(train::ApplyResolvedPreset(preset, standing, &s.config));
@@ -403,6 +417,12 @@ void PrintStart(const train::TrainingRun& run, const train::RunInputs& in, int r
             << ", stride " << in.encoder->stride() << "); " << c.trainer.schedule.total_steps
             << " steps of batch " << c.data.loader.batch_size << "; mode " << NameOf(c.trainer.mode)
             << "; run folder " << run.run_dir() << "\n";
+  // What the flow's 3x3 subnet convolutions run on (the precision, and oneDNN's kernel name).
+  const int64_t half = in.encoder->channels() / 2, stride = in.encoder->stride();
+  std::cerr << "flowclas_train: convolutions in " << NameOf(c.precision) << ", 3x3 on "
+            << ConvImplementation(half, half, 3, c.data.loader.mix.height / stride,
+                                  c.data.loader.mix.width / stride)
+            << "\n";
   if (ranks > 1)
     std::cerr << "flowclas_train: data parallel over " << ranks << " ranks, "
               << c.data.loader.batch_size / ranks << " images each per step\n";

@@ -20,6 +20,11 @@ fma_peak's measured fp32 FMA throughput on all --threads cores.
 
 Ours runs in each of --modes: "stored" (activations kept for the backward pass) and "memory"
 (--invertible_backward: the flow's activations rebuilt by inversion); one table row per mode.
+
+--precisions f32,bf16 runs both sides in each precision: ours with --precision=bf16 (bf16
+convolutions, f32 accumulation and weights), the peer under torch.autocast("cpu", bfloat16)
+(bench/torch_autocast_peer.py); each row compares a precision with the peer's in the same one.
+GFLOP/s count the same arithmetic in both; "% of peak" is of the f32 FMA peak.
 """
 import argparse, json, os, subprocess, sys
 
@@ -28,6 +33,7 @@ ROOT = os.path.dirname(HERE)
 DEFAULT_OURS = os.path.join(ROOT, "build", "bench", "train_step_peer")
 DEFAULT_FMA_PEAK = os.path.join(ROOT, "build", "bench", "fma_peak")
 DEFAULT_PEER = os.path.join(ROOT, "..", "shared", "peers", "torch_flowclas.py")
+AUTOCAST_PEER = os.path.join(HERE, "torch_autocast_peer.py")
 DEFAULT_CONFIGS = [(256, 8, 4, 32, 64), (384, 8, 4, 32, 64)]
 PAPER_CONFIG = (768, 16, 1, 37, 74)
 
@@ -39,8 +45,8 @@ def parse_config(text):
     return tuple(parts)
 
 
-def run(cmd, threads):
-    env = dict(os.environ, OMP_NUM_THREADS=str(threads))
+def run(cmd, threads, extra_env=None):
+    env = dict(os.environ, OMP_NUM_THREADS=str(threads), **(extra_env or {}))
     p = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     if p.returncode != 0:
         sys.exit("failed (%d): %s\n%s" % (p.returncode, " ".join(cmd), p.stderr[-2000:]))
@@ -71,6 +77,8 @@ def main():
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--modes", default="stored",
                     help="our modes, comma-separated: stored, memory (--invertible_backward)")
+    ap.add_argument("--precisions", default="f32",
+                    help="comma-separated: f32, bf16 (ours --precision=bf16, the peer autocast)")
     ap.add_argument("--fma-peak", default=DEFAULT_FMA_PEAK, help="the fma_peak binary")
     ap.add_argument("--json", help="also write every raw result here")
     a = ap.parse_args()
@@ -90,23 +98,27 @@ def main():
     for (C, L, B, H, W) in configs:
         flags = ["--channels", str(C), "--steps", str(L), "--batch", str(B), "--height", str(H),
                  "--width", str(W), "--iters", str(a.iters), "--threads", str(a.threads)]
-        modes = a.modes.split(",")
-        results = {side: [] for side in modes + ["peer"]}
+        modes, precisions = a.modes.split(","), a.precisions.split(",")
+        ours = [(m, p) for p in precisions for m in modes]
+        peers = [("peer", p) for p in precisions]
+        results = {side: [] for side in ours + peers}
         for r in range(a.rounds):
             # Alternate which side goes first, so slow drift of the machine hits both alike.
-            order = [(m, [a.ours] + flags + (["--invertible_backward"] if m == "memory" else []))
-                     for m in modes] + [("peer", [a.python, a.peer] + flags)]
+            order = [((m, p), [a.ours] + flags + ["--precision=" + p] +
+                      (["--invertible_backward"] if m == "memory" else [])) for m, p in ours]
+            order += [(("peer", p), [a.python, a.peer if p == "f32" else AUTOCAST_PEER] + flags)
+                      for _, p in peers]
             if r % 2:
                 order.reverse()
             for side, cmd in order:
-                print("# C=%d L=%d B=%d %dx%d round %d: %s" % (C, L, B, H, W, r + 1, side),
+                print("# C=%d L=%d B=%d %dx%d round %d: %s %s" % (C, L, B, H, W, r + 1, *side),
                       file=sys.stderr, flush=True)
-                res = run(cmd, a.threads)
+                res = run(cmd, a.threads, {"FLOWCLAS_TORCH_PEER": a.peer})
                 results[side].append(res)
-                raw.append(dict(res, side=side, round=r))
-        for m in modes:
-            rows.append(("C=%d L=%d B=%d %dx%d %s" % (C, L, B, H, W, m), best(results[m]),
-                         best(results["peer"]), 6.0 * 2 * B * H * W))
+                raw.append(dict(res, side="%s %s" % side, round=r))
+        for m, p in ours:
+            rows.append(("C=%d L=%d B=%d %dx%d %s %s" % (C, L, B, H, W, m, p),
+                         best(results[(m, p)]), best(results[("peer", p)]), 6.0 * 2 * B * H * W))
 
     head = ("config", "ours step s", "peer step s", "ratio", "ours infer s", "peer infer s", "ratio",
             "ours RSS MiB", "peer RSS", "ratio", "ours GFLOP/s", "% of peak", "params ours/peer")

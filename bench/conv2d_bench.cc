@@ -60,7 +60,7 @@ void RunConv(benchmark::State& state, int k, bool backward) {
   state.counters["GFLOP/s"] =
       benchmark::Counter(flops * 1e-9, benchmark::Counter::kIsIterationInvariantRate);
   state.counters["threads"] = NumThreads();
-  state.SetLabel(blas ? ConvAlgorithmName(ActiveConvAlgorithm()) : "eigen");
+  state.SetLabel(blas ? NameOf(ActiveConvAlgorithm()) : "eigen");
 }
 
 void BM_Conv3x3Fwd(benchmark::State& state) { RunConv(state, 3, false); }

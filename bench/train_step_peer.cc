@@ -22,6 +22,7 @@
 #include <random>
 #include <vector>
 
+#include "graph/ops/conv2d.h"
 #include "graph/parallel.h"
 #include "graph/process_setup.h"
 #include "layers/flowclas_model.h"
@@ -38,6 +39,9 @@ DEFINE_int32(iters, 5, "timed iterations (after one warm-up)");
 DEFINE_int32(threads, 2, "worker threads");
 DEFINE_int32(seed, 0, "seed of the data, the model and the sampler");
 DEFINE_bool(invertible_backward, false, "the memory mode: flow activations rebuilt by inversion");
+DEFINE_string(precision, "f32",
+              "the convolutions' products: f32 | bf16 (graph/ops/conv2d.h; the PyTorch side's "
+              "counterpart is bench/torch_autocast_peer.py)");
 DEFINE_bool(train, true,
             "time the training step; --notrain times inference alone (on the untrained model), "
             "for profiling it");
@@ -88,6 +92,8 @@ int Run() {
       }
   batch.content = cv::Rect(0, 0, static_cast<int>(W), static_cast<int>(H));
 
+  flowclas::SetConvPrecision(flowclas::ParseEnum<flowclas::ConvPrecision>(FLAGS_precision));
+
   train::TrainerOptions t;
   t.seed = FLAGS_seed;
   t.model.flow = {.channels = C,
@@ -130,12 +136,14 @@ int Run() {
   std::printf(
       "{\"peer\": \"flowclas-cpp\", \"threads\": %d, \"C\": %lld, \"H\": %lld, \"W\": %lld, "
       "\"B\": %lld, \"L\": %d, \"hidden\": %lld, \"params\": %lld, \"train_step_s\": %.6f, "
-      "\"infer_s\": %.6f, \"peak_rss_mib\": %.3f, \"invertible_backward\": %s, \"check\": %.6g}\n",
+      "\"infer_s\": %.6f, \"peak_rss_mib\": %.3f, \"invertible_backward\": %s, \"check\": %.6g, "
+      "\"precision\": \"%s\", \"conv3x3\": \"%s\"}\n",
       FLAGS_threads, static_cast<long long>(C), static_cast<long long>(H),
       static_cast<long long>(W), static_cast<long long>(B), FLAGS_steps,
       static_cast<long long>(C - C / 2), static_cast<long long>(model.NumParameters()),
       steps.empty() ? 0.0 : Median(steps), Median(infers), usage.ru_maxrss / 1024.0,
-      FLAGS_invertible_backward ? "true" : "false", sink);
+      FLAGS_invertible_backward ? "true" : "false", sink, FLAGS_precision.c_str(),
+      flowclas::ConvImplementation(C / 2, C / 2, 3, H, W).c_str());
   return 0;
 }
 

@@ -101,6 +101,7 @@ void RunConfigFields(V& v, RunConfig& c) {
     r("checkpoint_every", c.checkpoint_every);
     r("log_every", c.log_every);
     r.Added("diagnose_every", c.diagnose_every, int64_t{0});
+    r.Added("precision", c.precision, ConvPrecision::kF32);
   });
 }
 

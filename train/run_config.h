@@ -37,6 +37,7 @@
 
 #include "data/train_loader.h"
 #include "graph/archive.h"
+#include "graph/ops/conv2d.h"
 #include "layers/flowclas_model.h"
 #include "model_io/json_fields.h"
 #include "train/trainer.h"
@@ -59,6 +60,9 @@ struct RunConfig {
   DataConfig data;
   TrainerOptions trainer;         // model (C and K resolved), mode, objective, schedule, AdamW
   int threads = 0;                // compute threads; 0 = all cores
+  // The convolutions' products: f32, or bf16 inputs with f32 accumulation (graph/ops/conv2d.h);
+  // bf16 where the CPU cannot is an error (ApplyPrecision, train/run_config.h).
+  ConvPrecision precision = ConvPrecision::kF32;
   int64_t checkpoint_every = 200;
   int log_every = 10;             // steps between log lines when not on a terminal
   int64_t diagnose_every = 0;     // steps between per-term gradient diagnostics; 0 = off

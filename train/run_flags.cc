@@ -54,6 +54,7 @@ const std::vector<RunFlag>& RunFlags() {
       {"log_every", "run", {"run.log_every"}, R::kMayChange},
       {"diagnose_every", "run", {"run.diagnose_every"}, R::kMayChange},
       {"threads", "run", {"run.threads"}, R::kMayChange},
+      {"precision", "run", {"run.precision"}, R::kFixed},
       {"check_sync_every", "run", {}, R::kInvocation},
       {"bucket_mib", "run", {}, R::kInvocation},
   };

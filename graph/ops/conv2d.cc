@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <atomic>
 #include <cstdlib>
-#include <cstring>
 #include <stdexcept>
 #include <string>
 #include <type_traits>
@@ -17,15 +16,14 @@
 namespace flowclas {
 namespace {
 
-constexpr const char* kConvAlgorithmNames[] = {"winograd", "direct", "gemm"};
-
 ConvAlgorithm DefaultConvAlgorithm() {
   const char* chosen = std::getenv("FLOWCLAS_CONV");
   if (!chosen) return ConvAlgorithm::kWinograd;
-  for (int i = 0; i < 3; ++i)
-    if (std::strcmp(chosen, kConvAlgorithmNames[i]) == 0) return static_cast<ConvAlgorithm>(i);
-  throw std::invalid_argument(std::string("$FLOWCLAS_CONV=") + chosen +
-                              ": unknown convolution algorithm (winograd, direct or gemm)");
+  try {
+    return ParseEnum<ConvAlgorithm>(chosen);
+  } catch (const std::invalid_argument& e) {
+    throw std::invalid_argument(std::string("$FLOWCLAS_CONV: ") + e.what());
+  }
 }
 
 std::atomic<int> active_conv_algorithm{-1};  // -1 until first asked
@@ -160,10 +158,6 @@ void SetConvAlgorithm(ConvAlgorithm algorithm) {
   active_conv_algorithm.store(static_cast<int>(algorithm));
 }
 
-const char* ConvAlgorithmName(ConvAlgorithm algorithm) {
-  return kConvAlgorithmNames[static_cast<int>(algorithm)];
-}
-
 ConvPrecision ActiveConvPrecision() {
   return bf16_convolutions.load() ? ConvPrecision::kBf16 : ConvPrecision::kF32;
 }
@@ -187,10 +181,6 @@ void SetConvPrecision(ConvPrecision precision) {
                                                          : "has no AVX512-BF16") +
         ")");
   bf16_convolutions.store(precision == ConvPrecision::kBf16);
-}
-
-const char* ConvPrecisionName(ConvPrecision precision) {
-  return precision == ConvPrecision::kBf16 ? "bf16" : "f32";
 }
 
 std::string ConvImplementation(int64_t c_in, int64_t c_out, int k, int64_t height, int64_t width) {

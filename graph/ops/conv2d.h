@@ -34,6 +34,7 @@
 
 #include <string>
 
+#include "graph/enum_names.h"
 #include "graph/scalar.h"
 #include "graph/tape.h"
 
@@ -47,11 +48,15 @@ namespace flowclas {
 //              shape oneDNN implements no primitive for).
 // $FLOWCLAS_CONV=winograd|direct|gemm sets it at start-up; an unknown value is an error naming it.
 enum class ConvAlgorithm { kWinograd, kDirect, kGemm };
+template <>
+struct EnumNames<ConvAlgorithm> {
+  static constexpr NamedValue<ConvAlgorithm> kTable[] = {{ConvAlgorithm::kWinograd, "winograd"},
+                                                         {ConvAlgorithm::kDirect, "direct"},
+                                                         {ConvAlgorithm::kGemm, "gemm"}};
+};
 ConvAlgorithm ActiveConvAlgorithm();
 // Not thread-safe against running convolutions: set it at start-up (or in a test, around one).
 void SetConvAlgorithm(ConvAlgorithm algorithm);
-// "winograd", "direct", "gemm".
-const char* ConvAlgorithmName(ConvAlgorithm algorithm);
 
 // The precision of float convolutions' products (double and jets: always their own).
 //   kF32   f32 throughout (the default).
@@ -61,12 +66,15 @@ const char* ConvAlgorithmName(ConvAlgorithm algorithm);
 //          where Bf16ConvolutionsSupported(): oneDNN loaded and a CPU with AVX512-BF16 (AMX
 //          CPUs have it too), where a bf16 product costs half an f32 one.
 enum class ConvPrecision { kF32, kBf16 };
+template <>
+struct EnumNames<ConvPrecision> {
+  static constexpr NamedValue<ConvPrecision> kTable[] = {{ConvPrecision::kF32, "f32"},
+                                                         {ConvPrecision::kBf16, "bf16"}};
+};
 ConvPrecision ActiveConvPrecision();
 // Throws std::invalid_argument for kBf16 where Bf16ConvolutionsSupported() is false.
 void SetConvPrecision(ConvPrecision precision);
 bool Bf16ConvolutionsSupported();
-// "f32", "bf16".
-const char* ConvPrecisionName(ConvPrecision precision);
 
 // What runs a float convolution of this shape now: "onednn <kernel>" (oneDNN's name for
 // it, e.g. "onednn jit_wino_4x3:avx512_core") or "[im2col + ]gemm (<GemmBackendName>)".

@@ -288,6 +288,35 @@ TEST_F(Cli, HeadWarmupIsRecordedAndMustLeaveFlowSteps) {
   EXPECT_FALSE(fs::exists(Path("run2"))) << "refused before the run folder is made";
 }
 
+TEST_F(Cli, PrecisionIsPrintedRecordedAndFixedOnResume) {
+  // bf16 runs where the CPU has AVX512-BF16 kernels; elsewhere it is refused naming the setting,
+  // before the run folder is made.
+  Result r = RunApp("flowclas_train --data=synthetic:train" + kTiny +
+                    " --precision=bf16 --run_dir=" + Path("run"));
+  if (r.exit_code != 0) {
+    EXPECT_NE(r.output.find("error: --precision (run.precision): bf16 convolutions need"),
+              std::string::npos)
+        << r.output;
+    EXPECT_FALSE(fs::exists(Path("run")));
+    GTEST_SKIP() << "no bf16 convolutions on this machine: " << r.output;
+  }
+  EXPECT_NE(r.output.find("convolutions in bf16, 3x3 on onednn "), std::string::npos) << r.output;
+  const std::string config = ReadBytes(Path("run/config.json"));
+  EXPECT_NE(config.find("\"precision\": \"bf16\""), std::string::npos) << config;
+  r = RunApp("flowclas_train --resume=" + Path("run") + " --steps=5 --precision=f32");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.output.find("--precision=f32 disagrees with the run"), std::string::npos) << r.output;
+  r = RunApp("flowclas_train --resume=" + Path("run") + " --steps=5");
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("convolutions in bf16"), std::string::npos) << r.output;
+  r = RunApp("flowclas_train --data=synthetic:train" + kTiny +
+             " --precision=fp8 --run_dir=" + Path("run2"));
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.output.find("--precision: run.precision: unknown value 'fp8' (valid: f32, bf16)"),
+            std::string::npos)
+      << r.output;
+}
+
 TEST_F(Cli, SettingsOutOfRangeAreRefusedNamingTheFlag) {
   // Each of these counts steps with 0 for off; a negative one is an error before anything is read
   // or written, naming the flag and the setting it sets (--stop_after is this invocation's).

@@ -260,9 +260,9 @@ TEST(Conv2d, OneDnnPrimitivesMatchTheDoubleReferenceWithinTheirTolerances) {
       const std::vector<Tensor<double>> got = FloatConvResults(c);
       const double tolerance = algorithm == ConvAlgorithm::kDirect ? 2e-6 : 1e-4;
       for (size_t i = 0; i < got.size(); ++i) {
-        const std::string where = std::string(ConvAlgorithmName(algorithm)) + " " + names[i] +
-                                  " B " + std::to_string(c.batch) + " Cin " +
-                                  std::to_string(c.c_in) + " k " + std::to_string(c.k) + " " +
+        const std::string where = std::string(NameOf(algorithm)) + " " + names[i] + " B " +
+                                  std::to_string(c.batch) + " Cin " + std::to_string(c.c_in) +
+                                  " k " + std::to_string(c.k) + " " +
                                   ConvImplementation(c.c_in, c.c_out, c.k, c.height, c.width);
         EXPECT_LT(MaxAbsDiff(got[i], ref[i]), tolerance * MaxAbs(ref[i])) << where;
         if (algorithm == ConvAlgorithm::kWinograd) {
