@@ -44,6 +44,15 @@ if(TARGET flowclas_deploy)
   target_link_libraries(onnx_vs_native PRIVATE flowclas_deploy flowclas_data gflags)
 endif()
 
+# An untrained, randomised checkpoint of a given shape, and the native scoring of one image's
+# features timed: the native side of bench/compare_ort.py (bench/ort_peer.js is ONNX Runtime's).
+if(TARGET flowclas_deploy)
+  add_executable(random_checkpoint random_checkpoint.cc)
+  target_link_libraries(random_checkpoint PRIVATE flowclas_model_io gflags)
+  add_executable(score_peer score_peer.cc)
+  target_link_libraries(score_peer PRIVATE flowclas_deploy gflags)
+endif()
+
 # An encoder's features per cell with majority labels, for bench/feature_ceiling.py (plain gflags
 # main; docs/results.md, the ceiling of the built-in encoder's features).
 if(TARGET flowclas_data)

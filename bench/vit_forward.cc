@@ -5,7 +5,11 @@
 //
 // Prints one JSON line: the median forward time over --iters runs (after --warmup), the FLOP of
 // one forward (the GEMMs: patch embedding, qkv, q k^T, attention x v, projection, MLP), and the
-// process's peak RSS (weights + activations; inference keeps no tape).
+// process's peak RSS (weights + activations; inference keeps no tape). For bench/compare_ort.py,
+// which runs the same weights under ONNX Runtime (bench/torch_vit_onnx.py, bench/ort_peer.js):
+// --input_out writes the input (raw float32, C order), the file ort_peer.js reads, and
+// --outputs_out=PREFIX the last forward's output as PREFIX.features.f32, the name of the
+// exported graph's output.
 #include <gflags/gflags.h>
 #include <sys/resource.h>
 
@@ -13,6 +17,9 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <fstream>
+#include <stdexcept>
+#include <string>
 #include <vector>
 
 #include "encoders/dinov2_vit.h"
@@ -29,6 +36,19 @@ DEFINE_int32(threads, 2, "threads");
 DEFINE_int32(warmup, 1, "untimed forwards first");
 DEFINE_int32(iters, 3, "timed forwards");
 DEFINE_string(tap, "last_block", "last_block | last_block_norm | block<l>");
+DEFINE_string(input_out, "", "write the input here (raw float32)");
+DEFINE_string(outputs_out, "", "write the output as PREFIX.features.f32 (raw float32)");
+
+namespace {
+
+void WriteRaw(const std::string& path, const flowclas::Tensor<float>& t) {
+  std::ofstream out(path, std::ios::binary);
+  out.write(reinterpret_cast<const char*>(t.data()),
+            static_cast<std::streamsize>(sizeof(float) * t.numel()));
+  if (!out) throw std::runtime_error(path + ": could not write");
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   gflags::ParseCommandLineFlags(&argc, &argv, true);
@@ -48,16 +68,19 @@ int main(int argc, char** argv) {
         for (int64_t xx = 0; xx < FLAGS_width; ++xx)
           x.at(b, ch, y, xx) = static_cast<float>(
               std::sin(0.37 * double(y * FLAGS_width + xx) + 1.3 * ch + 0.7 * b) * 1.5);
+  if (!FLAGS_input_out.empty()) WriteRaw(FLAGS_input_out, x);
   const encoders::VitTap tap = encoders::VitTap::Parse(FLAGS_tap);
   double check = 0;
   std::vector<double> times;
+  Tensor<float> f;
   for (int i = 0; i < FLAGS_warmup + FLAGS_iters; ++i) {
     const auto t0 = std::chrono::steady_clock::now();
-    const Tensor<float> f = vit.Forward(x, tap);
+    f = vit.Forward(x, tap);
     const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     if (i >= FLAGS_warmup) times.push_back(s);
     check = f[0] + f[f.numel() - 1];
   }
+  if (!FLAGS_outputs_out.empty()) WriteRaw(FLAGS_outputs_out + ".features.f32", f);
   std::sort(times.begin(), times.end());
   const double median = times.empty() ? 0 : times[times.size() / 2];
   const double n = 1 + c.registers + double(FLAGS_height / 14) * (FLAGS_width / 14);
