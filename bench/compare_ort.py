@@ -6,7 +6,7 @@ script fetches optional GPU binaries from a host that may be unreachable, hence 
 
   (cd bench && npm install --ignore-scripts onnxruntime-node)      # or --ort=DIR/node_modules
 
-and the bench targets: BENCH=ON, then score_peer random_checkpoint vit_forward flowclas_export.
+and the bench targets: BENCH=ON, then score_peer random_checkpoint vit_forward app_flowclas_export.
 
   /usr/bin/python3 bench/compare_ort.py                              # every configuration
   /usr/bin/python3 bench/compare_ort.py --configs cpu_official,vits14 --rounds 2 --iters 3 \\
@@ -60,7 +60,12 @@ def flow_flags(flow, blocks):
 
 
 def run(cmd, env, what):
-    p = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    try:
+        p = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                           env=env)
+    except FileNotFoundError:
+        sys.exit("%s: %s not found (our side: BENCH=ON, then build score_peer random_checkpoint "
+                 "vit_forward app_flowclas_export; --build names the folder)" % (what, cmd[0]))
     if p.returncode != 0:
         sys.exit("%s failed (%d): %s\n%s" % (what, p.returncode, " ".join(cmd), p.stderr[-3000:]))
     for line in reversed(p.stdout.splitlines()):

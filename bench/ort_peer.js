@@ -54,7 +54,12 @@ function loadOrt(dir) {
     }
   }
   if (dir) throw new Error(`--ort=${dir}: no onnxruntime-node there`);
-  return require('onnxruntime-node');
+  try {
+    return require('onnxruntime-node');
+  } catch (e) {
+    throw new Error('onnxruntime-node not found (tried ' + candidates.filter(Boolean).join(', ') +
+                    '); install it: (cd bench && npm install --ignore-scripts onnxruntime-node)');
+  }
 }
 
 function median(sorted) { return sorted[Math.floor(sorted.length / 2)]; }
