@@ -6,7 +6,6 @@
 
 #ifdef FLOWCLAS_DNNL_PATH
 #include <algorithm>
-#include <initializer_list>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -248,11 +247,12 @@ struct Arg {
   const void* data;
 };
 
-void Execute(const OneDnn& d, const Step& step, std::initializer_list<Arg> args) {
+void Execute(const OneDnn& d, const Step& step, const std::vector<Arg>& args) {
   thread_local dnnl_stream_t stream = nullptr;
   if (!stream && d.dnnl_stream_create(&stream, d.engine, dnnl_stream_default_flags) != dnnl_success)
     throw std::runtime_error("Conv2d: cannot create a oneDNN stream");
   std::vector<dnnl_exec_arg_t> exec;
+  exec.reserve(args.size() + 1);
   auto add = [&](int arg, const dnnl_memory_desc_t* md, const void* data) {
     dnnl_memory_t m = nullptr;
     if (d.dnnl_memory_create(&m, md, d.engine, const_cast<void*>(data)) != dnnl_success)
@@ -308,6 +308,30 @@ std::vector<const Entry*> Entries(const OneDnn& d, const Problem& pr, Kind kind,
   return entries;
 }
 
+// Runs task(i, entry) for every task over ParallelFor, each thread single-threaded in oneDNN and
+// with asynchronous signals held back for its whole chunk (onednn.h).
+template <typename F>
+void ForEachTask(const OneDnn& d, const std::vector<const Entry*>& entries, const F& task) {
+  ParallelFor(
+      static_cast<int64_t>(entries.size()),
+      [&](int64_t t0, int64_t t1) {
+        SingleThreadedOneDnn(d);
+        const ScopedAsyncSignalsBlocked no_signal_frame_on_the_heap;
+        for (int64_t i = t0; i < t1; ++i) task(i, *entries[i]);
+      },
+      1);
+}
+
+// Task t's input rows (halo included) of x, reordered into the entry's layout; returns the buffer.
+void* InputRows(const OneDnn& d, const Problem& pr, const Entry& e, const Task& t,
+                const Tensor<float>& x) {
+  void* src = Buffer<kSrc>(d.dnnl_memory_desc_get_size(&e.src));
+  Execute(d, e.src_in,
+          {{DNNL_ARG_FROM, &e.plain_src, x.data() + pr.RowOffset(t, pr.c_in, pr.FirstSrcRow(t))},
+           {DNNL_ARG_TO, &e.src, src}});
+  return src;
+}
+
 }  // namespace
 
 std::string OneDnnConv2dImplementation(ConvAlgorithm algorithm, bool bf16, int64_t c_in,
@@ -351,37 +375,19 @@ bool OneDnnConv2dForward(ConvAlgorithm algorithm, bool bf16, const Tensor<float>
       if (p.first == e) return p.second.data();
     return static_cast<const float*>(nullptr);
   };
-  ParallelFor(
-      static_cast<int64_t>(tasks.size()),
-      [&](int64_t t0, int64_t t1) {
-        SingleThreadedOneDnn(*d);
-        const ScopedAsyncSignalsBlocked no_signal_frame_on_the_heap;
-        for (int64_t i = t0; i < t1; ++i) {
-          const Task& t = tasks[i];
-          const Entry& e = *entries[i];
-          void* src = Buffer<kSrc>(d->dnnl_memory_desc_get_size(&e.src));
-          void* dst = Buffer<kDst>(d->dnnl_memory_desc_get_size(&e.dst));
-          Execute(*d, e.src_in,
-                  {{DNNL_ARG_FROM, &e.plain_src,
-                    x.data() + pr.RowOffset(t, pr.c_in, pr.FirstSrcRow(t))},
-                   {DNNL_ARG_TO, &e.src, src}});
-          if (pr.bias)
-            Execute(*d, e.conv,
-                    {{DNNL_ARG_SRC, &e.src, src},
-                     {DNNL_ARG_WEIGHTS, &e.weights_md, weights_of(&e)},
-                     {DNNL_ARG_BIAS, &e.plain_bias, bias.data()},
-                     {DNNL_ARG_DST, &e.dst, dst}});
-          else
-            Execute(*d, e.conv,
-                    {{DNNL_ARG_SRC, &e.src, src},
-                     {DNNL_ARG_WEIGHTS, &e.weights_md, weights_of(&e)},
-                     {DNNL_ARG_DST, &e.dst, dst}});
-          Execute(*d, e.dst_out,
-                  {{DNNL_ARG_FROM, &e.dst, dst},
-                   {DNNL_ARG_TO, &e.plain_dst, y->data() + pr.RowOffset(t, pr.c_out, t.h0)}});
-        }
-      },
-      1);
+  ForEachTask(*d, entries, [&](int64_t i, const Entry& e) {
+    const Task& t = tasks[i];
+    void* src = InputRows(*d, pr, e, t, x);
+    void* dst = Buffer<kDst>(d->dnnl_memory_desc_get_size(&e.dst));
+    std::vector<Arg> args{{DNNL_ARG_SRC, &e.src, src},
+                          {DNNL_ARG_WEIGHTS, &e.weights_md, weights_of(&e)},
+                          {DNNL_ARG_DST, &e.dst, dst}};
+    if (pr.bias) args.push_back({DNNL_ARG_BIAS, &e.plain_bias, bias.data()});
+    Execute(*d, e.conv, args);
+    Execute(*d, e.dst_out,
+            {{DNNL_ARG_FROM, &e.dst, dst},
+             {DNNL_ARG_TO, &e.plain_dst, y->data() + pr.RowOffset(t, pr.c_out, t.h0)}});
+  });
   return true;
 }
 
@@ -402,34 +408,22 @@ bool OneDnnConv2dWeightGrad(ConvAlgorithm algorithm, bool bf16, const Tensor<flo
   if (static_cast<int64_t>(partials.size()) < (static_cast<int64_t>(tasks.size()) - 1) * size)
     partials.resize((tasks.size() - 1) * size);
   float* partial = partials.data();  // the caller's thread_local, captured by pointer
-  ParallelFor(
-      static_cast<int64_t>(tasks.size()),
-      [&](int64_t t0, int64_t t1) {
-        SingleThreadedOneDnn(*d);
-        const ScopedAsyncSignalsBlocked no_signal_frame_on_the_heap;
-        for (int64_t i = t0; i < t1; ++i) {
-          const Task& t = tasks[i];
-          const Entry& e = *entries[i];
-          void* src = Buffer<kSrc>(d->dnnl_memory_desc_get_size(&e.src));
-          void* diff_dst = Buffer<kDst>(d->dnnl_memory_desc_get_size(&e.dst));
-          void* diff_w = Buffer<kWeights>(d->dnnl_memory_desc_get_size(&e.weights_md));
-          Execute(*d, e.src_in,
-                  {{DNNL_ARG_FROM, &e.plain_src,
-                    x.data() + pr.RowOffset(t, pr.c_in, pr.FirstSrcRow(t))},
-                   {DNNL_ARG_TO, &e.src, src}});
-          Execute(*d, e.dst_in,
-                  {{DNNL_ARG_FROM, &e.plain_dst, g.data() + pr.RowOffset(t, pr.c_out, t.h0)},
-                   {DNNL_ARG_TO, &e.dst, diff_dst}});
-          Execute(*d, e.conv,
-                  {{DNNL_ARG_SRC, &e.src, src},
-                   {DNNL_ARG_DIFF_DST, &e.dst, diff_dst},
-                   {DNNL_ARG_DIFF_WEIGHTS, &e.weights_md, diff_w}});
-          float* out = i == 0 ? g_w->data() : partial + (i - 1) * size;
-          Execute(*d, e.weights,
-                  {{DNNL_ARG_FROM, &e.weights_md, diff_w}, {DNNL_ARG_TO, &e.plain_weights, out}});
-        }
-      },
-      1);
+  ForEachTask(*d, entries, [&](int64_t i, const Entry& e) {
+    const Task& t = tasks[i];
+    void* src = InputRows(*d, pr, e, t, x);
+    void* diff_dst = Buffer<kDst>(d->dnnl_memory_desc_get_size(&e.dst));
+    void* diff_w = Buffer<kWeights>(d->dnnl_memory_desc_get_size(&e.weights_md));
+    Execute(*d, e.dst_in,
+            {{DNNL_ARG_FROM, &e.plain_dst, g.data() + pr.RowOffset(t, pr.c_out, t.h0)},
+             {DNNL_ARG_TO, &e.dst, diff_dst}});
+    Execute(*d, e.conv,
+            {{DNNL_ARG_SRC, &e.src, src},
+             {DNNL_ARG_DIFF_DST, &e.dst, diff_dst},
+             {DNNL_ARG_DIFF_WEIGHTS, &e.weights_md, diff_w}});
+    float* out = i == 0 ? g_w->data() : partial + (i - 1) * size;
+    Execute(*d, e.weights,
+            {{DNNL_ARG_FROM, &e.weights_md, diff_w}, {DNNL_ARG_TO, &e.plain_weights, out}});
+  });
   float* pw = g_w->data();
   for (size_t t = 1; t < tasks.size(); ++t) {
     const float* part = partial + (t - 1) * size;
