@@ -119,7 +119,7 @@ DEFINE_int32(loader_threads, 1, "data/encoder worker threads (0: in the training
 DEFINE_int32(threads, 0, "compute threads for the model (0: all cores)");
 DEFINE_string(precision, "f32",
               "the convolutions' products: f32 | bf16 (bf16 inputs, f32 accumulation, f32 master "
-              "weights; needs a CPU with AVX512-BF16, else an error)");
+              "weights) where the CPU has AVX512-BF16, f32 elsewhere (the start line says which)");
 DEFINE_uint64(seed, 0, "seed of the data order, mixing, initial weights and sampling");
 // Model
 static const std::string kFlowHelp =
@@ -301,14 +301,15 @@ void CanonicaliseFlow(FlowOptions* flow) {
         FlowSpecText(ResolveFlowSpec(flow->spec, {flow->blocks, flow->subnet, flow->coupling}));
 }
 
-// The convolutions' precision (graph/ops/conv2d.h); bf16 where this CPU has no bf16 kernels is an
-// error naming the setting, before anything is opened or written.
+// The convolutions' precision (graph/ops/conv2d.h). bf16 means "bf16 where this CPU has bf16
+// kernels": elsewhere the run goes on in f32 and says so (the start line prints what runs).
 void ApplyPrecision(ConvPrecision precision) {
-  try {
-    SetConvPrecision(precision);
-  } catch (const std::invalid_argument& e) {
-    throw train::InvalidSetting("run.precision", e.what());
+  if (precision == ConvPrecision::kBf16 && !Bf16ConvolutionsSupported()) {
+    std::cerr << "flowclas_train: --precision=bf16: no bf16 convolutions on this machine (oneDNN "
+                 "and a CPU with AVX512-BF16 needed); they run in f32\n";
+    return;
   }
+  SetConvPrecision(precision);
 }
 
 // The preset `name` names; `where` says where the name came from in an error.
@@ -419,7 +420,7 @@ void PrintStart(const train::TrainingRun& run, const train::RunInputs& in, int r
             << "; run folder " << run.run_dir() << "\n";
   // What the flow's 3x3 subnet convolutions run on (the precision, and oneDNN's kernel name).
   const int64_t half = in.encoder->channels() / 2, stride = in.encoder->stride();
-  std::cerr << "flowclas_train: convolutions in " << NameOf(c.precision) << ", 3x3 on "
+  std::cerr << "flowclas_train: convolutions in " << NameOf(ActiveConvPrecision()) << ", 3x3 on "
             << ConvImplementation(half, half, 3, c.data.loader.mix.height / stride,
                                   c.data.loader.mix.width / stride)
             << "\n";

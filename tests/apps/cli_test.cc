@@ -12,6 +12,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "graph/ops/conv2d.h"
 #include "tests/apps/train_child.h"
 #include "tests/temp_path.h"
 
@@ -289,18 +290,18 @@ TEST_F(Cli, HeadWarmupIsRecordedAndMustLeaveFlowSteps) {
 }
 
 TEST_F(Cli, PrecisionIsPrintedRecordedAndFixedOnResume) {
-  // bf16 runs where the CPU has AVX512-BF16 kernels; elsewhere it is refused naming the setting,
-  // before the run folder is made.
+  // bf16 where the CPU has AVX512-BF16 kernels; elsewhere the run says so and goes on in f32.
   Result r = RunApp("flowclas_train --data=synthetic:train" + kTiny +
                     " --precision=bf16 --run_dir=" + Path("run"));
-  if (r.exit_code != 0) {
-    EXPECT_NE(r.output.find("error: --precision (run.precision): bf16 convolutions need"),
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  if (flowclas::Bf16ConvolutionsSupported()) {
+    EXPECT_NE(r.output.find("convolutions in bf16, 3x3 on onednn "), std::string::npos) << r.output;
+  } else {
+    EXPECT_NE(r.output.find("--precision=bf16: no bf16 convolutions on this machine"),
               std::string::npos)
         << r.output;
-    EXPECT_FALSE(fs::exists(Path("run")));
-    GTEST_SKIP() << "no bf16 convolutions on this machine: " << r.output;
+    EXPECT_NE(r.output.find("convolutions in f32"), std::string::npos) << r.output;
   }
-  EXPECT_NE(r.output.find("convolutions in bf16, 3x3 on onednn "), std::string::npos) << r.output;
   const std::string config = ReadBytes(Path("run/config.json"));
   EXPECT_NE(config.find("\"precision\": \"bf16\""), std::string::npos) << config;
   r = RunApp("flowclas_train --resume=" + Path("run") + " --steps=5 --precision=f32");
@@ -308,7 +309,9 @@ TEST_F(Cli, PrecisionIsPrintedRecordedAndFixedOnResume) {
   EXPECT_NE(r.output.find("--precision=f32 disagrees with the run"), std::string::npos) << r.output;
   r = RunApp("flowclas_train --resume=" + Path("run") + " --steps=5");
   EXPECT_EQ(r.exit_code, 0) << r.output;
-  EXPECT_NE(r.output.find("convolutions in bf16"), std::string::npos) << r.output;
+  if (flowclas::Bf16ConvolutionsSupported()) {
+    EXPECT_NE(r.output.find("convolutions in bf16"), std::string::npos) << r.output;
+  }
   r = RunApp("flowclas_train --data=synthetic:train" + kTiny +
              " --precision=fp8 --run_dir=" + Path("run2"));
   EXPECT_EQ(r.exit_code, 1);
