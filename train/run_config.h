@@ -60,8 +60,8 @@ struct RunConfig {
   DataConfig data;
   TrainerOptions trainer;         // model (C and K resolved), mode, objective, schedule, AdamW
   int threads = 0;                // compute threads; 0 = all cores
-  // The convolutions' products: f32, or bf16 inputs with f32 accumulation (graph/ops/conv2d.h);
-  // bf16 where the CPU cannot is an error (ApplyPrecision, train/run_config.h).
+  // The convolutions' products: f32, or bf16 inputs with f32 accumulation (graph/ops/conv2d.h)
+  // where the CPU has bf16 kernels (flowclas_train runs f32 elsewhere and says so).
   ConvPrecision precision = ConvPrecision::kF32;
   int64_t checkpoint_every = 200;
   int log_every = 10;             // steps between log lines when not on a terminal
