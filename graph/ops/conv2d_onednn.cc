@@ -38,23 +38,21 @@ bool OneDnnConv2dWeightGrad(ConvAlgorithm, bool, const Tensor<float>&, const Ten
 #else
 namespace {
 
-// ---- Tasks: (image, rows [h0, h1)), from the shape alone (the header's rule) ----
+// ---- Tasks: (image, output channels [o0, o1)), from the shape alone (the header's rule) ----
 
-constexpr int64_t kTargetTasks = 2, kMinBandRows = 8, kTileRows = 4;  // the header's 2, 8, 4
+constexpr int64_t kBlock = 16;  // the blocked layouts' channel block: halves split on it
 
 struct Task {
-  int64_t image, h0, h1;
+  int64_t image, o0, o1;
 };
 
-std::vector<Task> MakeTasks(int64_t batch, int64_t height) {
-  const int64_t bands =
-      std::max<int64_t>(1, std::min((kTargetTasks + batch - 1) / batch, height / kMinBandRows));
-  auto edge = [&](int64_t i) {
-    return i == bands ? height : height * i / bands / kTileRows * kTileRows;
-  };
+std::vector<Task> MakeTasks(int64_t batch, int64_t c_out) {
   std::vector<Task> tasks;
-  for (int64_t b = 0; b < batch; ++b)
-    for (int64_t i = 0; i < bands; ++i) tasks.push_back({b, edge(i), edge(i + 1)});
+  if (batch == 1 && c_out >= 2 * kBlock) {
+    const int64_t half = (c_out / 2 + kBlock - 1) / kBlock * kBlock;
+    return {{0, 0, half}, {0, half, c_out}};
+  }
+  for (int64_t b = 0; b < batch; ++b) tasks.push_back({b, 0, c_out});
   return tasks;
 }
 
@@ -62,18 +60,16 @@ std::vector<Task> MakeTasks(int64_t batch, int64_t height) {
 
 enum class Kind { kForward, kWeightGrad };
 
-// Everything a primitive depends on. A band's input rows are its output rows plus the halo,
-// clipped to the image; the zero padding is what the clipping removed.
+// Everything a primitive depends on: c_out is the task's share of the c_out_total channels of
+// the output (whose channel stride the plain layout needs).
 struct Key {
   Kind kind;
   bool winograd, bias, bf16;
-  int64_t c_in, c_out, k, height, width, rows, pad_top, pad_bottom;
+  int64_t c_in, c_out, c_out_total, k, height, width;
   auto Tie() const {
-    return std::tie(kind, winograd, bias, bf16, c_in, c_out, k, height, width, rows, pad_top,
-                    pad_bottom);
+    return std::tie(kind, winograd, bias, bf16, c_in, c_out, c_out_total, k, height, width);
   }
   bool operator<(const Key& o) const { return Tie() < o.Tie(); }
-  int64_t src_rows() const { return rows + k - 1 - pad_top - pad_bottom; }
 };
 
 // One primitive and the scratchpad it asks for.
@@ -152,11 +148,11 @@ dnnl_memory_desc_t Any(const OneDnn& d, const dnnl_dims_t dims, dnnl_data_type_t
 bool Build(const OneDnn& d, const Key& key, Entry* e) {
   const Builder b(d);
   const int64_t hw = key.height * key.width;
-  const dnnl_dims_t src_dims{1, key.c_in, key.src_rows(), key.width};
-  const dnnl_dims_t dst_dims{1, key.c_out, key.rows, key.width};
+  const dnnl_dims_t src_dims{1, key.c_in, key.height, key.width};
+  const dnnl_dims_t dst_dims{1, key.c_out, key.height, key.width};
   const dnnl_dims_t w_dims{key.c_out, key.c_in, key.k, key.k}, bias_dims{key.c_out};
   const dnnl_dims_t src_strides{key.c_in * hw, hw, key.width, 1};
-  const dnnl_dims_t dst_strides{key.c_out * hw, hw, key.width, 1};
+  const dnnl_dims_t dst_strides{key.c_out_total * hw, hw, key.width, 1};
   e->plain_src = Plain(d, src_dims, src_strides);
   e->plain_dst = Plain(d, dst_dims, dst_strides);
   d.dnnl_memory_desc_init_by_tag(&e->plain_weights, 4, w_dims, dnnl_f32, dnnl_oihw);
@@ -166,7 +162,7 @@ bool Build(const OneDnn& d, const Key& key, Entry* e) {
                            dst = Any(d, dst_dims, dnnl_f32), diff_dst = Any(d, dst_dims, in),
                            diff_w = Any(d, w_dims, dnnl_f32);
   const int64_t p = (key.k - 1) / 2;
-  const dnnl_dims_t strides{1, 1}, pad_l{key.pad_top, p}, pad_r{key.pad_bottom, p};
+  const dnnl_dims_t strides{1, 1}, pad_l{p, p}, pad_r{p, p};
   std::vector<dnnl_alg_kind_t> algorithms{dnnl_convolution_direct};
   if (key.winograd && key.k == 3 && !key.bf16)
     algorithms.insert(algorithms.begin(), dnnl_convolution_winograd);
@@ -275,25 +271,12 @@ struct Problem {
   int64_t batch, c_in, c_out, k, height, width;
   bool bias, winograd, bf16;
   Key KeyOf(Kind kind, const Task& t) const {
-    const int64_t p = (k - 1) / 2;
-    return {kind,
-            winograd,
-            bias,
-            bf16,
-            c_in,
-            c_out,
-            k,
-            height,
-            width,
-            t.h1 - t.h0,
-            std::max<int64_t>(p - t.h0, 0),
-            std::max<int64_t>(t.h1 + p - height, 0)};
+    return {kind, winograd, bias, bf16, c_in, t.o1 - t.o0, c_out, k, height, width};
   }
-  // Offset of the band's first input row (halo included) in image t.image of a C-channel map.
-  int64_t RowOffset(const Task& t, int64_t channels, int64_t first_row) const {
-    return (t.image * channels * height + first_row) * width;
+  // Where task t's plane of a C-channel map starts: image t.image, channel `channel`.
+  int64_t Offset(const Task& t, int64_t channels, int64_t channel) const {
+    return (t.image * channels + channel) * height * width;
   }
-  int64_t FirstSrcRow(const Task& t) const { return std::max<int64_t>(t.h0 - (k - 1) / 2, 0); }
 };
 
 // The entry of every task, or an empty vector when some shape has no primitive.
@@ -322,12 +305,12 @@ void ForEachTask(const OneDnn& d, const std::vector<const Entry*>& entries, cons
       1);
 }
 
-// Task t's input rows (halo included) of x, reordered into the entry's layout; returns the buffer.
-void* InputRows(const OneDnn& d, const Problem& pr, const Entry& e, const Task& t,
-                const Tensor<float>& x) {
+// Task t's image of x, reordered into the entry's layout; returns the buffer.
+void* InputImage(const OneDnn& d, const Problem& pr, const Entry& e, const Task& t,
+                 const Tensor<float>& x) {
   void* src = Buffer<kSrc>(d.dnnl_memory_desc_get_size(&e.src));
   Execute(d, e.src_in,
-          {{DNNL_ARG_FROM, &e.plain_src, x.data() + pr.RowOffset(t, pr.c_in, pr.FirstSrcRow(t))},
+          {{DNNL_ARG_FROM, &e.plain_src, x.data() + pr.Offset(t, pr.c_in, 0)},
            {DNNL_ARG_TO, &e.src, src}});
   return src;
 }
@@ -341,7 +324,7 @@ std::string OneDnnConv2dImplementation(ConvAlgorithm algorithm, bool bf16, int64
   SingleThreadedOneDnn(*d);
   const Problem pr{2,   c_in, c_out, k, height, width, false, algorithm == ConvAlgorithm::kWinograd,
                    bf16};
-  const Entry& e = GetEntry(*d, pr.KeyOf(Kind::kForward, Task{0, 0, height}));
+  const Entry& e = GetEntry(*d, pr.KeyOf(Kind::kForward, Task{0, 0, c_out}));
   return e.ok ? e.implementation : "";
 }
 
@@ -353,40 +336,44 @@ bool OneDnnConv2dForward(ConvAlgorithm algorithm, bool bf16, const Tensor<float>
   const Problem pr{x.dim(0), x.dim(1), w.dim(0),       w.dim(2),
                    x.dim(2), x.dim(3), bias.defined(), algorithm == ConvAlgorithm::kWinograd,
                    bf16};
-  const std::vector<Task> tasks = MakeTasks(pr.batch, pr.height);
+  const std::vector<Task> tasks = MakeTasks(pr.batch, pr.c_out);
   const std::vector<const Entry*> entries = Entries(*d, pr, Kind::kForward, tasks);
   if (entries.empty()) return false;
-  // The weights in each distinct primitive's layout, once (bands of one shape share an entry).
-  std::vector<std::pair<const Entry*, AlignedBuffer<float> > > weights;
+  // Each distinct share of the weights (output channels [o0, o1)) in its primitive's layout, once
+  // per call: one for whole images, two for the halves of one image.
+  const int64_t per_output = pr.c_in * pr.k * pr.k;
+  std::vector<std::pair<int64_t, AlignedBuffer<float> > > weights;  // by o0
   {
     const ScopedAsyncSignalsBlocked no_signal_frame_on_the_heap;  // onednn.h
-    for (const Entry* e : entries) {
-      if (std::any_of(weights.begin(), weights.end(), [&](const auto& p) { return p.first == e; }))
+    for (size_t i = 0; i < tasks.size(); ++i) {
+      const int64_t o0 = tasks[i].o0;
+      if (std::any_of(weights.begin(), weights.end(), [&](const auto& p) { return p.first == o0; }))
         continue;
+      const Entry& e = *entries[i];
       weights.emplace_back(
-          e, AlignedBuffer<float>((d->dnnl_memory_desc_get_size(&e->weights_md) + 3) / 4));
-      Execute(*d, e->weights,
-              {{DNNL_ARG_FROM, &e->plain_weights, w.data()},
-               {DNNL_ARG_TO, &e->weights_md, weights.back().second.data()}});
+          o0, AlignedBuffer<float>((d->dnnl_memory_desc_get_size(&e.weights_md) + 3) / 4));
+      Execute(*d, e.weights,
+              {{DNNL_ARG_FROM, &e.plain_weights, w.data() + o0 * per_output},
+               {DNNL_ARG_TO, &e.weights_md, weights.back().second.data()}});
     }
   }
-  auto weights_of = [&](const Entry* e) {
+  auto weights_of = [&](int64_t o0) {
     for (const auto& p : weights)
-      if (p.first == e) return p.second.data();
+      if (p.first == o0) return p.second.data();
     return static_cast<const float*>(nullptr);
   };
   ForEachTask(*d, entries, [&](int64_t i, const Entry& e) {
     const Task& t = tasks[i];
-    void* src = InputRows(*d, pr, e, t, x);
+    void* src = InputImage(*d, pr, e, t, x);
     void* dst = Buffer<kDst>(d->dnnl_memory_desc_get_size(&e.dst));
     std::vector<Arg> args{{DNNL_ARG_SRC, &e.src, src},
-                          {DNNL_ARG_WEIGHTS, &e.weights_md, weights_of(&e)},
+                          {DNNL_ARG_WEIGHTS, &e.weights_md, weights_of(t.o0)},
                           {DNNL_ARG_DST, &e.dst, dst}};
-    if (pr.bias) args.push_back({DNNL_ARG_BIAS, &e.plain_bias, bias.data()});
+    if (pr.bias) args.push_back({DNNL_ARG_BIAS, &e.plain_bias, bias.data() + t.o0});
     Execute(*d, e.conv, args);
     Execute(*d, e.dst_out,
             {{DNNL_ARG_FROM, &e.dst, dst},
-             {DNNL_ARG_TO, &e.plain_dst, y->data() + pr.RowOffset(t, pr.c_out, t.h0)}});
+             {DNNL_ARG_TO, &e.plain_dst, y->data() + pr.Offset(t, pr.c_out, t.o0)}});
   });
   return true;
 }
@@ -399,34 +386,35 @@ bool OneDnnConv2dWeightGrad(ConvAlgorithm algorithm, bool bf16, const Tensor<flo
   const Problem pr{x.dim(0), x.dim(1), g_w->dim(0), g_w->dim(2),
                    x.dim(2), x.dim(3), false,       algorithm == ConvAlgorithm::kWinograd,
                    bf16};
-  const std::vector<Task> tasks = MakeTasks(pr.batch, pr.height);
+  const std::vector<Task> tasks = MakeTasks(pr.batch, pr.c_out);
   const std::vector<const Entry*> entries = Entries(*d, pr, Kind::kWeightGrad, tasks);
   if (entries.empty()) return false;
-  // One partial sum per task (task 0 writes the result itself), added in task order afterwards.
-  const int64_t size = g_w->numel();
+  // Image 0's tasks write their output channels' rows of g_w; every other image (whole-image
+  // tasks) a partial sum of its own, added in image order afterwards.
+  const int64_t size = g_w->numel(), per_output = pr.c_in * pr.k * pr.k;
   thread_local AlignedBuffer<float> partials;
-  if (static_cast<int64_t>(partials.size()) < (static_cast<int64_t>(tasks.size()) - 1) * size)
-    partials.resize((tasks.size() - 1) * size);
+  if (static_cast<int64_t>(partials.size()) < (pr.batch - 1) * size)
+    partials.resize((pr.batch - 1) * size);
   float* partial = partials.data();  // the caller's thread_local, captured by pointer
   ForEachTask(*d, entries, [&](int64_t i, const Entry& e) {
     const Task& t = tasks[i];
-    void* src = InputRows(*d, pr, e, t, x);
+    void* src = InputImage(*d, pr, e, t, x);
     void* diff_dst = Buffer<kDst>(d->dnnl_memory_desc_get_size(&e.dst));
     void* diff_w = Buffer<kWeights>(d->dnnl_memory_desc_get_size(&e.weights_md));
     Execute(*d, e.dst_in,
-            {{DNNL_ARG_FROM, &e.plain_dst, g.data() + pr.RowOffset(t, pr.c_out, t.h0)},
+            {{DNNL_ARG_FROM, &e.plain_dst, g.data() + pr.Offset(t, pr.c_out, t.o0)},
              {DNNL_ARG_TO, &e.dst, diff_dst}});
     Execute(*d, e.conv,
             {{DNNL_ARG_SRC, &e.src, src},
              {DNNL_ARG_DIFF_DST, &e.dst, diff_dst},
              {DNNL_ARG_DIFF_WEIGHTS, &e.weights_md, diff_w}});
-    float* out = i == 0 ? g_w->data() : partial + (i - 1) * size;
+    float* out = (t.image == 0 ? g_w->data() : partial + (t.image - 1) * size) + t.o0 * per_output;
     Execute(*d, e.weights,
             {{DNNL_ARG_FROM, &e.weights_md, diff_w}, {DNNL_ARG_TO, &e.plain_weights, out}});
   });
   float* pw = g_w->data();
-  for (size_t t = 1; t < tasks.size(); ++t) {
-    const float* part = partial + (t - 1) * size;
+  for (int64_t b = 1; b < pr.batch; ++b) {
+    const float* part = partial + (b - 1) * size;
     for (int64_t i = 0; i < size; ++i) pw[i] += part[i];
   }
   return true;

@@ -22,19 +22,19 @@
 // then runs im2col + GEMM. In f32, 1 x 1 convolutions do not come here: they are one GEMM on the
 // NCHW map already, within 10 % of oneDNN's 1x1 kernel (docs/performance.md); in bf16 they do.
 //
-// Layout: tensors stay NCHW; each task reorders its input rows into the primitive's blocked
-// layout (nChw16c on AVX-512) in a per-thread buffer, runs the primitive, and reorders the result
-// back into its rows of the output. The weights are reordered once per call, before the tasks.
+// Layout: tensors stay NCHW; each task reorders its image into the primitive's blocked layout
+// (nChw16c on AVX-512) in a per-thread buffer, runs the primitive, and reorders the result back
+// into its channels of the output. The weights are reordered once per call, before the tasks.
 //
-// Tasks, and why the thread count changes no bit: the output is cut into (image, row band) tasks
-// by the SHAPE alone: whole images when the batch has at least 2, otherwise (scoring one image)
-// two bands of at least 8 rows, their edge on a multiple of 4 (Winograd's tile rows). A band
-// reads its rows plus (k - 1) / 2 halo rows on each side, zero-padded only at the image's edges.
-// Each task is one single-threaded primitive call on one thread, so its bits do not depend on
-// which thread runs it or how many there are; the weight gradient keeps one partial sum per task
-// and adds them in task order afterwards. The price of that promise: one image uses at most two
-// threads' worth of convolution on any machine (bands of 8 rows ran 1.4x slower per row than
-// bands of 16, which is why not more of them; docs/performance.md).
+// Tasks, and why the thread count changes no bit: the work is cut into (image, output channels)
+// tasks by the SHAPE alone: whole images when the batch has at least 2; one image (scoring) in
+// two halves of its output channels, split on a multiple of 16 (none below 32 channels). Each
+// task is one single-threaded primitive call on one thread, so its bits do not depend on which
+// thread runs it or how many there are; in the weight gradient image 0's tasks write their rows of
+// g_w and every other image a partial sum, added in image order afterwards. The price of that
+// promise: one image uses at most two threads' worth of convolution on any machine. Halves of the
+// output channels ran 15-22 % faster than halves of the rows (which need halo rows and cut
+// Winograd's tiles; C = 128 and 384, docs/performance.md).
 //
 // Primitives are created once per shape and kept for the process's life (a few per layer
 // shape), with user-managed scratchpads, so any thread may run any of them.

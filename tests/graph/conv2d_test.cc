@@ -215,8 +215,9 @@ bool OneDnnLoaded() {
 struct PrimitiveCase {
   int64_t batch, c_in, c_out, k, height, width;
 };
-// Whole images (B >= 2) and two row bands (B = 1, H not a multiple of the Winograd tile), channel
-// counts that are and are not multiples of the 16-lane blocks, and a 5x5 kernel (direct only).
+// Whole images (B >= 2) and two halves of the output channels (B = 1, H not a multiple of the
+// Winograd tile), channel counts that are and are not multiples of the 16-lane blocks, one image
+// too narrow to split (16 channels), and a 5x5 kernel (direct only).
 constexpr PrimitiveCase kPrimitiveCases[] = {
     {4, 32, 48, 3, 16, 24}, {1, 32, 32, 3, 37, 20}, {3, 19, 23, 3, 13, 17}, {1, 16, 16, 5, 24, 12}};
 
@@ -299,7 +300,7 @@ TEST(Conv2d, TheChosenAlgorithmIsTheOneThatRuns) {
 }
 
 // The tasks are cut from the shape alone and each is one single-threaded primitive call, so the
-// bits do not depend on the thread count: whole images (B = 3) and row bands (B = 1).
+// bits do not depend on the thread count: whole images (B = 3) and channel halves (B = 1).
 TEST(Conv2d, OneDnnPrimitivesGiveTheSameBitsForAnyThreadCount) {
   if (!OneDnnLoaded()) GTEST_SKIP() << "oneDNN is not loaded";
   ScopedGemmBackend blas(GemmBackend::kBlas);
