@@ -30,10 +30,11 @@ std::atomic<int> active_conv_algorithm{-1};  // -1 until first asked
 std::atomic<bool> bf16_convolutions{false};
 
 // Whether this float convolution goes to oneDNN's primitives (they fall back when not loaded).
+// 1 x 1 convolutions never do: they are one GEMM on the NCHW map, in f32 also in bf16 mode.
 template <typename S>
 bool UsePrimitives(int64_t k) {
   if (!std::is_same_v<S, float> || ActiveGemmBackend() != GemmBackend::kBlas) return false;
-  return bf16_convolutions.load() || (k > 1 && ActiveConvAlgorithm() != ConvAlgorithm::kGemm);
+  return k > 1 && (bf16_convolutions.load() || ActiveConvAlgorithm() != ConvAlgorithm::kGemm);
 }
 
 // The output rows of every image, cut into tasks: image b, rows [h0, h1). One task per image when

@@ -7,7 +7,6 @@
 #include <vector>
 
 #include <cmath>
-#include <iterator>
 #include <stdexcept>
 #include <string>
 
@@ -318,8 +317,8 @@ TEST(Conv2d, OneDnnPrimitivesGiveTheSameBitsForAnyThreadCount) {
 }
 
 // bf16 convolutions (ConvPrecision::kBf16) round each product's inputs to 8 bits of mantissa:
-// within 1e-2 of the largest entry of each result (2.0e-3 to 3.0e-3 measured), 1x1 kernels
-// included, the same bits for any thread count, and the kernel that runs is oneDNN's bf16 one.
+// within 1e-2 of the largest entry of each result (2.0e-3 to 3.0e-3 measured), the same bits for
+// any thread count, and the kernel that runs is oneDNN's bf16 one; 1 x 1 kernels stay f32 GEMMs.
 TEST(Conv2d, Bf16ConvolutionsMatchTheDoubleReferenceWithinTheirTolerance) {
   if (!Bf16ConvolutionsSupported()) {
     EXPECT_THROW(SetConvPrecision(ConvPrecision::kBf16), std::invalid_argument);
@@ -328,9 +327,8 @@ TEST(Conv2d, Bf16ConvolutionsMatchTheDoubleReferenceWithinTheirTolerance) {
   ScopedGemmBackend blas(GemmBackend::kBlas);
   SetConvPrecision(ConvPrecision::kBf16);
   const char* names[] = {"y", "g_x", "g_w"};
-  std::vector<PrimitiveCase> cases(std::begin(kPrimitiveCases), std::end(kPrimitiveCases));
-  cases.push_back({2, 32, 48, 1, 16, 24});
-  for (const PrimitiveCase& c : cases) {
+  EXPECT_EQ(ConvImplementation(32, 48, 1, 16, 24), "gemm (onednn)");
+  for (const PrimitiveCase& c : kPrimitiveCases) {
     EXPECT_NE(
         ConvImplementation(c.c_in, c.c_out, static_cast<int>(c.k), c.height, c.width).find("bf16"),
         std::string::npos);
