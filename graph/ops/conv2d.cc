@@ -144,6 +144,11 @@ Tensor<S> Forward(const Tensor<S>& x, const Tensor<S>& w, const Tensor<S>& bias)
   return y;
 }
 
+bool CpuHasAvx512Bf16() {
+  __builtin_cpu_init();
+  return __builtin_cpu_supports("avx512bf16");
+}
+
 }  // namespace
 
 ConvAlgorithm ActiveConvAlgorithm() {
@@ -164,13 +169,12 @@ ConvPrecision ActiveConvPrecision() {
 }
 
 bool Bf16ConvolutionsSupported() {
-  static const bool supported = [] {
-    __builtin_cpu_init();
-    if (!__builtin_cpu_supports("avx512bf16") || !BlasAvailable()) return false;
-    // oneDNN loaded and making a bf16 kernel (not its slow emulation: the CPU check above).
-    return OneDnnConv2dImplementation(ConvAlgorithm::kDirect, true, 32, 32, 3, 16, 16)
-               .find("bf16") != std::string::npos;
-  }();
+  // oneDNN loaded (the implementation is "" otherwise) and making a bf16 kernel, on a CPU that
+  // runs it natively (not oneDNN's slow emulation).
+  static const bool supported =
+      CpuHasAvx512Bf16() &&
+      OneDnnConv2dImplementation(ConvAlgorithm::kDirect, true, 32, 32, 3, 16, 16).find("bf16") !=
+          std::string::npos;
   return supported;
 }
 
@@ -178,8 +182,8 @@ void SetConvPrecision(ConvPrecision precision) {
   if (precision == ConvPrecision::kBf16 && !Bf16ConvolutionsSupported())
     throw std::invalid_argument(
         "bf16 convolutions need oneDNN and a CPU with AVX512-BF16 (this one: " +
-        std::string(__builtin_cpu_supports("avx512bf16") ? "has it, oneDNN is not loaded"
-                                                         : "has no AVX512-BF16") +
+        std::string(CpuHasAvx512Bf16() ? "has it, but oneDNN is not loaded or has no bf16 kernel"
+                                       : "has no AVX512-BF16") +
         ")");
   bf16_convolutions.store(precision == ConvPrecision::kBf16);
 }
