@@ -20,6 +20,7 @@
 #include <cstring>
 #include <exception>
 #include <random>
+#include <string>
 #include <vector>
 
 #include "graph/ops/conv2d.h"
@@ -112,19 +113,19 @@ int Run() {
   t.clip_norm = 0;
   train::Trainer trainer(t);
 
-  // Minor page faults of the timed steps (after the warm-up): a step that reuses its memory
-  // takes none; each fault is a fresh 4 KiB page zeroed by the kernel.
+  // Minor page faults of each timed step (after the warm-up): a step that reuses its memory takes
+  // none; each fault is a fresh 4 KiB page zeroed by the kernel. The first timed steps still meet
+  // a few sizes the warm-up (with its Actnorm initialisation) did not have.
   auto minor_faults = [] {
     rusage u{};
     getrusage(RUSAGE_SELF, &u);
     return static_cast<double>(u.ru_minflt);
   };
-  std::vector<double> steps;
-  double faults = 0;
+  std::vector<double> steps, faults;
   for (int it = 0; FLAGS_train && it <= FLAGS_iters; ++it) {
     const double f0 = minor_faults(), t0 = Now();
     trainer.Step(batch);
-    if (it) steps.push_back(Now() - t0), faults += minor_faults() - f0;
+    if (it) steps.push_back(Now() - t0), faults.push_back(minor_faults() - f0);
   }
 
   const flowclas::FlowClasModel<float>& model = trainer.model();
@@ -141,18 +142,20 @@ int Run() {
 
   rusage usage{};
   getrusage(RUSAGE_SELF, &usage);
+  std::string fault_list;
+  for (double f : faults)
+    fault_list += (fault_list.empty() ? "" : ", ") + std::to_string(int64_t(f));
   std::printf(
       "{\"peer\": \"flowclas-cpp\", \"threads\": %d, \"C\": %lld, \"H\": %lld, \"W\": %lld, "
       "\"B\": %lld, \"L\": %d, \"hidden\": %lld, \"params\": %lld, \"train_step_s\": %.6f, "
       "\"infer_s\": %.6f, \"peak_rss_mib\": %.3f, \"invertible_backward\": %s, \"check\": %.6g, "
-      "\"precision\": \"%s\", \"conv3x3\": \"%s\", \"page_faults_per_step\": %.0f}\n",
+      "\"precision\": \"%s\", \"conv3x3\": \"%s\", \"page_faults\": [%s]}\n",
       FLAGS_threads, static_cast<long long>(C), static_cast<long long>(H),
       static_cast<long long>(W), static_cast<long long>(B), FLAGS_steps,
       static_cast<long long>(C - C / 2), static_cast<long long>(model.NumParameters()),
       steps.empty() ? 0.0 : Median(steps), Median(infers), usage.ru_maxrss / 1024.0,
       FLAGS_invertible_backward ? "true" : "false", sink, FLAGS_precision.c_str(),
-      flowclas::ConvImplementation(C / 2, C / 2, 3, H, W).c_str(),
-      steps.empty() ? 0.0 : faults / static_cast<double>(steps.size()));
+      flowclas::ConvImplementation(C / 2, C / 2, 3, H, W).c_str(), fault_list.c_str());
   return 0;
 }
 

@@ -24,6 +24,9 @@
 //   AlignedBuffer<float> scratch(n);          // n floats, uninitialised (no memset)
 //   AlignedBuffer<float> acc(n, 0.f);         // n zeros
 //
+// Large buffers come from, and go back to, the buffer pool (graph/buffer_pool.h), so that a
+// training step after the first reuses the memory of the one before.
+//
 // An element made without a value is default-initialised rather than value-initialised: a float
 // or double is left as the memory held it, while a jet's own constructor still zeroes it. Every
 // other construction is that of std::vector.
@@ -32,6 +35,8 @@
 #include <new>
 #include <utility>
 #include <vector>
+
+#include "graph/buffer_pool.h"
 
 namespace flowclas {
 
@@ -46,12 +51,8 @@ struct AlignedAllocator {
   template <typename U>
   AlignedAllocator(const AlignedAllocator<U>&) noexcept {}
 
-  S* allocate(std::size_t n) {
-    return static_cast<S*>(::operator new (n * sizeof(S), std::align_val_t{kBufferAlignment}));
-  }
-  void deallocate(S* p, std::size_t) noexcept {
-    ::operator delete (p, std::align_val_t{kBufferAlignment});
-  }
+  S* allocate(std::size_t n) { return static_cast<S*>(AllocateBuffer(n * sizeof(S))); }
+  void deallocate(S* p, std::size_t n) noexcept { FreeBuffer(p, n * sizeof(S)); }
 
   template <typename U>
   void construct(U* p) {

@@ -18,6 +18,11 @@
 // So: no mmap below 1 GiB, no trimming below 1 GiB free, and one arena for every thread (the
 // setting holds only if no second arena exists yet, hence "before any thread starts"). The cost
 // is memory: the process keeps its peak footprint until it exits.
+//
+// Tensors' own large buffers no longer depend on these settings: they come from the buffer pool
+// (graph/buffer_pool.h), which keeps them for the next step by size class, whatever malloc
+// does. These settings still cover everything else (small blocks, Eigen's and oneDNN's
+// temporaries, OpenCV's images, the data loader's buffers).
 
 namespace flowclas {
 

@@ -29,12 +29,14 @@ ConvAlgorithm DefaultConvAlgorithm() {
 std::atomic<int> active_conv_algorithm{-1};  // -1 until first asked
 std::atomic<bool> bf16_convolutions{false};
 
-// Whether this float convolution goes to oneDNN's primitives (they fall back when not loaded).
-// 1 x 1 convolutions never do: they are one GEMM on the NCHW map, in f32 also in bf16 mode.
+// Whether this float convolution goes to oneDNN's primitives (they fall back when not loaded):
+// in bf16 mode every one does; in f32 those with k > 1 unless $FLOWCLAS_CONV=gemm, while a 1 x 1
+// convolution stays one f32 GEMM on the NCHW map, with no im2col to save.
 template <typename S>
 bool UsePrimitives(int64_t k) {
   if (!std::is_same_v<S, float> || ActiveGemmBackend() != GemmBackend::kBlas) return false;
-  return k > 1 && (bf16_convolutions.load() || ActiveConvAlgorithm() != ConvAlgorithm::kGemm);
+  if (bf16_convolutions.load()) return true;
+  return k > 1 && ActiveConvAlgorithm() != ConvAlgorithm::kGemm;
 }
 
 // The output rows of every image, cut into tasks: image b, rows [h0, h1). One task per image when

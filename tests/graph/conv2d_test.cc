@@ -318,7 +318,7 @@ TEST(Conv2d, OneDnnPrimitivesGiveTheSameBitsForAnyThreadCount) {
 
 // bf16 convolutions (ConvPrecision::kBf16) round each product's inputs to 8 bits of mantissa:
 // within 1e-2 of the largest entry of each result (2.0e-3 to 3.0e-3 measured), the same bits for
-// any thread count, and the kernel that runs is oneDNN's bf16 one; 1 x 1 kernels stay f32 GEMMs.
+// any thread count, and the kernel that runs is oneDNN's bf16 one, for 1 x 1 kernels too.
 TEST(Conv2d, Bf16ConvolutionsMatchTheDoubleReferenceWithinTheirTolerance) {
   if (!Bf16ConvolutionsSupported()) {
     EXPECT_THROW(SetConvPrecision(ConvPrecision::kBf16), std::invalid_argument);
@@ -327,8 +327,10 @@ TEST(Conv2d, Bf16ConvolutionsMatchTheDoubleReferenceWithinTheirTolerance) {
   ScopedGemmBackend blas(GemmBackend::kBlas);
   SetConvPrecision(ConvPrecision::kBf16);
   const char* names[] = {"y", "g_x", "g_w"};
-  EXPECT_EQ(ConvImplementation(32, 48, 1, 16, 24), "gemm (onednn)");
-  for (const PrimitiveCase& c : kPrimitiveCases) {
+  constexpr PrimitiveCase kPointwise[] = {{4, 32, 48, 1, 16, 24}, {1, 64, 40, 1, 13, 17}};
+  std::vector<PrimitiveCase> cases(std::begin(kPrimitiveCases), std::end(kPrimitiveCases));
+  cases.insert(cases.end(), std::begin(kPointwise), std::end(kPointwise));
+  for (const PrimitiveCase& c : cases) {
     EXPECT_NE(
         ConvImplementation(c.c_in, c.c_out, static_cast<int>(c.k), c.height, c.width).find("bf16"),
         std::string::npos);
@@ -338,11 +340,13 @@ TEST(Conv2d, Bf16ConvolutionsMatchTheDoubleReferenceWithinTheirTolerance) {
           << names[i] << " B " << c.batch << " Cin " << c.c_in << " k " << c.k;
   }
   const Tensor<double> x = RandomNormal(Shape{1, 32, 24, 20}, 36);
-  const Tensor<double> w = RandomNormal(Shape{32, 32, 3, 3}, 37, 0, 0.2);
-  testing::ExpectSameForAnyThreadCount([&] {
-    return testing::ValueAndGrads(
-        {x, w}, [](const std::vector<Var<float>>& in) { return Conv2d(in[0], in[1]); });
-  });
+  for (int64_t k : {3, 1}) {
+    const Tensor<double> w = RandomNormal(Shape{64, 32, k, k}, 37, 0, 0.2);
+    testing::ExpectSameForAnyThreadCount([&] {
+      return testing::ValueAndGrads(
+          {x, w}, [](const std::vector<Var<float>>& in) { return Conv2d(in[0], in[1]); });
+    });
+  }
   SetConvPrecision(ConvPrecision::kF32);
 }
 

@@ -12,6 +12,7 @@
 #include <random>
 
 #include "eval/exact_metrics.h"
+#include "graph/buffer_pool.h"
 #include "optim/schedule.h"
 #include "tests/error_of.h"
 #include "tests/temp_path.h"
@@ -344,6 +345,50 @@ TEST(Trainer, InvertibleBackwardTrainsLikeTheStoredMode) {
     for (int64_t j = 0; j < a[i].numel(); ++j)
       worst = std::max(worst, double(std::abs(a[i].value()[j] - b[i].value()[j])));
   EXPECT_LT(worst, 2e-3);
+}
+
+TEST(Trainer, StepsAfterTheSecondTakeNoNewMemory) {
+  // Activation memory is reused from step to step (graph/buffer_pool.h): once each size class
+  // has been met, a step of the same shapes allocates no new block. The first step differs (the
+  // Actnorm initialisation); the tensors here (B 4+4, C 16, 32 x 32) are above the pool's
+  // 64 KiB threshold.
+  if (BufferPoolLimit() == 0)
+    GTEST_SKIP() << "the buffer pool is off (an AddressSanitizer build, or "
+                    "FLOWCLAS_BUFFER_POOL_MIB=0)";
+  constexpr int64_t C = 16, H = 32, W = 32, B = 4;
+  TrainerOptions options = SmallRun(ObjectiveMode::kFull, 8);
+  options.model =
+      ModelForMode({.flow = {.channels = C, .blocks = 2, .seed = 3}, .projection_channels = 8},
+                   ObjectiveMode::kFull, kK);
+  Trainer trainer(options);
+  std::mt19937_64 rng(11);
+  std::normal_distribution<float> noise(0.f, 1.f);
+  data::TrainBatch batch;
+  batch.features_mix = Tensor<float>(Shape{B, C, H, W});
+  batch.features_out = Tensor<float>(Shape{B, C, H, W});
+  for (int64_t i = 0; i < batch.features_mix.numel(); ++i) {
+    batch.features_mix[i] = noise(rng);
+    batch.features_out[i] = noise(rng) + 0.5f;
+  }
+  batch.labels_mix = Tensor<uint8_t>(Shape{B, H, W});
+  batch.labels_out = Tensor<uint8_t>(Shape{B, H, W});
+  for (int64_t b = 0; b < B; ++b)
+    for (int64_t y = 0; y < H; ++y)
+      for (int64_t x = 0; x < W; ++x) {
+        const bool object = y >= H / 4 && y < H / 2 && x >= W / 4 && x < W / 2;
+        batch.labels_mix[(b * H + y) * W + x] =
+            object ? 254 : static_cast<uint8_t>((x / 8 + b) % kK);
+        batch.labels_out[(b * H + y) * W + x] = y >= H / 3 && x >= W / 3 ? 254 : 0;
+      }
+  std::vector<int64_t> allocated;  // blocks the pool has allocated, after each step
+  for (int64_t s = 0; s < 6; ++s) {
+    batch.step = s;
+    trainer.Step(batch);
+    allocated.push_back(GetBufferPoolStats().allocated);
+  }
+  EXPECT_EQ(allocated[5], allocated[1])
+      << "blocks allocated after steps 1-6: " << allocated[0] << " " << allocated[1] << " "
+      << allocated[2] << " " << allocated[3] << " " << allocated[4] << " " << allocated[5];
 }
 
 TEST(Trainer, CheckpointFromAnotherConfigurationIsRefused) {
