@@ -38,6 +38,7 @@
 #include "eval/benchmark_run.h"
 #include "eval/graph_segmenter.h"
 #include "eval/metrics_report.h"
+#include "graph/buffer_pool.h"
 #include "graph/enum_names.h"
 #include "graph/parallel.h"
 #include "model_io/run_folder.h"
@@ -149,7 +150,12 @@ int Run(const dist::ProcessGroup& world) {
                           }});
   }
   const deploy::Scorer& scorer = trained.scorer();
+  std::string scoring;  // the benchmark of the last frame scored
   auto score = [&](const std::string& benchmark, const eval::BenchmarkFrame& frame) {
+    // A benchmark's frames have other sizes than the one before's, whose buffers would only sit
+    // in the pool beside theirs (graph/buffer_pool.h; docs/performance.md: 17 % more peak memory
+    // over two dev benchmarks): give them back first.
+    if (benchmark != scoring) ReleaseCachedBuffers(), scoring = benchmark;
     cv::Mat scores = scorer.Score(frame.image).scores;
     if (FLAGS_smooth) {
       const std::string root =

@@ -16,8 +16,16 @@ namespace flowclas {
 
 namespace {
 
+// Off under AddressSanitizer (see the header: it must see every free); GCC and clang say so
+// differently.
 #if defined(__SANITIZE_ADDRESS__)
-constexpr bool kPoolBuilt = false;  // see the header: ASan must see every free
+constexpr bool kPoolBuilt = false;
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+constexpr bool kPoolBuilt = false;
+#else
+constexpr bool kPoolBuilt = true;
+#endif
 #else
 constexpr bool kPoolBuilt = true;
 #endif
