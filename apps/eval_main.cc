@@ -155,7 +155,10 @@ int Run(const dist::ProcessGroup& world) {
     // A benchmark's frames have other sizes than the one before's, whose buffers would only sit
     // in the pool beside theirs (graph/buffer_pool.h; docs/performance.md: 17 % more peak memory
     // over two dev benchmarks): give them back first.
-    if (benchmark != scoring) ReleaseCachedBuffers(), scoring = benchmark;
+    if (benchmark != scoring) {
+      ReleaseCachedBuffers();
+      scoring = benchmark;
+    }
     cv::Mat scores = scorer.Score(frame.image).scores;
     if (FLAGS_smooth) {
       const std::string root =

@@ -35,8 +35,7 @@ std::atomic<bool> bf16_convolutions{false};
 template <typename S>
 bool UsePrimitives(int64_t k) {
   if (!std::is_same_v<S, float> || ActiveGemmBackend() != GemmBackend::kBlas) return false;
-  if (bf16_convolutions.load()) return true;
-  return k > 1 && ActiveConvAlgorithm() != ConvAlgorithm::kGemm;
+  return bf16_convolutions.load() || (k > 1 && ActiveConvAlgorithm() != ConvAlgorithm::kGemm);
 }
 
 // The output rows of every image, cut into tasks: image b, rows [h0, h1). One task per image when

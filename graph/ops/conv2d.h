@@ -61,13 +61,12 @@ void SetConvAlgorithm(ConvAlgorithm algorithm);
 // The precision of float convolutions' products (double and jets: always their own).
 //   kF32   f32 throughout (the default).
 //   kBf16  bf16 inputs (x, w, and g for the weight gradient), f32 accumulation and f32 outputs,
-//          on oneDNN's bf16 kernels, for every k > 1 (the flow's 3x3 convolutions: 86 % of a
-//          step's products): what the authors' GPU runs do under autocast. The 1 x 1
-//          convolutions stay f32 GEMMs: on the bf16 primitives they grew the heap by 1.2 GB at
-//          C = 384 (freed blocks that glibc trims and the next step faults back: 2.3x slower
-//          steps, docs/performance.md). Master weights, gradients, AdamW and every other op stay
-//          f32. Only where Bf16ConvolutionsSupported(): oneDNN loaded and a CPU with AVX512-BF16
-//          (AMX CPUs have it too), where a bf16 product costs half an f32 one.
+//          on oneDNN's bf16 kernels, every k (1 x 1 included): what the authors' GPU runs do
+//          under autocast. Master weights, gradients, AdamW and every other op stay f32. Only
+//          where Bf16ConvolutionsSupported(): oneDNN loaded and a CPU with AVX512-BF16 (AMX
+//          CPUs have it too), where a bf16 product costs half an f32 one. (The 1 x 1 ones on the
+//          bf16 primitives once grew the heap by 1.2 GB a step; the buffer pool,
+//          graph/buffer_pool.h, keeps their buffers: docs/performance.md.)
 enum class ConvPrecision { kF32, kBf16 };
 template <>
 struct EnumNames<ConvPrecision> {

@@ -13,14 +13,14 @@
 //              3.6e-7 to 5e-7) in tests/graph/conv2d_test.cc.
 //              Other k, or a CPU without it: the direct kernel.
 //   kDirect    oneDNN's direct JIT convolution ("jit:avx512_core", "jit:avx2", ...).
-//   bf16       (either algorithm, ConvPrecision kBf16) the direct kernel with bf16 inputs
+//   bf16       (either algorithm, any k, ConvPrecision kBf16) the direct kernel with bf16 inputs
 //              (x, w; g for the weight gradient), f32 accumulation and f32 outputs: the input
 //              reorders round to bf16 ("jit:avx512_core_bf16" where the CPU has AVX512-BF16; Conv2d
 //              asks only there, graph/ops/conv2d.h). Each product rounds its inputs to 8 bits of
 //              mantissa: 2e-3 to 3e-3 of the largest output (tests/graph/conv2d_test.cc).
 // Both return false when oneDNN is not loaded or implements no primitive for the shape; Conv2d
-// then runs im2col + GEMM. 1 x 1 convolutions do not come here: they are one GEMM on the NCHW map
-// already, within 10 % of oneDNN's 1x1 kernel (docs/performance.md).
+// then runs im2col + GEMM. In f32, 1 x 1 convolutions do not come here: they are one GEMM on the
+// NCHW map already, within 10 % of oneDNN's 1x1 kernel (docs/performance.md); in bf16 they do.
 //
 // Layout: tensors stay NCHW; each task reorders its image into the primitive's blocked layout
 // (nChw16c on AVX-512) in a per-thread buffer, runs the primitive, and reorders the result back

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include <cmath>
+#include <iterator>
 #include <stdexcept>
 #include <string>
 
